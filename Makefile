@@ -1,0 +1,32 @@
+# Two commands for a fresh machine; each does its own set-up first.
+#   make demo   renders every room with both robots into runs/rooms/ (contact_sheet.png)
+#   make test   lint, format check and the whole test suite
+PYTHON ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.camservo-installed
+
+.PHONY: demo test bench setup clean
+
+setup: $(STAMP)
+
+# torch first, from this machine's disk (DESIGN.md section 9); then the pinned rest.
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet torch==2.14.1 torchvision==0.29.1
+	$(BIN)/pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/camservo sim snapshot --all --out runs/rooms
+
+test: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/sim_render.py
+
+clean:
+	rm -rf $(VENV) runs test-artifacts

@@ -1,0 +1,1 @@
+"""Input and output: the interfaces to cameras and robots, and session recordings."""
