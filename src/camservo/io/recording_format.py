@@ -1,0 +1,225 @@
+"""The on-disk format of a session recording: topics, message types and their conversions.
+
+A recording is a rosbag2 bag in MCAP storage, so Foxglove and `ros2 bag` open it as is. It
+uses standard message types where they exist and one custom type for simulator truth. Bag
+message timestamps are the stamped times (header.stamp) in nanoseconds.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from rosbags.interfaces import Connection
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+from camservo.errors import CamservoError
+from camservo.truth import GroundTruth
+from camservo.types import Box, Frame, Twist
+
+IMAGE_TOPIC = "/camera/image/compressed"
+CMD_VEL_TOPIC = "/cmd_vel"
+TRUTH_TOPIC = "/sim/truth"
+
+IMAGE_MSGTYPE = "sensor_msgs/msg/CompressedImage"
+CMD_VEL_MSGTYPE = "geometry_msgs/msg/TwistStamped"
+TRUTH_MSGTYPE = "camservo_msgs/msg/SimTruth"
+
+TOPIC_MSGTYPES: dict[str, str] = {
+    IMAGE_TOPIC: IMAGE_MSGTYPE,
+    CMD_VEL_TOPIC: CMD_VEL_MSGTYPE,
+    TRUTH_TOPIC: TRUTH_MSGTYPE,
+}
+
+IMAGE_FRAME_ID = "camera"
+CMD_VEL_FRAME_ID = "base_link"
+TRUTH_FRAME_ID = "world"
+IMAGE_FORMAT = "jpeg"
+
+METADATA_FILENAME = "metadata.yaml"
+FRAME_INDEX_FILENAME = "frame_index.npy"
+"""Sidecar with the image messages' bag timestamps (int64 ns, sorted), written on close."""
+
+BAG_VERSION = 8
+"""Metadata version 8, not rosbags' latest 9: version 9 writes offered_qos_profiles as a
+YAML list, which rosbag2 before Jazzy (Humble, Iron) reads as a string and rejects."""
+FORMAT_KEY = "camservo.recording_format"
+FORMAT_VERSION = "1"
+
+SIM_TRUTH_MSGDEF = """\
+std_msgs/Header header
+uint64 frame_index
+float64 x_m
+float64 y_m
+float64 yaw_rad
+float64 phi_image_rad
+bool box_valid
+float64[4] box_xyxy_px
+float64 visible_fraction
+"""
+
+_NS_PER_S = 1_000_000_000
+
+
+@functools.cache
+def camservo_typestore() -> Typestore:
+    """The ROS 2 Humble typestore with camservo's own message types registered."""
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    store.register(get_types_from_msg(SIM_TRUTH_MSGDEF, TRUTH_MSGTYPE))
+    return store
+
+
+def t_s_to_ns(t_s: float) -> int:
+    """A stamped time in seconds as bag nanoseconds; MCAP stores them unsigned."""
+    if not math.isfinite(t_s) or t_s < 0.0:
+        raise CamservoError(f"recording times must be finite and >= 0 s, got {t_s!r}")
+    return round(float(t_s) * 1e9)
+
+
+def ns_to_t_s(t_ns: int) -> float:
+    return t_ns / 1e9
+
+
+def new_bag_writer(path: Path) -> Writer:
+    """An opened rosbags Writer for an MCAP bag at path, with the standard topics added."""
+    writer = Writer(path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+    writer.set_custom_data(FORMAT_KEY, FORMAT_VERSION)
+    writer.open()
+    return writer
+
+
+def add_standard_connections(writer: Writer) -> dict[str, Connection]:
+    store = camservo_typestore()
+    return {
+        topic: writer.add_connection(topic, msgtype, typestore=store)
+        for topic, msgtype in TOPIC_MSGTYPES.items()
+    }
+
+
+def _header(t_ns: int, frame_id: str) -> Any:
+    types = camservo_typestore().types
+    stamp = types["builtin_interfaces/msg/Time"](sec=t_ns // _NS_PER_S, nanosec=t_ns % _NS_PER_S)
+    return types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
+
+
+def _stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * _NS_PER_S + int(header.stamp.nanosec)
+
+
+def _serialize(msg: object, msgtype: str) -> bytes:
+    return bytes(camservo_typestore().serialize_cdr(msg, msgtype))
+
+
+def _deserialize(raw: bytes, msgtype: str) -> Any:
+    return camservo_typestore().deserialize_cdr(raw, msgtype)
+
+
+def encode_jpeg(image_bgr: np.ndarray, jpeg_quality: int) -> np.ndarray:
+    ok, buf = cv2.imencode(".jpg", image_bgr, [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
+    if not ok:
+        raise CamservoError(f"could not JPEG-encode an image of shape {image_bgr.shape}")
+    return np.asarray(buf, dtype=np.uint8).reshape(-1)
+
+
+def encode_frame(frame: Frame, jpeg_quality: int) -> tuple[int, bytes]:
+    """(bag timestamp ns, serialized CompressedImage) for one frame."""
+    t_ns = t_s_to_ns(frame.t_s)
+    msg = camservo_typestore().types[IMAGE_MSGTYPE](
+        header=_header(t_ns, IMAGE_FRAME_ID),
+        format=IMAGE_FORMAT,
+        data=encode_jpeg(frame.image_bgr, jpeg_quality),
+    )
+    return t_ns, _serialize(msg, IMAGE_MSGTYPE)
+
+
+def decode_frame(raw: bytes, t_ns: int, index: int) -> Frame:
+    """A Frame from a serialized CompressedImage; t_s is the bag timestamp, as in times_s."""
+    msg = _deserialize(raw, IMAGE_MSGTYPE)
+    image_bgr = cv2.imdecode(np.asarray(msg.data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    if image_bgr is None:
+        raise CamservoError(f"frame {index} holds an image that does not decode")
+    return Frame(image_bgr=image_bgr, t_s=ns_to_t_s(t_ns), index=index)
+
+
+def encode_command(t_s: float, twist: Twist) -> tuple[int, bytes]:
+    t_ns = t_s_to_ns(t_s)
+    types = camservo_typestore().types
+    vector3 = types["geometry_msgs/msg/Vector3"]
+    msg = types[CMD_VEL_MSGTYPE](
+        header=_header(t_ns, CMD_VEL_FRAME_ID),
+        twist=types["geometry_msgs/msg/Twist"](
+            linear=vector3(x=float(twist.v_mps), y=0.0, z=0.0),
+            angular=vector3(x=0.0, y=0.0, z=float(twist.omega_radps)),
+        ),
+    )
+    return t_ns, _serialize(msg, CMD_VEL_MSGTYPE)
+
+
+def decode_command(raw: bytes) -> tuple[float, Twist]:
+    msg = _deserialize(raw, CMD_VEL_MSGTYPE)
+    twist = Twist(v_mps=float(msg.twist.linear.x), omega_radps=float(msg.twist.angular.z))
+    return ns_to_t_s(_stamp_ns(msg.header)), twist
+
+
+def encode_truth(truth: GroundTruth) -> tuple[int, bytes]:
+    t_ns = t_s_to_ns(truth.t_s)
+    box_valid = truth.box is not None
+    xyxy_px = truth.box.xyxy_px if truth.box is not None else (0.0, 0.0, 0.0, 0.0)
+    msg = camservo_typestore().types[TRUTH_MSGTYPE](
+        header=_header(t_ns, TRUTH_FRAME_ID),
+        frame_index=int(truth.frame_index),
+        x_m=float(truth.x_m),
+        y_m=float(truth.y_m),
+        yaw_rad=float(truth.yaw_rad),
+        phi_image_rad=float(truth.phi_image_rad),
+        box_valid=box_valid,
+        box_xyxy_px=np.asarray(xyxy_px, dtype=np.float64),
+        visible_fraction=float(truth.visible_fraction),
+    )
+    return t_ns, _serialize(msg, TRUTH_MSGTYPE)
+
+
+def decode_truth(raw: bytes) -> GroundTruth:
+    msg = _deserialize(raw, TRUTH_MSGTYPE)
+    return GroundTruth(
+        frame_index=int(msg.frame_index),
+        t_s=ns_to_t_s(_stamp_ns(msg.header)),
+        x_m=float(msg.x_m),
+        y_m=float(msg.y_m),
+        yaw_rad=float(msg.yaw_rad),
+        phi_image_rad=float(msg.phi_image_rad),
+        box=Box.from_xyxy(msg.box_xyxy_px) if msg.box_valid else None,
+        visible_fraction=float(msg.visible_fraction),
+    )
+
+
+def write_frame_index(bag_dir: Path, stamps_ns: list[int] | np.ndarray) -> None:
+    """Write the frame index sidecar atomically, sorted as the bag yields the frames."""
+    stamps = np.sort(np.asarray(stamps_ns, dtype=np.int64), kind="stable")
+    target = bag_dir / FRAME_INDEX_FILENAME
+    tmp = target.with_name(target.name + ".tmp")
+    with tmp.open("wb") as f:
+        np.save(f, stamps, allow_pickle=False)
+    os.replace(tmp, target)
+
+
+def read_frame_index(bag_dir: Path, expected_count: int) -> np.ndarray | None:
+    """The sidecar's timestamps, or None when it is missing, unreadable or does not fit."""
+    try:
+        stamps = np.load(bag_dir / FRAME_INDEX_FILENAME, allow_pickle=False)
+    except (OSError, ValueError, EOFError):
+        return None
+    ok = (
+        stamps.dtype == np.int64
+        and stamps.ndim == 1
+        and len(stamps) == expected_count
+        and bool(np.all(np.diff(stamps) >= 0))
+    )
+    return stamps if ok else None
