@@ -1,0 +1,1 @@
+"""The `camservo` command line: thin wrappers over library functions."""

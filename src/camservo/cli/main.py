@@ -1,0 +1,34 @@
+"""Entry point of the `camservo` command."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from rich.console import Console
+
+from camservo.cli import sim
+from camservo.errors import CamservoError
+
+app = typer.Typer(
+    name="camservo",
+    help="Drive wheeled robots from one fixed, uncalibrated camera.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+app.add_typer(sim.app, name="sim")
+
+err_console = Console(stderr=True)
+
+
+def main() -> None:
+    """Run the CLI; user errors print as one line, never a traceback.
+
+    Typer's standalone mode handles usage errors and Ctrl-C (exit 1, "Aborted!");
+    everything camservo raises for bad input arrives here as a CamservoError.
+    """
+    try:
+        app()
+    except CamservoError as err:
+        err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        sys.exit(2)

@@ -1,0 +1,107 @@
+"""`camservo sim ...`: the simulator's commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from pydantic import ValidationError
+from rich.console import Console
+from rich.table import Table
+
+from camservo.config import describe_validation_error, load_config
+from camservo.errors import CamservoError
+from camservo.sim.config import SimConfig
+from camservo.sim.drive import DRIVES
+
+app = typer.Typer(help="The PyBullet simulator: rooms, robots, snapshots, recordings.")
+console = Console(soft_wrap=True)
+
+ConfigOpt = Annotated[
+    Path | None, typer.Option("--config", help="YAML file with simulator settings (SimConfig)")
+]
+RoomOpt = Annotated[str | None, typer.Option("--room", help="room name (see `sim rooms`)")]
+RobotOpt = Annotated[
+    str | None, typer.Option("--robot", help="turtlebot2, husky, or a path to a .urdf")
+]
+SeedOpt = Annotated[int | None, typer.Option("--seed", help="random seed")]
+
+
+def resolve_config(
+    config: Path | None, room: str | None = None, robot: str | None = None, seed: int | None = None
+) -> SimConfig:
+    """The config file (or defaults) with the command line's choices on top, validated."""
+    base = load_config(config, SimConfig) if config else SimConfig()
+    chosen = {"room": room, "robot": robot, "seed": seed}
+    overrides = {k: v for k, v in chosen.items() if v is not None}
+    try:
+        return SimConfig.model_validate({**base.model_dump(), **overrides})
+    except ValidationError as err:
+        raise CamservoError(describe_validation_error(err)) from err
+
+
+@app.command()
+def rooms() -> None:
+    """List the rooms and the built-in robots."""
+    from camservo.sim.robots import BUILTIN_ROBOTS
+    from camservo.sim.rooms import ROOMS
+
+    table = Table(title="Rooms")
+    for col in ("name", "title", "floor (m)", "props", "actors"):
+        table.add_column(col)
+    for r in ROOMS.values():
+        size = f"{r.size_x_m:g} x {r.size_y_m:g}"
+        table.add_row(r.name, r.title, size, str(len(r.props)), str(len(r.actors)))
+    console.print(table)
+    robots = Table(title="Robots (or give a path to any .urdf)")
+    robots.add_column("name")
+    robots.add_column("description")
+    for spec in BUILTIN_ROBOTS.values():
+        robots.add_row(spec.name, spec.description)
+    console.print(robots)
+
+
+@app.command()
+def snapshot(
+    out: Annotated[Path, typer.Option("--out", help="PNG file, or a folder with --all")],
+    room: RoomOpt = None,
+    robot: RobotOpt = None,
+    seed: SeedOpt = None,
+    config: ConfigOpt = None,
+    all_rooms: Annotated[
+        bool, typer.Option("--all", help="every room with both built-in robots + contact sheet")
+    ] = False,
+) -> None:
+    """Render one frame of a room with a robot, or of every room with --all."""
+    from camservo.sim import session
+
+    cfg = resolve_config(config, room, robot, seed)
+    if all_rooms:
+        path = session.contact_sheet(out, cfg)
+    else:
+        path = session.snapshot(cfg, out)
+    console.print(f"wrote {path}")
+
+
+@app.command()
+def record(
+    out: Annotated[Path, typer.Option("--out", help="new rosbag2 folder to write")],
+    seconds: Annotated[float, typer.Option("--seconds", help="simulated seconds to record")] = 10.0,
+    drive: Annotated[
+        str, typer.Option("--drive", help=f"drive script: {', '.join(DRIVES)}")
+    ] = "random",
+    room: RoomOpt = None,
+    robot: RobotOpt = None,
+    seed: SeedOpt = None,
+    config: ConfigOpt = None,
+) -> None:
+    """Drive the robot with a script and record camera, commands and ground truth."""
+    from camservo.sim import session
+
+    cfg = resolve_config(config, room, robot, seed)
+    summary = session.record(cfg, seconds, drive, out)
+    state = "interrupted, kept" if summary.interrupted else "wrote"
+    console.print(
+        f"{state} {summary.path}: {summary.frames} frames, {summary.sim_seconds:.1f} s simulated"
+    )

@@ -1,0 +1,72 @@
+"""Typed configuration of the simulator (one section of a deployment's YAML file)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from camservo.errors import CamservoError
+from camservo.sim.robots import get_robot
+from camservo.sim.rooms import ROOMS
+
+
+class _Strict(BaseModel):
+    # A misspelt key in a YAML file must be an error, not silently ignored.
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class CameraConfig(_Strict):
+    width_px: int = Field(640, ge=32, le=4096)
+    height_px: int = Field(480, ge=24, le=4096)
+    fps: float = Field(30.0, gt=0, le=240)
+    hfov_deg: float = Field(60.0, gt=10, lt=150)
+    eye_m: tuple[float, float, float] | None = Field(
+        None, description="camera position in the room; the room's own tripod if unset"
+    )
+    target_m: tuple[float, float, float] | None = Field(
+        None, description="the point the camera looks at; the room's own if unset"
+    )
+    distortion_k1: float = Field(0.0, ge=0.0, le=0.3, description="barrel distortion, 0 = none")
+    noise_std_dn: float = Field(0.0, ge=0.0, le=50.0, description="sensor noise, 8-bit levels")
+    jpeg_quality: int | None = Field(None, ge=5, le=100, description="JPEG artefacts if set")
+
+
+class MotionConfig(_Strict):
+    max_v_mps: float = Field(0.7, gt=0)
+    max_omega_radps: float = Field(3.0, gt=0)
+    max_accel_mps2: float = Field(1.0, gt=0)
+    max_alpha_radps2: float = Field(6.0, gt=0)
+    lag_tau_s: float = Field(0.12, ge=0)
+    latency_s: float = Field(0.08, ge=0, le=2.0)
+    slip_std: float = Field(0.03, ge=0, le=0.5)
+    substep_s: float = Field(1.0 / 120.0, gt=0, le=0.1)
+
+
+class SimConfig(_Strict):
+    room: str = "office_1"
+    robot: str = Field("turtlebot2", description="turtlebot2, husky, or a path to a URDF")
+    seed: int = 0
+    clock: Literal["lockstep", "realtime"] = "lockstep"
+    camera: CameraConfig = CameraConfig()
+    motion: MotionConfig = MotionConfig()
+    actors: bool = True
+    lighting_drift: bool = True
+    start_xy_m: tuple[float, float] | None = None
+    start_yaw_deg: float | None = None
+
+    @field_validator("room")
+    @classmethod
+    def _room_exists(cls, room: str) -> str:
+        if room not in ROOMS:
+            raise ValueError(f"room {room!r} does not exist; rooms: {', '.join(ROOMS)}")
+        return room
+
+    @field_validator("robot")
+    @classmethod
+    def _robot_exists(cls, robot: str) -> str:
+        try:
+            get_robot(robot)
+        except CamservoError as err:
+            raise ValueError(str(err)) from err
+        return robot

@@ -1,0 +1,134 @@
+"""What the `camservo sim` commands do: snapshots, the room contact sheet, recordings."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from rich.progress import track
+
+from camservo.config import write_config
+from camservo.errors import CamservoError
+from camservo.io.recording import Recorder
+from camservo.sim.config import SimConfig
+from camservo.sim.devices import SimCamera, SimRobot
+from camservo.sim.drive import make_drive
+from camservo.sim.rooms import ROOMS
+from camservo.sim.world import Simulation
+
+CONTACT_TILE_WH = (256, 192)
+
+
+def _check_writable_png(out: Path) -> None:
+    if out.suffix.lower() != ".png":
+        raise CamservoError(f"snapshot output {str(out)!r} must end in .png")
+    if not out.parent.exists():
+        raise CamservoError(f"folder {str(out.parent)!r} for the snapshot does not exist")
+
+
+def render_snapshot(config: SimConfig) -> np.ndarray:
+    """One frame of a room with its robot, lit and populated as at time zero."""
+    sim = Simulation(config)
+    try:
+        _, render = sim.capture()
+    finally:
+        sim.close()
+    return render.image_bgr
+
+
+def snapshot(config: SimConfig, out: Path) -> Path:
+    out = Path(out)
+    _check_writable_png(out)
+    cv2.imwrite(str(out), render_snapshot(config))
+    return out
+
+
+def _label(tile: np.ndarray, text: str) -> np.ndarray:
+    tile = tile.copy()
+    cv2.rectangle(tile, (0, 0), (tile.shape[1], 18), (0, 0, 0), -1)
+    cv2.putText(
+        tile, text, (4, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1, cv2.LINE_AA
+    )
+    return tile
+
+
+def contact_sheet(
+    out_dir: Path, base: SimConfig, robots: tuple[str, ...] = ("turtlebot2", "husky")
+) -> Path:
+    """A snapshot of every room with every robot in out_dir, and contact_sheet.png of them all.
+
+    Rows are robots, columns rooms. The sheet is palette-quantised to stay small enough
+    to commit beside the README.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    jobs = [(robot, room) for robot in robots for room in ROOMS]
+    tiles: dict[tuple[str, str], np.ndarray] = {}
+    for robot, room in track(jobs, description="Rendering rooms"):
+        config = base.model_copy(update={"room": room, "robot": robot})
+        image = render_snapshot(config)
+        cv2.imwrite(str(out_dir / f"{room}_{robot}.png"), image)
+        tile = cv2.resize(image, CONTACT_TILE_WH, interpolation=cv2.INTER_AREA)
+        tiles[(robot, room)] = _label(tile, f"{ROOMS[room].title} / {robot}")
+    for robot in robots:
+        rows.append(np.hstack([tiles[(robot, room)] for room in ROOMS]))
+    sheet = np.vstack(rows)
+    path = out_dir / "contact_sheet.png"
+    _write_small_png(sheet, path)
+    write_config(base, out_dir / "sim_config.yaml")
+    return path
+
+
+def _write_small_png(image_bgr: np.ndarray, path: Path) -> None:
+    from PIL import Image  # Pillow comes with matplotlib; it quantises well.
+
+    rgb = Image.fromarray(cv2.cvtColor(image_bgr, cv2.COLOR_BGR2RGB))
+    rgb.quantize(colors=128, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+
+
+@dataclass(frozen=True)
+class RecordSummary:
+    path: Path
+    frames: int
+    sim_seconds: float
+    interrupted: bool
+
+
+def record(config: SimConfig, seconds: float, drive: str, out: Path) -> RecordSummary:
+    """Drive the simulated robot with a script and record camera, commands and truth.
+
+    The robot is stopped and the recording closed properly on every way out, Ctrl-C too;
+    an interrupted recording keeps what it had and says so.
+    """
+    if seconds <= 0:
+        raise CamservoError(f"--seconds must be positive, got {seconds}")
+    out = Path(out)
+    if out.exists():
+        raise CamservoError(f"recording {str(out)!r} already exists; choose a new path")
+    if not out.parent.exists():
+        raise CamservoError(f"folder {str(out.parent)!r} for the recording does not exist")
+    sim = Simulation(config)
+    script = make_drive(drive, sim.room.drive_area, config.seed)
+    n_frames = max(1, round(seconds * config.camera.fps))
+    written = 0
+    interrupted = False
+    try:
+        with Recorder(out) as rec, SimRobot(sim) as robot, SimCamera(sim, n_frames) as cam:
+            try:
+                for frame in track(cam, total=n_frames, description=f"Recording {out.name}"):
+                    rec.write_frame(frame)
+                    if cam.last_truth_for_evaluation is not None:
+                        rec.write_truth(cam.last_truth_for_evaluation)
+                    sent = robot.send(script(sim.t_s, sim.state))
+                    rec.write_command(sim.t_s, sent)
+                    written += 1
+            except KeyboardInterrupt:
+                interrupted = True
+            rec.write_command(sim.t_s, robot.stop())
+    finally:
+        sim.close()
+    write_config(config, out / "sim_config.yaml")
+    return RecordSummary(out, written, written / config.camera.fps, interrupted)

@@ -1,0 +1,304 @@
+"""The simulated world: a room, a robot driven by Twist commands, and a camera.
+
+`Simulation` owns the clock. In lockstep each capture advances time by one frame period,
+as fast as the machine renders, deterministically for a seed. In real time, captures
+follow the wall clock and frames that could not be rendered in time are skipped (the
+frame index jumps), as a real camera's would be lost.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from camservo.angles import image_heading
+from camservo.sim._pybullet import pb
+from camservo.sim.camera import (
+    PinholeCamera,
+    add_sensor_noise,
+    as_gl_list,
+    jpeg_roundtrip,
+)
+from camservo.sim.config import SimConfig
+from camservo.sim.motion import (
+    CommandQueue,
+    MotionParams,
+    UnicycleState,
+    slip_draws,
+    step_unicycle,
+)
+from camservo.sim.robots import get_robot
+from camservo.sim.rooms import RoomSpec, get_room
+from camservo.sim.scene import (
+    actor_pose,
+    build_actor,
+    build_shell,
+    load_prop,
+    load_robot,
+    new_client,
+    yaw_quat,
+)
+from camservo.truth import GroundTruth
+from camservo.types import Box, Twist
+
+# The silhouette used for the visible fraction sees this many times the image's extent,
+# so a robot half out of view still has its whole outline counted.
+SILHOUETTE_MARGIN = 1.6
+SILHOUETTE_WIDTH_PX = 256
+# Keep the robot's centre this far inside the walls.
+WALL_CLEARANCE_M = 0.6
+
+
+@dataclass(frozen=True)
+class Render:
+    image_bgr: np.ndarray
+    truth: GroundTruth
+
+
+class Simulation:
+    def __init__(self, config: SimConfig) -> None:
+        self.config = config
+        self.room: RoomSpec = get_room(config.room)
+        seeds = np.random.SeedSequence(config.seed).spawn(3)
+        self._slip_rng = np.random.default_rng(seeds[0])
+        self._noise_rng = np.random.default_rng(seeds[1])
+        start_rng = np.random.default_rng(seeds[2])
+        self.camera = self._make_camera()
+        self.params = MotionParams(
+            max_v_mps=config.motion.max_v_mps,
+            max_omega_radps=config.motion.max_omega_radps,
+            max_accel_mps2=config.motion.max_accel_mps2,
+            max_alpha_radps2=config.motion.max_alpha_radps2,
+            lag_tau_s=config.motion.lag_tau_s,
+            slip_std=config.motion.slip_std,
+        )
+        self.commands = CommandQueue(config.motion.latency_s)
+        self.frame_period_s = 1.0 / config.camera.fps
+        self.t_s = 0.0
+        self._next_index = 0
+        self._wall_t0: float | None = None
+        self.state = self._start_state(start_rng)
+        self._build_world()
+        self._place_bodies()
+
+    # ----- construction -------------------------------------------------------------
+    def _make_camera(self) -> PinholeCamera:
+        cam = self.config.camera
+        return PinholeCamera(
+            width_px=cam.width_px,
+            height_px=cam.height_px,
+            hfov_rad=math.radians(cam.hfov_deg),
+            eye_m=cam.eye_m or self.room.camera_eye_m,
+            target_m=cam.target_m or self.room.camera_target_m,
+            k1=cam.distortion_k1,
+        )
+
+    def _start_state(self, rng: np.random.Generator) -> UnicycleState:
+        x_lo, y_lo, x_hi, y_hi = self.room.drive_area
+        if self.config.start_xy_m is not None:
+            x, y = self.config.start_xy_m
+        else:
+            x, y = (x_lo + x_hi) / 2.0, (y_lo + y_hi) / 2.0
+        if self.config.start_yaw_deg is not None:
+            yaw = math.radians(self.config.start_yaw_deg)
+        else:
+            yaw = float(rng.uniform(-math.pi, math.pi))
+        return UnicycleState(x, y, yaw)
+
+    def _build_world(self) -> None:
+        spec = get_robot(self.config.robot)
+        self.client = new_client()
+        build_shell(self.client, self.room)
+        for prop in self.room.props:
+            load_prop(self.client, prop)
+        self.actor_paths = self.room.actors if self.config.actors else ()
+        self.actor_bodies = [build_actor(self.client, a) for a in self.actor_paths]
+        self.robot = load_robot(self.client, spec.urdf_path, spec.scale)
+        # A second world holding only the robot: its unoccluded, uncropped silhouette.
+        self.silhouette_client = new_client()
+        self.silhouette_robot = load_robot(self.silhouette_client, spec.urdf_path, spec.scale)
+        cam = self.camera
+        self._view = as_gl_list(cam.view)
+        self._projection = as_gl_list(cam.projection)
+        self._sil_projection = as_gl_list(cam.extended_projection(SILHOUETTE_MARGIN))
+        self._sil_size = (
+            SILHOUETTE_WIDTH_PX,
+            max(1, round(SILHOUETTE_WIDTH_PX * cam.height_px / cam.width_px)),
+        )
+        # Main-image pixels per silhouette pixel, for comparing the two pixel counts.
+        self._sil_pixel_area = (SILHOUETTE_MARGIN * cam.width_px / self._sil_size[0]) ** 2
+
+    def close(self) -> None:
+        for cid in (self.client, self.silhouette_client):
+            if pb.isConnected(cid):
+                pb.disconnect(cid)
+
+    # ----- motion -------------------------------------------------------------------
+    def command(self, twist: Twist) -> Twist:
+        """Take a command now; returns it after the robot's speed limits."""
+        sent = twist.clipped(self.params.max_v_mps, self.params.max_omega_radps)
+        self.commands.push(self.now_s(), sent.v_mps, sent.omega_radps)
+        return sent
+
+    def now_s(self) -> float:
+        if self.config.clock == "realtime" and self._wall_t0 is not None:
+            return max(self.t_s, time.monotonic() - self._wall_t0)
+        return self.t_s
+
+    def advance_to(self, t_s: float) -> None:
+        span_s = t_s - self.t_s
+        n_steps = math.ceil(span_s / self.config.motion.substep_s - 1e-9) if span_s > 0 else 0
+        for k in range(n_steps):
+            t = self.t_s + span_s * k / n_steps
+            v, w = self.commands.active_at(t)
+            dt = span_s / n_steps
+            state = step_unicycle(self.state, v, w, dt, self.params, slip_draws(self._slip_rng))
+            self.state = self._keep_inside_walls(state)
+        # Set, not accumulated: frame k is at exactly k / fps, with no drift over hours.
+        self.t_s = max(self.t_s, t_s)
+        self._place_bodies()
+
+    def _keep_inside_walls(self, state: UnicycleState) -> UnicycleState:
+        c = WALL_CLEARANCE_M
+        x = min(max(state.x_m, c), self.room.size_x_m - c)
+        y = min(max(state.y_m, c), self.room.size_y_m - c)
+        if (x, y) == (state.x_m, state.y_m):
+            return state
+        # Against a wall the robot stops moving forward, as a bumper would make it.
+        return UnicycleState(x, y, state.yaw_rad, 0.0, state.omega_radps)
+
+    def _place_bodies(self) -> None:
+        s = self.state
+        for cid, robot in (
+            (self.client, self.robot),
+            (self.silhouette_client, self.silhouette_robot),
+        ):
+            pb.resetBasePositionAndOrientation(
+                robot.body, (s.x_m, s.y_m, robot.lift_m), yaw_quat(s.yaw_rad), physicsClientId=cid
+            )
+        for body, path in zip(self.actor_bodies, self.actor_paths, strict=True):
+            x, y, yaw = actor_pose(path, self.t_s)
+            pb.resetBasePositionAndOrientation(
+                body, (x, y, 0.0), yaw_quat(yaw), physicsClientId=self.client
+            )
+
+    # ----- capture ------------------------------------------------------------------
+    def capture(self) -> tuple[int, Render]:
+        """Advance the clock to the next frame and render it: (frame index, render)."""
+        if self.config.clock == "realtime":
+            index = self._wait_for_next_frame()
+        else:
+            index = self._next_index
+        self._next_index = index + 1
+        self.advance_to(index * self.frame_period_s)
+        return index, self.render(index)
+
+    def _wait_for_next_frame(self) -> int:
+        now = time.monotonic()
+        if self._wall_t0 is None:
+            self._wall_t0 = now
+        elapsed = now - self._wall_t0
+        index = max(self._next_index, math.ceil(elapsed / self.frame_period_s - 1e-9))
+        delay = self._wall_t0 + index * self.frame_period_s - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        return index
+
+    def _lighting(self) -> dict[str, object]:
+        light = self.room.lighting
+        drift = 1.0 if self.config.lighting_drift else 0.0
+        phase = 2.0 * math.pi * self.t_s / light.drift_period_s
+        az = math.radians(light.azimuth_deg + drift * light.drift_azimuth_deg * math.sin(phase))
+        el = math.radians(light.elevation_deg)
+        direction = [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
+        return {
+            "lightDirection": direction,
+            "lightColor": list(light.colour),
+            "lightAmbientCoeff": light.ambient,
+            "lightDiffuseCoeff": light.diffuse,
+            "lightSpecularCoeff": light.specular,
+            "shadow": 0,
+        }
+
+    def _exposure(self) -> float:
+        light = self.room.lighting
+        drift = light.drift_exposure if self.config.lighting_drift else 0.0
+        phase = 2.0 * math.pi * self.t_s / (0.7 * light.drift_period_s)
+        return light.exposure * (1.0 + drift * math.sin(phase + 1.0))
+
+    def render(self, index: int) -> Render:
+        cam = self.camera
+        _, _, rgba, _, seg = pb.getCameraImage(
+            cam.width_px,
+            cam.height_px,
+            self._view,
+            self._projection,
+            renderer=pb.ER_TINY_RENDERER,
+            physicsClientId=self.client,
+            **self._lighting(),
+        )
+        rgb = np.asarray(rgba, np.uint8).reshape(cam.height_px, cam.width_px, 4)[:, :, :3]
+        robot_mask = np.asarray(seg).reshape(cam.height_px, cam.width_px) == self.robot.body
+        image = (rgb[:, :, ::-1].astype(np.float32) * self._exposure()).clip(0, 255)
+        image = cam.distort_image(image.astype(np.uint8))
+        image = add_sensor_noise(image, self.config.camera.noise_std_dn, self._noise_rng)
+        if self.config.camera.jpeg_quality is not None:
+            image = jpeg_roundtrip(image, self.config.camera.jpeg_quality)
+        truth = self._truth(index, robot_mask)
+        return Render(np.ascontiguousarray(image), truth)
+
+    # ----- ground truth (evaluation only) -------------------------------------------
+    def _truth(self, index: int, robot_mask: np.ndarray) -> GroundTruth:
+        s = self.state
+        visible_px = int(robot_mask.sum())
+        mask = self.camera.distort_image(robot_mask.astype(np.uint8), nearest=True)
+        return GroundTruth(
+            frame_index=index,
+            t_s=self.t_s,
+            x_m=s.x_m,
+            y_m=s.y_m,
+            yaw_rad=s.yaw_rad,
+            phi_image_rad=self.true_image_heading(),
+            box=_mask_box(mask),
+            visible_fraction=self._visible_fraction(visible_px),
+        )
+
+    def true_image_heading(self) -> float:
+        """Angle of the projection of the robot's forward vector at its ground contact."""
+        s = self.state
+        ahead_m = 0.05
+        pts = np.array(
+            [
+                [s.x_m, s.y_m, 0.0],
+                [s.x_m + ahead_m * math.cos(s.yaw_rad), s.y_m + ahead_m * math.sin(s.yaw_rad), 0.0],
+            ]
+        )
+        uv, _ = self.camera.project(pts)
+        return image_heading(uv[0, 0], uv[0, 1], uv[1, 0], uv[1, 1])
+
+    def _visible_fraction(self, visible_px: int) -> float:
+        w, h = self._sil_size
+        _, _, _, _, seg = pb.getCameraImage(
+            w,
+            h,
+            self._view,
+            self._sil_projection,
+            renderer=pb.ER_TINY_RENDERER,
+            physicsClientId=self.silhouette_client,
+        )
+        whole_px = float(np.count_nonzero(np.asarray(seg) == self.silhouette_robot.body))
+        if whole_px == 0:
+            return 0.0
+        return float(min(1.0, visible_px / (whole_px * self._sil_pixel_area)))
+
+
+def _mask_box(mask: np.ndarray) -> Box | None:
+    """Tight box of a mask's set pixels, edges on pixel boundaries; None if empty."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(mask.any(axis=0))
+    return Box(float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1))
