@@ -1,0 +1,96 @@
+"""Rendering plus stepping cost per simulated frame, for every room at two resolutions.
+
+Each frame is what `Simulation.capture` does in lockstep: advance the robot and the
+actors by one frame period (at the default 120 Hz motion substeps), render the camera
+with TinyRenderer, and compute the ground truth (mask box and the silhouette render for
+the visible fraction). The robot drives, so the scene changes between frames.
+
+    .venv/bin/python benchmarks/sim_render.py            # writes benchmarks/results/sim_render.json
+    .venv/bin/python benchmarks/sim_render.py --frames 10
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from camservo.sim.config import CameraConfig, SimConfig
+from camservo.sim.rooms import ROOMS
+from camservo.sim.world import Simulation
+from camservo.types import Twist
+
+RESOLUTIONS = {"ms_320x240": (320, 240), "ms_640x480": (640, 480)}
+RESULTS = Path(__file__).parent / "results" / "sim_render.json"
+
+
+def machine_description() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    system = f"{platform.system()} {platform.release()}"
+    return f"{model}, {cores} cores usable, {system}, Python {platform.python_version()}"
+
+
+def median_frame_ms(
+    room: str, width_px: int, height_px: int, frames: int, warmup: int = 3
+) -> float:
+    config = SimConfig(
+        room=room, camera=CameraConfig(width_px=width_px, height_px=height_px), seed=0
+    )
+    sim = Simulation(config)
+    try:
+        times_ms = []
+        for i in range(warmup + frames):
+            sim.command(Twist(0.3, 0.6 if (i // 15) % 2 else -0.6))
+            t0 = time.perf_counter()
+            sim.capture()
+            if i >= warmup:
+                times_ms.append((time.perf_counter() - t0) * 1000.0)
+        return statistics.median(times_ms)
+    finally:
+        sim.close()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=40, help="timed frames per room and size")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args()
+
+    machine = machine_description()
+    results: dict[str, dict[str, float]] = {}
+    for room in ROOMS:
+        results[room] = {
+            key: round(median_frame_ms(room, w, h, args.frames), 1)
+            for key, (w, h) in RESOLUTIONS.items()
+        }
+
+    table = Table(title=f"Simulated frame cost, median ms (render + step + truth)\n{machine}")
+    table.add_column("room")
+    for key in RESOLUTIONS:
+        table.add_column(key.removeprefix("ms_"), justify="right")
+    for room, row in results.items():
+        table.add_row(room, *(f"{row[k]:.1f}" for k in RESOLUTIONS))
+    Console().print(table)
+
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"machine": machine, "rooms": results}, indent=2) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
