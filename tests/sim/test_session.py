@@ -12,6 +12,7 @@ from camservo.sim.camera import jpeg_roundtrip
 from camservo.sim.config import CameraConfig, SimConfig
 from camservo.sim.devices import SimCamera, SimRobot
 from camservo.sim.drive import make_drive
+from camservo.sim.motion import UnicycleState
 from camservo.sim.world import Simulation
 from camservo.types import Twist
 
@@ -84,3 +85,22 @@ def test_robot_link_returns_what_it_really_sent():
         assert sent == Twist(SMALL.motion.max_v_mps, -SMALL.motion.max_omega_radps)
     finally:
         sim.close()
+
+
+def test_drive_file_segments_then_stop(tmp_path):
+    plan = tmp_path / "drive.yaml"
+    plan.write_text(
+        "segments:\n  - {v_mps: 0.3, seconds: 1}\n  - {omega_radps: 1.0, seconds: 0.5}\n"
+    )
+    drive = make_drive(str(plan), (0, 0, 1, 1), 0)
+    state = UnicycleState(0.0, 0.0, 0.0)
+    assert drive(0.5, state) == Twist(0.3, 0.0)
+    assert drive(1.2, state) == Twist(0.0, 1.0)
+    assert drive(2.0, state) == Twist(0.0, 0.0)
+
+
+def test_bad_drive_file_is_one_line(tmp_path):
+    plan = tmp_path / "drive.yaml"
+    plan.write_text("segments:\n  - {v_mps: 0.3, seconds: -1}\n")
+    with pytest.raises(CamservoError, match=r"drive.yaml.*segments.0.seconds"):
+        make_drive(str(plan), (0, 0, 1, 1), 0)

@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from camservo.angles import wrap_pi
+from camservo.config import load_config
 from camservo.errors import CamservoError
 from camservo.sim.motion import UnicycleState
 from camservo.types import Twist
@@ -71,10 +74,39 @@ def random_wander(
     return drive
 
 
-DRIVES = ("straight", "spin", "square", "random")
+class DriveSegment(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    v_mps: float = 0.0
+    omega_radps: float = 0.0
+    seconds: float = Field(gt=0)
+
+
+class DrivePlan(BaseModel):
+    """A drive file: segments of constant Twist, one after the other, then stop."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    segments: list[DriveSegment] = Field(min_length=1)
+
+
+def segments(plan: DrivePlan) -> DriveScript:
+    ends_s = np.cumsum([seg.seconds for seg in plan.segments])
+
+    def drive(t_s: float, state: UnicycleState) -> Twist:
+        i = int(np.searchsorted(ends_s, t_s, side="right"))
+        if i >= len(plan.segments):
+            return Twist(0.0, 0.0)
+        return Twist(plan.segments[i].v_mps, plan.segments[i].omega_radps)
+
+    return drive
+
+
+DRIVES = ("straight", "spin", "square", "random", "FILE.yaml")
 
 
 def make_drive(name: str, area: tuple[float, float, float, float], seed: int) -> DriveScript:
+    """A built-in drive by name, or a drive file (YAML with `segments:`) by path."""
+    if name.endswith((".yaml", ".yml")):
+        return segments(load_config(Path(name), DrivePlan))
     if name == "straight":
         return straight()
     if name == "spin":
