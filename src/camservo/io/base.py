@@ -15,22 +15,11 @@ from typing import Self
 from camservo.types import STOP, Frame, Twist
 
 
-class FrameSource(abc.ABC):
-    """Yields timestamped frames, newest first-come: a consumer never sees a stale queue."""
+class ClosedOnExit:
+    """`with x:` calls x.close() on the way out, on an exception and on Ctrl-C too."""
 
-    @abc.abstractmethod
-    def read(self) -> Frame:
-        """Block until the next frame and return it; raise StopIteration when the source ends."""
-
-    def close(self) -> None:  # noqa: B027 - optional for sources with nothing to release
-        """Release the device or stream."""
-
-    def __iter__(self) -> Iterator[Frame]:
-        while True:
-            try:
-                yield self.read()
-            except StopIteration:
-                return
+    def close(self) -> None:
+        """Release what this holds."""
 
     def __enter__(self) -> Self:
         return self
@@ -44,7 +33,22 @@ class FrameSource(abc.ABC):
         self.close()
 
 
-class RobotLink(abc.ABC):
+class FrameSource(ClosedOnExit, abc.ABC):
+    """Yields timestamped frames; a live source hands out its newest, never a stale queue."""
+
+    @abc.abstractmethod
+    def read(self) -> Frame:
+        """Block until the next frame and return it; raise StopIteration when the source ends."""
+
+    def __iter__(self) -> Iterator[Frame]:
+        while True:
+            try:
+                yield self.read()
+            except StopIteration:
+                return
+
+
+class RobotLink(ClosedOnExit, abc.ABC):
     """Takes velocity commands for one robot. `send` returns the command really sent."""
 
     @abc.abstractmethod
@@ -58,14 +62,3 @@ class RobotLink(abc.ABC):
     def close(self) -> None:
         """Stop the robot and release the link. Safe to call more than once."""
         self.stop()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

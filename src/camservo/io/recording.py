@@ -14,8 +14,6 @@ import math
 import operator
 from collections.abc import Generator, Iterator
 from pathlib import Path
-from types import TracebackType
-from typing import Self
 
 import numpy as np
 from rosbags.interfaces import Connection
@@ -23,6 +21,7 @@ from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 
 from camservo.errors import CamservoError
+from camservo.io.base import ClosedOnExit
 from camservo.io.recording_format import (
     CMD_VEL_TOPIC,
     FRAME_INDEX_FILENAME,
@@ -103,7 +102,7 @@ def mcap_storage(writer: Writer) -> McapWriter:
     return storage
 
 
-class Recorder:
+class Recorder(ClosedOnExit):
     """Writes a session recording to a new bag directory at path.
 
     Kill-safe: whenever the stamped time has advanced by flush_interval_s since the last
@@ -189,19 +188,8 @@ class Recorder:
             self._writer.close()
             write_frame_index(self.path, self._frame_stamps_ns)
 
-    def __enter__(self) -> Self:
-        return self
 
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
-
-
-class Recording:
+class Recording(ClosedOnExit):
     """Reads a session recording; recovers it first if it was killed while recording.
 
     Frames are addressed by their position in the bag (Frame.index) or by time. Random
@@ -336,14 +324,3 @@ class Recording:
     def close(self) -> None:
         if self._reader.is_open:
             self._reader.close()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
