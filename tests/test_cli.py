@@ -1,12 +1,15 @@
 """The command line, run as a user runs it: a separate process, output and exit code."""
 
+import signal
 import subprocess
 import sys
+import time
 
 import cv2
 import pytest
 
 from camservo.io.recording import Recording
+from camservo.types import Twist
 
 
 def camservo(*args, cwd=None):
@@ -101,3 +104,40 @@ def test_record_refuses_an_unknown_drive(tmp_path):
     assert out.returncode == 2
     assert "drive script 'zigzag' does not exist" in out.stderr
     assert not (tmp_path / "b").exists()
+
+
+def test_ctrl_c_stops_the_robot_and_keeps_the_recording(tmp_path):
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text("camera: {width_px: 64, height_px: 48, fps: 10}\nactors: false\n")
+    bag = tmp_path / "bag"
+    code = "from camservo.cli.main import main; main()"
+    args = ["sim", "record", "--config", str(cfg), "--seconds", "100000", "--drive", "square"]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, *args, "--out", str(bag)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    # Wait until frames are being written (the first flush writes the bag file).
+    deadline = time.monotonic() + 60
+    while not list(bag.glob("*.mcap")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert "interrupted, kept" in stdout
+    with Recording(bag) as rec:
+        assert len(rec) > 5
+        assert rec.commands()[-1][1] == Twist(0.0, 0.0)
+        assert any(not twist.is_zero for _, twist in rec.commands())
+    assert (bag / "sim_config.yaml").is_file()
+
+
+def test_a_urdf_that_does_not_parse_is_one_line(tmp_path):
+    bad = tmp_path / "broken.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    out = camservo("sim", "snapshot", "--robot", str(bad), "--out", str(tmp_path / "x.png"))
+    assert out.returncode == 2
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "could not be loaded" in lines[0], out.stderr

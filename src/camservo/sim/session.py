@@ -11,11 +11,12 @@ from rich.progress import track
 
 from camservo.config import write_config
 from camservo.errors import CamservoError
+from camservo.interrupt import stop_on_signals
 from camservo.io.recording import Recorder
 from camservo.sim.config import SimConfig
 from camservo.sim.devices import SimCamera, SimRobot
 from camservo.sim.drive import make_drive
-from camservo.sim.rooms import ROOMS
+from camservo.sim.rooms import ROOMS, get_room
 from camservo.sim.world import Simulation
 
 CONTACT_TILE_WH = (256, 192)
@@ -100,8 +101,9 @@ class RecordSummary:
 def record(config: SimConfig, seconds: float, drive: str, out: Path) -> RecordSummary:
     """Drive the simulated robot with a script and record camera, commands and truth.
 
-    The robot is stopped and the recording closed properly on every way out, Ctrl-C too;
-    an interrupted recording keeps what it had and says so.
+    The robot is stopped and the recording closed properly on every way out. Ctrl-C or
+    SIGTERM ends the loop after the frame in hand: the recording keeps what it had and
+    the summary says it was interrupted.
     """
     if seconds <= 0:
         raise CamservoError(f"--seconds must be positive, got {seconds}")
@@ -110,25 +112,27 @@ def record(config: SimConfig, seconds: float, drive: str, out: Path) -> RecordSu
         raise CamservoError(f"recording {str(out)!r} already exists; choose a new path")
     if not out.parent.exists():
         raise CamservoError(f"folder {str(out.parent)!r} for the recording does not exist")
+    script = make_drive(drive, get_room(config.room).drive_area, config.seed)
     sim = Simulation(config)
-    script = make_drive(drive, sim.room.drive_area, config.seed)
     n_frames = max(1, round(seconds * config.camera.fps))
     written = 0
-    interrupted = False
-    try:
-        with Recorder(out) as rec, SimRobot(sim) as robot, SimCamera(sim, n_frames) as cam:
-            try:
-                for frame in track(cam, total=n_frames, description=f"Recording {out.name}"):
-                    rec.write_frame(frame)
-                    if cam.last_truth_for_evaluation is not None:
-                        rec.write_truth(cam.last_truth_for_evaluation)
-                    sent = robot.send(script(sim.t_s, sim.state))
-                    rec.write_command(sim.t_s, sent)
-                    written += 1
-            except KeyboardInterrupt:
-                interrupted = True
-            rec.write_command(sim.t_s, robot.stop())
-    finally:
-        sim.close()
+    with (
+        sim,
+        stop_on_signals() as stop,
+        Recorder(out) as rec,
+        SimRobot(sim) as robot,
+        SimCamera(sim, n_frames) as cam,
+    ):
+        for frame in track(cam, total=n_frames, description=f"Recording {out.name}"):
+            rec.write_frame(frame)
+            if cam.last_truth_for_evaluation is not None:
+                rec.write_truth(cam.last_truth_for_evaluation)
+            written += 1
+            if stop.requested:
+                break
+            sent = robot.send(script(sim.t_s, sim.state))
+            rec.write_command(sim.t_s, sent)
+        rec.write_command(sim.t_s, robot.stop())
+    interrupted = stop.requested
     write_config(config, out / "sim_config.yaml")
     return RecordSummary(out, written, written / config.camera.fps, interrupted)

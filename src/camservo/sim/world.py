@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from camservo.angles import image_heading
+from camservo.io.base import ClosedOnExit
 from camservo.sim._pybullet import pb
 from camservo.sim.camera import (
     PinholeCamera,
@@ -58,7 +59,7 @@ class Render:
     truth: GroundTruth
 
 
-class Simulation:
+class Simulation(ClosedOnExit):
     def __init__(self, config: SimConfig) -> None:
         self.config = config
         self.room: RoomSpec = get_room(config.room)
@@ -81,7 +82,12 @@ class Simulation:
         self._next_index = 0
         self._wall_t0: float | None = None
         self.state = self._start_state(start_rng)
-        self._build_world()
+        self.client = self.silhouette_client = -1
+        try:
+            self._build_world()
+        except BaseException:
+            self.close()
+            raise
         self._place_bodies()
 
     # ----- construction -------------------------------------------------------------
@@ -133,7 +139,7 @@ class Simulation:
 
     def close(self) -> None:
         for cid in (self.client, self.silhouette_client):
-            if pb.isConnected(cid):
+            if cid >= 0 and pb.isConnected(cid):
                 pb.disconnect(cid)
 
     # ----- motion -------------------------------------------------------------------
