@@ -57,3 +57,15 @@ def test_command_queue_applies_latency():
     q.push(0.2, 0.0, 1.0)
     assert q.active_at(0.25) == (0.3, 0.0)
     assert q.active_at(0.31) == (0.0, 1.0)
+
+
+def test_slip_process_is_slow_and_of_unit_variance():
+    import numpy as np
+
+    from camservo.sim.motion import SlipProcess
+
+    slip = SlipProcess(np.random.default_rng(0), correlation_s=2.0)
+    draws = np.array([slip.step(0.01) for _ in range(100_000)])[:, 0]
+    assert np.std(draws) == pytest.approx(1.0, abs=0.15)
+    lag = round(0.5 / 0.01)
+    assert np.corrcoef(draws[:-lag], draws[lag:])[0, 1] == pytest.approx(math.exp(-0.25), abs=0.05)

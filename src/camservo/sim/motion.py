@@ -94,6 +94,20 @@ class CommandQueue:
         return self._active
 
 
-def slip_draws(rng: np.random.Generator) -> tuple[float, float]:
-    a, b = rng.standard_normal(2)
-    return float(a), float(b)
+class SlipProcess:
+    """Slip that wanders slowly (an Ornstein-Uhlenbeck process of unit variance).
+
+    Real slip depends on the floor under the wheels and lasts: independent draws each
+    substep would average away within a second and make open-loop turns perfectly
+    repeatable, which no real robot is.
+    """
+
+    def __init__(self, rng: np.random.Generator, correlation_s: float = 2.0) -> None:
+        self.rng = rng
+        self.correlation_s = correlation_s
+        self.value = rng.standard_normal(2)
+
+    def step(self, dt_s: float) -> tuple[float, float]:
+        decay = math.exp(-dt_s / self.correlation_s)
+        self.value = decay * self.value + math.sqrt(1.0 - decay**2) * self.rng.standard_normal(2)
+        return float(self.value[0]), float(self.value[1])

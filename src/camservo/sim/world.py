@@ -27,8 +27,8 @@ from camservo.sim.config import SimConfig
 from camservo.sim.motion import (
     CommandQueue,
     MotionParams,
+    SlipProcess,
     UnicycleState,
-    slip_draws,
     step_unicycle,
 )
 from camservo.sim.robots import get_robot
@@ -64,7 +64,7 @@ class Simulation(ClosedOnExit):
         self.config = config
         self.room: RoomSpec = get_room(config.room)
         seeds = np.random.SeedSequence(config.seed).spawn(3)
-        self._slip_rng = np.random.default_rng(seeds[0])
+        self._slip = SlipProcess(np.random.default_rng(seeds[0]))
         self._noise_rng = np.random.default_rng(seeds[1])
         start_rng = np.random.default_rng(seeds[2])
         self.camera = self._make_camera()
@@ -161,7 +161,7 @@ class Simulation(ClosedOnExit):
             t = self.t_s + span_s * k / n_steps
             v, w = self.commands.active_at(t)
             dt = span_s / n_steps
-            state = step_unicycle(self.state, v, w, dt, self.params, slip_draws(self._slip_rng))
+            state = step_unicycle(self.state, v, w, dt, self.params, self._slip.step(dt))
             self.state = self._keep_inside_walls(state)
         # Set, not accumulated: frame k is at exactly k / fps, with no drift over hours.
         self.t_s = max(self.t_s, t_s)
