@@ -10,11 +10,13 @@ STAMP := $(VENV)/.camservo-installed
 
 setup: $(STAMP)
 
-# torch first, from this machine's disk (DESIGN.md section 9); then the pinned rest.
-$(STAMP): pyproject.toml
+# torch first, from this machine's disk (DESIGN.md section 9); then the pinned rest;
+# Ultralytics last and without its dependencies (see pyproject.toml for why).
+$(STAMP): pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet torch==2.14.1 torchvision==0.29.1
 	$(BIN)/pip install --quiet -e ".[dev]"
+	$(BIN)/pip install --quiet --no-deps ultralytics==8.4.190
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -46,3 +46,33 @@ def write_config(config: BaseModel, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False))
     return path
+
+
+def load_json(path: Path, model: type[M], what: str) -> M:
+    """Read a JSON file into a pydantic model; any problem is one CamservoError line.
+
+    what: how the file is named to the user ("annotations", "labels", ...).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CamservoError(f"{what} {str(path)!r} does not exist")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise CamservoError(f"{what} {str(path)!r} cannot be read: {err}") from err
+    try:
+        return model.model_validate_json(text)
+    except ValidationError as err:
+        if any(e["type"] == "json_invalid" for e in err.errors()):
+            raise CamservoError(f"{what} {str(path)!r} is not valid JSON") from err
+        raise CamservoError(f"{what} {str(path)!r}: {describe_validation_error(err)}") from err
+
+
+def write_json(model: BaseModel, path: Path) -> Path:
+    """Write a model as JSON atomically: a crash mid-write leaves the old file intact."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(model.model_dump_json(indent=1, by_alias=True))
+    tmp.replace(path)
+    return path

@@ -7,7 +7,7 @@ import sys
 import typer
 from rich.console import Console
 
-from camservo.cli import sim
+from camservo.cli import deploy, sim
 from camservo.errors import CamservoError
 
 app = typer.Typer(
@@ -17,6 +17,9 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.add_typer(sim.app, name="sim")
+app.command()(deploy.spin)
+app.add_typer(deploy.label_app, name="label")
+app.add_typer(deploy.train_app, name="train")
 
 err_console = Console(stderr=True)
 

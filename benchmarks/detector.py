@@ -1,0 +1,181 @@
+"""The detector step measured in the simulator, for every room and robot (issue 3's table).
+
+For each room and robot, in a fresh deployment folder:
+  1. spin procedure (lockstep, 640x480), simulated operator boxes (true box + 2 px noise);
+  2. spin labels by linear and by motion interpolation, scored against the true boxes;
+  3. the detector trained (default DetectorTrainConfig) on the better labels;
+  4. a different recording of the room (random drive elsewhere, actors, drifting light)
+     scored against the true boxes: mAP50 (Ultralytics val), and recall at IoU 0.5 and
+     median centre error of the box the run-time path picks (ONNX Runtime + tracker).
+wall_s is steps 1 to 3 (the whole detector step on these cores). Results go to
+benchmarks/results/detector.json after every room, so a long run keeps what it measured.
+
+    .venv/bin/python benchmarks/detector.py                          # everything (hours)
+    .venv/bin/python benchmarks/detector.py --rooms office_1 --robots turtlebot2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from camservo.config import write_json
+from camservo.deployment import DeploymentConfig, open_deployment
+from camservo.detect.dataset import yolo_label
+from camservo.detect.detector import OnnxDetector, RobotTracker
+from camservo.detect.steps import train_detector
+from camservo.io.recording import Recording
+from camservo.sim.config import CameraConfig, SimConfig
+from camservo.sim.rooms import ROOMS
+from camservo.sim.session import record
+from camservo.sim.spin_operator import record_spins, simulated_operator_boxes
+from camservo.spin.steps import label_spins
+from camservo.types import Box
+
+RESULTS = Path(__file__).parent / "results" / "detector.json"
+CAMERA = CameraConfig(width_px=640, height_px=480, fps=15)
+TEST_CAMERA = CameraConfig(width_px=640, height_px=480, fps=10)
+TEST_SECONDS = 40.0
+MIN_VISIBLE = 0.5  # a test frame counts as showing the robot from this visible fraction
+
+
+def score_labels(labels, truths) -> tuple[float, float]:
+    ious, errs = [], []
+    for item in labels.frames:
+        true_box = truths[item.frame].box
+        box = Box.from_xyxy(item.box_xyxy_px)
+        ious.append(box.iou(true_box))
+        errs.append(float(np.hypot(*np.subtract(box.centre_px, true_box.centre_px))))
+    return float(np.median(ious)), float(np.median(errs))
+
+
+def yolo_test_set(recording: Path, out: Path) -> tuple[Path, list[int]]:
+    """Whole test frames with their true boxes, in the YOLO layout, for Ultralytics val."""
+    images, labels = out / "images" / "val", out / "labels" / "val"
+    images.mkdir(parents=True)
+    labels.mkdir(parents=True)
+    positives = []
+    with Recording(recording) as rec:
+        truths = rec.truths()
+        for i, frame in enumerate(rec.iter_frames()):
+            truth = truths[i]
+            w, h = frame.size_wh
+            cv2.imwrite(
+                str(images / f"{i:05d}.jpg"), frame.image_bgr, [cv2.IMWRITE_JPEG_QUALITY, 95]
+            )
+            line = ""
+            if truth.box is not None and truth.visible_fraction >= MIN_VISIBLE:
+                line = yolo_label(truth.box, (0, 0), (w, h)) + "\n"
+                positives.append(i)
+            (labels / f"{i:05d}.txt").write_text(line)
+    data = out / "data.yaml"
+    data.write_text(
+        f"path: {out.resolve()}\ntrain: images/val\nval: images/val\nnames:\n  0: robot\n"
+    )
+    return data, positives
+
+
+def map50(weights: Path, data_yaml: Path, imgsz: int) -> float:
+    from camservo.detect.yolo import _yolo
+
+    metrics = _yolo()(str(weights)).val(
+        data=str(data_yaml),
+        imgsz=imgsz,
+        batch=8,
+        plots=False,
+        device="cpu",
+        verbose=False,
+        rect=True,
+    )
+    return float(metrics.box.map50)
+
+
+def runtime_path_scores(onnx: Path, recording: Path, conf: float) -> tuple[float, float]:
+    detector, tracker = OnnxDetector(onnx, conf=conf), RobotTracker()
+    hits, positives, errs = 0, 0, []
+    with Recording(recording) as rec:
+        truths = rec.truths()
+        for i, frame in enumerate(rec.iter_frames()):
+            chosen = tracker.choose(detector.detect(frame))
+            truth = truths[i]
+            if truth.box is None or truth.visible_fraction < MIN_VISIBLE:
+                continue
+            positives += 1
+            if chosen is not None and chosen.box.iou(truth.box) >= 0.5:
+                hits += 1
+                errs.append(
+                    float(np.hypot(*np.subtract(chosen.box.centre_px, truth.box.centre_px)))
+                )
+    return hits / max(positives, 1), float(np.median(errs)) if errs else float("nan")
+
+
+def run_one(room: str, robot: str, work: Path, seed: int) -> dict[str, float | str]:
+    root = work / f"{room}_{robot}"
+    shutil.rmtree(root, ignore_errors=True)
+    deploy = open_deployment(root, create=True)
+    cfg = DeploymentConfig(sim=SimConfig(room=room, robot=robot, camera=CAMERA, seed=seed))
+    deploy.save_config(cfg)
+    t0 = time.monotonic()
+    session = record_spins(cfg.sim, cfg.spin, deploy.spin_recording)
+    write_json(
+        simulated_operator_boxes(deploy.spin_recording, session, cfg.spin.operator_noise_px, seed),
+        deploy.spin_annotations,
+    )
+    with Recording(deploy.spin_recording) as rec:
+        truths = rec.truths()
+    scores = {}
+    for method in ("linear", "motion"):
+        scores[method] = score_labels(label_spins(deploy, method).labels, truths)
+    best = max(scores, key=lambda m: scores[m][0])
+    label_spins(deploy, best)
+    trained = train_detector(deploy, cfg.detector)
+    wall_s = time.monotonic() - t0
+
+    test_cfg = cfg.sim.model_copy(update={"camera": TEST_CAMERA, "seed": seed + 1000})
+    test_bag = root / "test" / "recording"
+    test_bag.parent.mkdir(parents=True)
+    record(test_cfg, TEST_SECONDS, "random", test_bag)
+    data_yaml, _ = yolo_test_set(test_bag, root / "test" / "yolo")
+    recall50, centre_err = runtime_path_scores(trained.onnx, test_bag, cfg.detector.conf)
+    return {
+        "interp_linear_iou": round(scores["linear"][0], 4),
+        "interp_linear_centre_err_px": round(scores["linear"][1], 2),
+        "interp_best_iou": round(scores[best][0], 4),
+        "interp_best_centre_err_px": round(scores[best][1], 2),
+        "interp_best_method": best,
+        "map50": round(map50(trained.weights, data_yaml, cfg.detector.infer_imgsz), 4),
+        "recall50": round(recall50, 4),
+        "centre_err_px": round(centre_err, 2),
+        "val_map50_on_spin_crops": round(trained.map50, 4),
+        "train_s": round(trained.train_s, 1),
+        "wall_s": round(wall_s, 1),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rooms", nargs="+", default=list(ROOMS))
+    parser.add_argument("--robots", nargs="+", default=["turtlebot2", "husky"])
+    parser.add_argument("--work", type=Path, default=Path("runs/bench_detector"))
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    results = json.loads(args.out.read_text()) if args.out.exists() else {"rooms": {}}
+    for robot in args.robots:
+        for room in args.rooms:
+            t0 = time.monotonic()
+            row = run_one(room, robot, args.work, args.seed)
+            results["rooms"].setdefault(room, {})[robot] = row
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(json.dumps(results, indent=2) + "\n")
+            print(f"{room} {robot}: {row} ({time.monotonic() - t0:.0f} s)", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,111 @@
+"""The deployment steps: `camservo spin`, `camservo label spins`, `camservo train detector`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+import typer
+from rich.console import Console
+
+from camservo.cli.sim import ConfigOpt, RobotOpt, RoomOpt, SeedOpt, resolve_config
+from camservo.deployment import DeploymentConfig, open_deployment
+
+console = Console(soft_wrap=True)
+DeployOpt = Annotated[Path, typer.Option("--deployment", "-d", help="the deployment's folder")]
+
+label_app = typer.Typer(help="Make training labels from recordings.", no_args_is_help=True)
+train_app = typer.Typer(help="Train the deployment's networks.", no_args_is_help=True)
+
+
+def spin(
+    deployment: DeployOpt,
+    room: RoomOpt = None,
+    robot: RobotOpt = None,
+    seed: SeedOpt = None,
+    config: ConfigOpt = None,
+    simulated_operator: Annotated[
+        bool,
+        typer.Option(help="in the simulator, also draw the operator's boxes (true box + noise)"),
+    ] = True,
+) -> None:
+    """Spin the robot on the spot at several places and record it (simulator: scripted)."""
+    from camservo.config import write_json
+    from camservo.sim.spin_operator import record_spins, simulated_operator_boxes
+
+    deploy = open_deployment(deployment, create=True)
+    current = deploy.load_config()
+    sim_cfg = (
+        resolve_config(config, room, robot, seed)
+        if (config or room or robot or seed)
+        else current.sim
+    )
+    cfg = current.model_copy(update={"sim": sim_cfg})
+    session = record_spins(cfg.sim, cfg.spin, deploy.spin_recording)
+    deploy.save_config(cfg)
+    console.print(f"recorded {len(session.spins)} spins in {deploy.spin_recording}")
+    if simulated_operator:
+        boxes = simulated_operator_boxes(
+            deploy.spin_recording, session, cfg.spin.operator_noise_px, cfg.sim.seed
+        )
+        write_json(boxes, deploy.spin_annotations)
+        console.print(
+            f"simulated operator drew {2 * len(boxes.spins)} boxes: {deploy.spin_annotations}"
+        )
+
+
+@label_app.command("spins")
+def label_spins(
+    deployment: DeployOpt,
+    method: Annotated[
+        Literal["linear", "motion"] | None,
+        typer.Option(help="linear (the paper's) or motion (refined against the still camera)"),
+    ] = None,
+) -> None:
+    """A box for every spin frame from the two drawn per spin; calibrates the turn model."""
+    from camservo.spin.steps import label_spins as run
+
+    deploy = open_deployment(deployment)
+    cfg: DeploymentConfig = deploy.load_config()
+    if method is not None:
+        cfg = cfg.model_copy(update={"spin": cfg.spin.model_copy(update={"interpolation": method})})
+    summary = run(deploy, cfg.spin.interpolation)
+    deploy.save_config(cfg)
+    rot = summary.rotation
+    console.print(
+        f"labelled {len(summary.labels.frames)} frames ({summary.labels.method}, "
+        f"{summary.fallbacks} kept the linear box); turn model {rot.s_per_rad:.3f} s/rad "
+        f"+- {rot.s_per_rad_std:.3f} at {rot.commanded_omega_radps:g} rad/s commanded"
+    )
+
+
+@train_app.command("detector")
+def train_detector(
+    deployment: DeployOpt,
+    epochs: Annotated[int | None, typer.Option(help="training epochs")] = None,
+    model: Annotated[
+        str | None, typer.Option(help="model yaml (from scratch) or .pt weights")
+    ] = None,
+    crop_px: Annotated[int | None, typer.Option(help="training crop size in pixels")] = None,
+) -> None:
+    """Train the YOLO robot detector on the labelled spins; exports ONNX beside it."""
+    from camservo.detect.steps import train_detector as run
+
+    deploy = open_deployment(deployment)
+    cfg: DeploymentConfig = deploy.load_config()
+    chosen = {"epochs": epochs, "model": model, "crop_px": crop_px}
+    updates = {k: v for k, v in chosen.items() if v is not None}
+    cfg = cfg.model_copy(
+        update={"detector": cfg.detector.model_validate({**cfg.detector.model_dump(), **updates})}
+    )
+    if not cfg.detector.model.endswith(".pt"):
+        console.print(
+            f"training {cfg.detector.model} from random weights (offline: nothing to download)"
+        )
+    summary = run(deploy, cfg.detector)
+    deploy.save_config(cfg)
+    console.print(
+        f"detector: val mAP50 {summary.map50:.3f}, recall {summary.recall:.3f} on "
+        f"{summary.val_images} held-out crops; trained in {summary.train_s:.0f} s; "
+        f"{summary.weights}, {summary.onnx}"
+    )

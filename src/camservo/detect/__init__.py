@@ -1,0 +1,1 @@
+"""Finding the robot: the Detector interface, YOLO training and ONNX inference."""

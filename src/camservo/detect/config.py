@@ -1,0 +1,33 @@
+"""Settings of the detector's dataset and training."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class DetectorTrainConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    model: str = Field(
+        "yolov8n.yaml",
+        description="an Ultralytics model yaml (trains from scratch) or a .pt weights file",
+    )
+    crop_px: int = Field(
+        320,
+        ge=64,
+        le=1280,
+        description="training crops, at full camera resolution, so the model sees the robot "
+        "at the scale it will detect it",
+    )
+    crops_per_frame: int = Field(1, ge=1, le=8)
+    background_crops: float = Field(
+        0.15, ge=0, le=1, description="share of extra crops without the robot"
+    )
+    frame_stride: int = Field(2, ge=1, le=100, description="use every n-th spin frame")
+    val_spins: int = Field(1, ge=1, description="spins held out for validation")
+    epochs: int = Field(30, ge=1, le=1000)
+    batch: int = Field(16, ge=1, le=256)
+    patience: int = Field(100, ge=1)
+    seed: int = 0
+    infer_imgsz: int = Field(640, ge=64, le=2048, description="inference on the whole frame")
+    conf: float = Field(0.25, gt=0, lt=1)
+    iou: float = Field(0.5, gt=0, lt=1)

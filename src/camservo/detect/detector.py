@@ -1,0 +1,151 @@
+"""The detector interface, the ONNX Runtime backend and the choice of the robot's box."""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from camservo.errors import CamservoError
+from camservo.types import Box, Frame
+
+LETTERBOX_FILL = 114  # Ultralytics pads with this grey; the ONNX path must match it
+
+
+@dataclass(frozen=True)
+class Detection:
+    box: Box
+    score: float
+
+
+class Detector(abc.ABC):
+    @abc.abstractmethod
+    def detect(self, frame: Frame) -> list[Detection]:
+        """All robot detections in a frame, best first not guaranteed."""
+
+
+def letterbox(
+    image: np.ndarray, size_hw: tuple[int, int]
+) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """Resize keeping the aspect ratio, pad to size_hw centred: (image, scale, (pad_u, pad_v))."""
+    h, w = image.shape[:2]
+    th, tw = size_hw
+    scale = min(th / h, tw / w)
+    nh, nw = round(h * scale), round(w * scale)
+    if (nh, nw) != (h, w):
+        image = cv2.resize(image, (nw, nh), interpolation=cv2.INTER_LINEAR)
+    pad_u, pad_v = (tw - nw) / 2, (th - nh) / 2
+    top, left = round(pad_v - 0.1), round(pad_u - 0.1)
+    out = cv2.copyMakeBorder(
+        image,
+        top,
+        th - nh - top,
+        left,
+        tw - nw - left,
+        cv2.BORDER_CONSTANT,
+        value=(LETTERBOX_FILL,) * 3,
+    )
+    return out, scale, (left, top)
+
+
+class OnnxDetector(Detector):
+    """The exported YOLO model on ONNX Runtime: same boxes as the PyTorch path, less overhead."""
+
+    def __init__(self, path: Path, conf: float = 0.25, iou: float = 0.5, threads: int = 0):
+        import onnxruntime as ort
+
+        path = Path(path)
+        if not path.is_file():
+            raise CamservoError(f"detector model {str(path)!r} does not exist")
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = threads
+        try:
+            self.session = ort.InferenceSession(
+                str(path), options, providers=["CPUExecutionProvider"]
+            )
+        except Exception as err:
+            raise CamservoError(f"detector model {str(path)!r} is not a usable ONNX model") from err
+        inp = self.session.get_inputs()[0]
+        self.input_name = inp.name
+        self.size_hw = (int(inp.shape[2]), int(inp.shape[3]))
+        self.conf, self.iou = conf, iou
+
+    def detect(self, frame: Frame) -> list[Detection]:
+        image, scale, (pad_u, pad_v) = letterbox(frame.image_bgr, self.size_hw)
+        blob = (
+            np.ascontiguousarray(image[:, :, ::-1].transpose(2, 0, 1), dtype=np.float32)[None]
+            / 255.0
+        )
+        out = self.session.run(None, {self.input_name: blob})[0][0]  # (4 + classes, anchors)
+        scores = out[4:].max(axis=0)
+        keep = scores >= self.conf
+        if not keep.any():
+            return []
+        cx, cy, w, h = out[:4, keep]
+        xyxy = np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1)
+        kept_scores = scores[keep]
+        xywh = np.stack([xyxy[:, 0], xyxy[:, 1], w, h], axis=1)
+        picks = cv2.dnn.NMSBoxes(xywh.tolist(), kept_scores.tolist(), self.conf, self.iou)
+        fw, fh = frame.size_wh
+        detections = []
+        for i in np.array(picks).ravel():
+            u1, v1, u2, v2 = xyxy[i]
+            box = Box(
+                (u1 - pad_u) / scale,
+                (v1 - pad_v) / scale,
+                (u2 - pad_u) / scale,
+                (v2 - pad_v) / scale,
+            )
+            clipped = box.clipped((fw, fh))
+            if clipped is not None:
+                detections.append(Detection(clipped, float(kept_scores[i])))
+        return sorted(detections, key=lambda d: -d.score)
+
+
+def load_detector(path: Path, imgsz: int = 640, conf: float = 0.25, iou: float = 0.5) -> Detector:
+    """ONNX Runtime for .onnx files, Ultralytics (PyTorch) for .pt files."""
+    path = Path(path)
+    if path.suffix == ".onnx":
+        return OnnxDetector(path, conf, iou)
+    if path.suffix == ".pt":
+        from camservo.detect.yolo import YoloDetector
+
+        return YoloDetector(path, imgsz, conf, iou)
+    raise CamservoError(f"detector model {str(path)!r} must be a .onnx or .pt file")
+
+
+class RobotTracker:
+    """Picks the robot's box: the best score, but near the last box while tracking.
+
+    Another robot-like thing elsewhere in the picture must not steal the track from one
+    frame to the next; after max_lost frames without a detection near it, anything goes.
+    """
+
+    def __init__(self, gate_sizes: float = 1.5, min_gate_px: float = 40.0, max_lost: int = 15):
+        self.gate_sizes, self.min_gate_px, self.max_lost = gate_sizes, min_gate_px, max_lost
+        self.last: Box | None = None
+        self.lost = 0
+
+    def choose(self, detections: list[Detection]) -> Detection | None:
+        candidates = detections
+        if self.last is not None and self.lost <= self.max_lost:
+            gate = max(
+                self.min_gate_px,
+                self.gate_sizes * math.hypot(self.last.width_px, self.last.height_px),
+            )
+            lu, lv = self.last.centre_px
+            candidates = [
+                d
+                for d in detections
+                if math.hypot(d.box.centre_px[0] - lu, d.box.centre_px[1] - lv) <= gate
+            ]
+        if not candidates:
+            self.lost += 1
+            return None
+        best = max(candidates, key=lambda d: d.score)
+        self.last, self.lost = best.box, 0
+        return best

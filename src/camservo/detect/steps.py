@@ -1,0 +1,86 @@
+"""`camservo train detector`: dataset, training, ONNX export and metrics, in the deployment."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from rich.progress import Progress
+
+from camservo.config import load_json, write_config
+from camservo.deployment import Deployment
+from camservo.detect.config import DetectorTrainConfig
+from camservo.detect.dataset import build_dataset
+from camservo.spin.schema import SpinLabels
+
+WEIGHTS_FILE = "detector.pt"
+ONNX_FILE = "detector.onnx"
+METRICS_FILE = "metrics.json"
+
+
+@dataclass(frozen=True)
+class TrainSummary:
+    weights: Path
+    onnx: Path
+    train_images: int
+    val_images: int
+    map50: float
+    map50_95: float
+    precision: float
+    recall: float
+    train_s: float
+    total_s: float
+
+
+def train_detector(deploy: Deployment, cfg: DetectorTrainConfig) -> TrainSummary:
+    from camservo.detect.yolo import export_onnx, train_yolo  # imports torch: only when training
+
+    t0 = time.monotonic()
+    labels = load_json(
+        deploy.require(deploy.spin_labels, "camservo label spins"), SpinLabels, "labels"
+    )
+    out = deploy.detector_dir
+    out.mkdir(parents=True, exist_ok=True)
+    data = build_dataset(deploy.spin_recording, labels, cfg, out / "dataset")
+    with Progress() as progress:
+        task = progress.add_task("Training detector", total=cfg.epochs)
+
+        def on_epoch(epoch: int, epochs: int, metrics: dict[str, float]) -> None:
+            map50 = metrics.get("metrics/mAP50(B)", 0.0)
+            progress.update(
+                task,
+                completed=epoch,
+                total=epochs,
+                description=f"Training detector (val mAP50 {map50:.3f})",
+            )
+
+        if (out / "train").exists():
+            shutil.rmtree(out / "train")
+        best, metrics, train_s = train_yolo(data.data_yaml, cfg, out, on_epoch)
+    weights = out / WEIGHTS_FILE
+    shutil.copyfile(best, weights)
+    onnx = export_onnx(weights, tuple(labels.image_wh), out / ONNX_FILE)
+    summary = TrainSummary(
+        weights=weights,
+        onnx=onnx,
+        train_images=data.train_images,
+        val_images=data.val_images,
+        map50=metrics.get("metrics/mAP50(B)", 0.0),
+        map50_95=metrics.get("metrics/mAP50-95(B)", 0.0),
+        precision=metrics.get("metrics/precision(B)", 0.0),
+        recall=metrics.get("metrics/recall(B)", 0.0),
+        train_s=train_s,
+        total_s=time.monotonic() - t0,
+    )
+    record = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(summary).items()}
+    record |= {
+        "train_spins": data.train_spins,
+        "val_spins": data.val_spins,
+        "labels_method": labels.method,
+    }
+    (out / METRICS_FILE).write_text(json.dumps(record, indent=1) + "\n")
+    write_config(cfg, out / "detector_config.yaml")
+    return summary

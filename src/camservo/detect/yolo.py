@@ -1,0 +1,159 @@
+"""Ultralytics YOLO, kept offline: training, ONNX export and PyTorch inference.
+
+Ultralytics reaches for the network in several places (fonts for plots, weights for AMP
+checks, pip for missing packages, analytics). Before it is first imported, camservo sets
+YOLO_OFFLINE, YOLO_AUTOINSTALL=False and quiet logging (each can be overridden from the
+environment), trains with plots off, and starts from a model yaml (random weights) unless
+a weights file is given: offline there are no COCO weights to fetch.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from camservo.detect.config import DetectorTrainConfig
+from camservo.detect.detector import Detection, Detector
+from camservo.errors import CamservoError
+from camservo.types import Box, Frame
+
+os.environ.setdefault("YOLO_OFFLINE", "True")
+os.environ.setdefault("YOLO_AUTOINSTALL", "False")
+os.environ.setdefault("YOLO_VERBOSE", "False")
+# albumentations asks PyPI for a newer version on import unless told not to.
+os.environ.setdefault("NO_ALBUMENTATIONS_UPDATE", "1")
+
+
+def _yolo() -> Any:
+    from ultralytics import YOLO
+
+    logging.getLogger("ultralytics").setLevel(logging.WARNING)
+    _provide_offline_font()
+    return YOLO
+
+
+def _provide_offline_font() -> None:
+    """Ultralytics checks for Arial.ttf on every dataset check and fetches it if missing.
+
+    Offline that fetch is all it would try; matplotlib ships DejaVu Sans, which serves
+    Ultralytics' label plots just as well, so it is put where Ultralytics looks.
+    """
+    from matplotlib import get_data_path
+    from ultralytics.utils import USER_CONFIG_DIR
+
+    for name in ("Arial.ttf", "Arial.Unicode.ttf"):
+        target = Path(USER_CONFIG_DIR) / name
+        if not target.exists():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(Path(get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf", target)
+
+
+def paper_augmentations() -> list[Any]:
+    """The paper's augmentations (brightness, contrast, JPEG compression, blur)."""
+    import albumentations as A  # noqa: N812 - the name its docs use
+
+    return [
+        A.RandomBrightnessContrast(brightness_limit=0.25, contrast_limit=0.25, p=0.5),
+        A.ImageCompression(quality_range=(35, 95), p=0.4),
+        A.OneOf([A.Blur(blur_limit=(3, 5)), A.MotionBlur(blur_limit=(3, 7))], p=0.3),
+    ]
+
+
+def _initial_model(cfg: DetectorTrainConfig) -> tuple[Any, bool]:
+    """The model to train, and whether it starts from pretrained weights."""
+    if cfg.model.endswith(".pt"):
+        if not Path(cfg.model).is_file():
+            raise CamservoError(f"detector weights {cfg.model!r} do not exist")
+        return _yolo()(cfg.model), True
+    if not cfg.model.endswith(".yaml"):
+        raise CamservoError(f"detector model {cfg.model!r} must be a .yaml or a .pt file")
+    return _yolo()(cfg.model), False
+
+
+def train_yolo(
+    data_yaml: Path,
+    cfg: DetectorTrainConfig,
+    out_dir: Path,
+    on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
+) -> tuple[Path, dict[str, float], float]:
+    """Train; returns the best weights, the final validation metrics and the seconds taken."""
+    model, pretrained = _initial_model(cfg)
+    if on_epoch is not None:
+
+        def report(trainer: Any) -> None:
+            metrics = {k: float(v) for k, v in (trainer.metrics or {}).items()}
+            on_epoch(trainer.epoch + 1, trainer.epochs, metrics)
+
+        model.add_callback("on_fit_epoch_end", report)
+    t0 = time.monotonic()
+    model.train(
+        data=str(data_yaml),
+        epochs=cfg.epochs,
+        imgsz=cfg.crop_px,
+        batch=cfg.batch,
+        patience=cfg.patience,
+        seed=cfg.seed,
+        device="cpu",
+        workers=min(2, os.cpu_count() or 1),
+        project=str(out_dir),
+        name="train",
+        exist_ok=True,
+        pretrained=pretrained,
+        plots=False,
+        amp=False,
+        verbose=False,
+        augmentations=paper_augmentations(),
+        hsv_h=0.0,
+        hsv_v=0.3,
+        close_mosaic=max(1, cfg.epochs // 5),
+    )
+    elapsed_s = time.monotonic() - t0
+    best = out_dir / "train" / "weights" / "best.pt"
+    if not best.is_file():
+        raise CamservoError(f"training wrote no weights under {str(out_dir)!r}")
+    metrics = {k: float(v) for k, v in model.trainer.metrics.items()}
+    return best, metrics, elapsed_s
+
+
+def export_onnx(weights: Path, image_wh: tuple[int, int], out: Path) -> Path:
+    """Export for whole frames of image_wh (rounded up to the network's stride of 32)."""
+    w, h = (-(-x // 32) * 32 for x in image_wh)
+    exported = Path(
+        _yolo()(str(weights)).export(
+            format="onnx", imgsz=(h, w), dynamic=False, simplify=True, opset=17, device="cpu"
+        )
+    )
+    exported.replace(out)
+    return out
+
+
+class YoloDetector(Detector):
+    """The PyTorch path: Ultralytics' own predict on whole frames."""
+
+    def __init__(self, weights: Path, imgsz: int = 640, conf: float = 0.25, iou: float = 0.5):
+        if not Path(weights).is_file():
+            raise CamservoError(f"detector weights {str(weights)!r} do not exist")
+        self.model = _yolo()(str(weights))
+        self.imgsz, self.conf, self.iou = imgsz, conf, iou
+
+    def detect(self, frame: Frame) -> list[Detection]:
+        result = self.model.predict(
+            frame.image_bgr,
+            imgsz=self.imgsz,
+            conf=self.conf,
+            iou=self.iou,
+            device="cpu",
+            verbose=False,
+        )[0]
+        xyxy = result.boxes.xyxy.cpu().numpy()
+        scores = result.boxes.conf.cpu().numpy()
+        return [
+            Detection(Box.from_xyxy(b), float(s))
+            for b, s in zip(xyxy, scores, strict=True)
+            if b[2] > b[0] and b[3] > b[1]
+        ]

@@ -1,0 +1,117 @@
+"""The files of the spin step, as versioned, validated schemas.
+
+annotations.json is what a person writes (or the GUI, or the simulated operator): for
+every spin, its first and last frame index in the spin recording and a box on each.
+
+    {"schema": "camservo.spin_annotations", "version": 1, "image_wh": [640, 480],
+     "spins": [{"first_frame": 120, "last_frame": 498,
+                "first_box_xyxy_px": [301.0, 140.5, 350.0, 229.0],
+                "last_box_xyxy_px": [302.0, 141.0, 349.5, 228.0]}, ...]}
+
+Frame indexes count the recording's frames from 0; boxes are (u1, v1, u2, v2) pixels.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+BoxXyxy = tuple[float, float, float, float]
+SPINS_FILE = "spins.json"  # the SpinSession, inside the spin recording's folder
+
+
+class _Schema(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+def check_box(name: str, box: BoxXyxy, image_wh: tuple[int, int]) -> None:
+    u1, v1, u2, v2 = box
+    if not all(math.isfinite(x) for x in box):
+        raise ValueError(f"{name} has a value that is not a finite number: {list(box)}")
+    if not (u1 < u2 and v1 < v2):
+        raise ValueError(f"{name} needs u1 < u2 and v1 < v2, got {list(box)}")
+    w, h = image_wh
+    if u1 < 0 or v1 < 0 or u2 > w or v2 > h:
+        raise ValueError(f"{name} {list(box)} lies outside the {w}x{h} image")
+
+
+class SpinSpan(_Schema):
+    """One spin in the recording, as the spin procedure commanded it."""
+
+    first_frame: int = Field(ge=0)
+    last_frame: int = Field(ge=0)
+    t_first_s: float
+    t_last_s: float
+
+
+class SpinSession(_Schema):
+    """spins.json, written by the spin procedure inside its recording."""
+
+    schema_name: Literal["camservo.spins"] = Field("camservo.spins", alias="schema")
+    version: Literal[1] = 1
+    image_wh: tuple[int, int]
+    commanded_omega_radps: float
+    turns: int
+    spins: list[SpinSpan]
+
+
+class SpinAnnotation(_Schema):
+    first_frame: int = Field(ge=0)
+    last_frame: int = Field(ge=0)
+    first_box_xyxy_px: BoxXyxy
+    last_box_xyxy_px: BoxXyxy
+
+
+class SpinAnnotations(_Schema):
+    schema_name: Literal["camservo.spin_annotations"] = Field(
+        "camservo.spin_annotations", alias="schema"
+    )
+    version: Literal[1] = 1
+    image_wh: tuple[int, int]
+    spins: list[SpinAnnotation] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _check(self) -> SpinAnnotations:
+        previous_last = -1
+        for i, spin in enumerate(self.spins):
+            if spin.last_frame <= spin.first_frame + 1:
+                raise ValueError(
+                    f"spin {i} has no frames between first_frame {spin.first_frame} "
+                    f"and last_frame {spin.last_frame}"
+                )
+            if spin.first_frame <= previous_last:
+                raise ValueError(f"spin {i} starts before spin {i - 1} ends")
+            previous_last = spin.last_frame
+            check_box(f"spin {i} first_box_xyxy_px", spin.first_box_xyxy_px, self.image_wh)
+            check_box(f"spin {i} last_box_xyxy_px", spin.last_box_xyxy_px, self.image_wh)
+        return self
+
+
+class LabelledFrame(_Schema):
+    frame: int
+    spin: int
+    box_xyxy_px: BoxXyxy
+
+
+class SpinLabels(_Schema):
+    """labels.json: a box for every frame of every spin, and how it was made."""
+
+    schema_name: Literal["camservo.spin_labels"] = Field("camservo.spin_labels", alias="schema")
+    version: Literal[1] = 1
+    method: str
+    image_wh: tuple[int, int]
+    frames: list[LabelledFrame]
+
+
+class RotationCalibration(_Schema):
+    """The open-loop turn model: how long the robot takes per radian at the commanded rate."""
+
+    schema_name: Literal["camservo.rotation"] = Field("camservo.rotation", alias="schema")
+    version: Literal[1] = 1
+    commanded_omega_radps: float
+    s_per_rad: float
+    s_per_rad_std: float
+    effective_omega_radps: float
+    per_spin_s_per_rad: list[float]

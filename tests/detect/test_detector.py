@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from camservo.detect.detector import Detection, RobotTracker, letterbox
+from camservo.types import Box
+
+
+def test_letterbox_pads_centred_with_ultralytics_grey():
+    image = np.zeros((48, 64, 3), np.uint8)
+    out, scale, (pad_u, pad_v) = letterbox(image, (64, 64))
+    assert out.shape == (64, 64, 3) and scale == 1.0 and (pad_u, pad_v) == (0, 8)
+    assert (out[:8] == 114).all() and (out[8:56] == 0).all() and (out[56:] == 114).all()
+
+
+def test_letterbox_scales_down():
+    out, scale, pad = letterbox(np.zeros((480, 640, 3), np.uint8), (240, 320))
+    assert out.shape == (240, 320, 3) and scale == 0.5 and pad == (0, 0)
+
+
+def det(u, v, score, size=20):
+    return Detection(Box(u, v, u + size, v + size), score)
+
+
+@pytest.mark.parametrize(
+    ("detections", "expected"),
+    [([], None), ([det(10, 10, 0.5), det(100, 100, 0.9)], 0.9)],
+)
+def test_first_choice_is_the_best_score(detections, expected):
+    chosen = RobotTracker().choose(detections)
+    assert (chosen.score if chosen else None) == expected
+
+
+def test_tracking_keeps_to_the_robot_near_its_last_box():
+    tracker = RobotTracker()
+    tracker.choose([det(10, 10, 0.8)])
+    # A better-scoring look-alike far away does not steal the track.
+    assert tracker.choose([det(15, 12, 0.6), det(400, 300, 0.95)]).box.u1 == 15
+    # Nothing near: no robot this frame, rather than a jump across the picture.
+    assert tracker.choose([det(400, 300, 0.95)]) is None
+
+
+def test_track_is_released_after_max_lost_frames():
+    tracker = RobotTracker(max_lost=2)
+    tracker.choose([det(10, 10, 0.8)])
+    for _ in range(3):
+        assert tracker.choose([det(400, 300, 0.9)]) is None
+    assert tracker.choose([det(400, 300, 0.9)]).box.u1 == 400
