@@ -46,9 +46,13 @@ MIN_VISIBLE = 0.5  # a test frame counts as showing the robot from this visible 
 
 
 def score_labels(labels, truths) -> tuple[float, float]:
+    """Median IoU and centre error of the labels on frames that show the robot."""
     ious, errs = [], []
     for item in labels.frames:
-        true_box = truths[item.frame].box
+        truth = truths[item.frame]
+        if truth.box is None or truth.visible_fraction < MIN_VISIBLE:
+            continue  # an actor in front: the true box is only the visible part
+        true_box = truth.box
         box = Box.from_xyxy(item.box_xyxy_px)
         ious.append(box.iou(true_box))
         errs.append(float(np.hypot(*np.subtract(box.centre_px, true_box.centre_px))))

@@ -141,3 +141,27 @@ def test_a_urdf_that_does_not_parse_is_one_line(tmp_path):
     assert out.returncode == 2
     lines = [line for line in out.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "could not be loaded" in lines[0], out.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ["label", "spins", "-d", "{tmp}/nowhere"],
+            "deployment folder '{tmp}/nowhere' does not exist",
+        ),
+        (
+            ["label", "spins", "-d", "{tmp}"],
+            "spin/recording' does not exist; run `camservo spin` first",
+        ),
+        (
+            ["train", "detector", "-d", "{tmp}"],
+            "labels.json' does not exist; run `camservo label spins`",
+        ),
+    ],
+)
+def test_deployment_steps_name_the_missing_step(tmp_path, args, message):
+    out = camservo(*(a.format(tmp=tmp_path) for a in args))
+    assert out.returncode == 2
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and message.format(tmp=tmp_path) in lines[0], out.stderr

@@ -12,7 +12,7 @@ class DetectorTrainConfig(BaseModel):
         description="an Ultralytics model yaml (trains from scratch) or a .pt weights file",
     )
     crop_px: int = Field(
-        320,
+        160,
         ge=64,
         le=1280,
         description="training crops, at full camera resolution, so the model sees the robot "
@@ -24,7 +24,8 @@ class DetectorTrainConfig(BaseModel):
     )
     frame_stride: int = Field(2, ge=1, le=100, description="use every n-th spin frame")
     val_spins: int = Field(1, ge=1, description="spins held out for validation")
-    epochs: int = Field(30, ge=1, le=1000)
+    # 20 epochs of 160 px crops from five spins train in about 5 minutes on 2 cores.
+    epochs: int = Field(20, ge=1, le=1000)
     batch: int = Field(16, ge=1, le=256)
     patience: int = Field(100, ge=1)
     seed: int = 0

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
-from rich.progress import track
+from rich.progress import Progress, track
 
 from camservo.config import write_config
 from camservo.errors import CamservoError
@@ -18,6 +19,7 @@ from camservo.sim.devices import SimCamera, SimRobot
 from camservo.sim.drive import make_drive
 from camservo.sim.rooms import ROOMS, get_room
 from camservo.sim.world import Simulation
+from camservo.types import Frame, Twist
 
 CONTACT_TILE_WH = (256, 192)
 
@@ -98,12 +100,48 @@ class RecordSummary:
     interrupted: bool
 
 
+Decide = Callable[[int, Frame], Twist | None]
+"""(position of the frame in the recording, frame) -> the command to send, None to finish."""
+
+
+def drive_recorded(
+    sim: Simulation, out: Path, decide: Decide, total: int, describe: Callable[[], str]
+) -> tuple[int, bool]:
+    """Run the simulator frame by frame, recording camera, truth and commands.
+
+    Closes the simulator. The robot is stopped and the bag closed on every way out;
+    Ctrl-C or SIGTERM ends the loop after the frame in hand. Returns (frames written,
+    interrupted).
+    """
+    written = 0
+    with (
+        sim,
+        stop_on_signals() as stop,
+        Recorder(out) as rec,
+        SimRobot(sim) as robot,
+        SimCamera(sim) as cam,
+        Progress() as progress,
+    ):
+        task = progress.add_task(describe(), total=total)
+        while not stop.requested:
+            frame = cam.read()
+            rec.write_frame(frame)
+            if cam.last_truth_for_evaluation is not None:
+                rec.write_truth(cam.last_truth_for_evaluation)
+            twist = decide(written, frame)
+            written += 1
+            progress.update(task, completed=written, description=describe())
+            if twist is None:
+                break
+            rec.write_command(sim.t_s, robot.send(twist))
+        rec.write_command(sim.t_s, robot.stop())
+    return written, stop.requested
+
+
 def record(config: SimConfig, seconds: float, drive: str, out: Path) -> RecordSummary:
     """Drive the simulated robot with a script and record camera, commands and truth.
 
-    The robot is stopped and the recording closed properly on every way out. Ctrl-C or
-    SIGTERM ends the loop after the frame in hand: the recording keeps what it had and
-    the summary says it was interrupted.
+    An interrupted recording keeps what it had and the summary says so.
     """
     if seconds <= 0:
         raise CamservoError(f"--seconds must be positive, got {seconds}")
@@ -115,24 +153,12 @@ def record(config: SimConfig, seconds: float, drive: str, out: Path) -> RecordSu
     script = make_drive(drive, get_room(config.room).drive_area, config.seed)
     sim = Simulation(config)
     n_frames = max(1, round(seconds * config.camera.fps))
-    written = 0
-    with (
-        sim,
-        stop_on_signals() as stop,
-        Recorder(out) as rec,
-        SimRobot(sim) as robot,
-        SimCamera(sim, n_frames) as cam,
-    ):
-        for frame in track(cam, total=n_frames, description=f"Recording {out.name}"):
-            rec.write_frame(frame)
-            if cam.last_truth_for_evaluation is not None:
-                rec.write_truth(cam.last_truth_for_evaluation)
-            written += 1
-            if stop.requested:
-                break
-            sent = robot.send(script(sim.t_s, sim.state))
-            rec.write_command(sim.t_s, sent)
-        rec.write_command(sim.t_s, robot.stop())
-    interrupted = stop.requested
+
+    def decide(position: int, frame: Frame) -> Twist | None:
+        return script(sim.t_s, sim.state) if position + 1 < n_frames else None
+
+    written, interrupted = drive_recorded(
+        sim, out, decide, n_frames, lambda: f"Recording {out.name}"
+    )
     write_config(config, out / "sim_config.yaml")
     return RecordSummary(out, written, written / config.camera.fps, interrupted)

@@ -13,15 +13,14 @@ import math
 from pathlib import Path
 
 import numpy as np
-from rich.progress import Progress
 
 from camservo.angles import wrap_pi
 from camservo.config import write_config, write_json
 from camservo.errors import CamservoError
-from camservo.interrupt import stop_on_signals
-from camservo.io.recording import Recorder, Recording
+from camservo.io.recording import Recording
 from camservo.sim.config import SimConfig
-from camservo.sim.devices import SimCamera, SimRobot
+from camservo.sim.rooms import get_room
+from camservo.sim.session import drive_recorded
 from camservo.sim.world import Simulation
 from camservo.spin.config import SpinConfig
 from camservo.spin.schema import (
@@ -31,7 +30,7 @@ from camservo.spin.schema import (
     SpinSession,
     SpinSpan,
 )
-from camservo.types import Box, Twist
+from camservo.types import Box, Frame, Twist
 
 ARRIVED_M = 0.04
 TURN_TOLERANCE_RAD = 0.03
@@ -120,32 +119,20 @@ def record_spins(sim_config: SimConfig, cfg: SpinConfig, out: Path) -> SpinSessi
     if out.exists():
         raise CamservoError(f"spin recording {str(out)!r} already exists; use a new deployment")
     out.parent.mkdir(parents=True, exist_ok=True)
-    start = spin_places(_room_area(sim_config), cfg.places)[0]
+    start = spin_places(get_room(sim_config.room).drive_area, cfg.places)[0]
     sim = Simulation(sim_config.model_copy(update={"start_xy_m": start}))
     operator = _Operator(sim, cfg)
     spans: list[SpinSpan] = []
     spin_s = cfg.turns * 2 * math.pi / cfg.omega_radps + 2 * cfg.settle_s + 4.0
     estimate = round(cfg.places * spin_s * sim_config.camera.fps)
-    written = 0
-    with (
-        sim,
-        stop_on_signals() as stop,
-        Recorder(out) as rec,
-        SimRobot(sim) as robot,
-        SimCamera(sim) as cam,
-        Progress() as progress,
-    ):
-        task = progress.add_task("Spinning", total=estimate)
-        while operator.mode != "done" and not stop.requested:
-            frame = cam.read()
-            rec.write_frame(frame)
-            if cam.last_truth_for_evaluation is not None:
-                rec.write_truth(cam.last_truth_for_evaluation)
-            rec.write_command(sim.t_s, robot.send(operator.step(written, spans, frame.t_s)))
-            written += 1
-            progress.update(task, completed=written, description=f"Spin {len(spans)}/{cfg.places}")
-        rec.write_command(sim.t_s, robot.stop())
-    if stop.requested:
+
+    def decide(position: int, frame: Frame) -> Twist | None:
+        return None if operator.mode == "done" else operator.step(position, spans, frame.t_s)
+
+    _, interrupted = drive_recorded(
+        sim, out, decide, estimate, lambda: f"Spin {len(spans)}/{cfg.places}"
+    )
+    if interrupted:
         raise CamservoError(f"spin procedure interrupted after {len(spans)} spins; {out} kept")
     session = SpinSession(
         image_wh=(sim_config.camera.width_px, sim_config.camera.height_px),
@@ -156,12 +143,6 @@ def record_spins(sim_config: SimConfig, cfg: SpinConfig, out: Path) -> SpinSessi
     write_json(session, out / SPINS_FILE)
     write_config(sim_config, out / "sim_config.yaml")
     return session
-
-
-def _room_area(config: SimConfig) -> tuple[float, float, float, float]:
-    from camservo.sim.rooms import get_room
-
-    return get_room(config.room).drive_area
 
 
 def simulated_operator_boxes(

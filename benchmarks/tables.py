@@ -1,0 +1,45 @@
+"""Print the README's result tables (Markdown) from benchmarks/results/*.json.
+
+.venv/bin/python benchmarks/tables.py
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def sim_render_table(data: dict) -> str:
+    rows = ["| room | 320x240 (ms) | 640x480 (ms) |", "|---|---:|---:|"]
+    for room, r in data["rooms"].items():
+        rows.append(f"| {room} | {r['ms_320x240']} | {r['ms_640x480']} |")
+    return "\n".join(rows)
+
+
+def detector_table(data: dict) -> str:
+    head = (
+        "| room | robot | labels IoU linear | labels IoU best (method) | mAP50 | recall50 "
+        "| centre err (px) | wall (s) |"
+    )
+    rows = [head, "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for room, robots in data["rooms"].items():
+        for robot, r in robots.items():
+            rows.append(
+                f"| {room} | {robot} | {r['interp_linear_iou']:.3f} | {r['interp_best_iou']:.3f} "
+                f"({r['interp_best_method']}) | {r['map50']:.3f} | {r['recall50']:.3f} "
+                f"| {r['centre_err_px']:.2f} | {r['wall_s']:.0f} |"
+            )
+    return "\n".join(rows)
+
+
+def main() -> None:
+    for name, table in (("sim_render", sim_render_table), ("detector", detector_table)):
+        path = RESULTS / f"{name}.json"
+        if path.exists():
+            print(f"{name}:\n\n{table(json.loads(path.read_text()))}\n")
+
+
+if __name__ == "__main__":
+    main()
