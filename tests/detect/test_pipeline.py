@@ -53,8 +53,13 @@ def tiny_deployment(tmp_path_factory):
     root = tmp_path_factory.mktemp("tiny") / "deploy"
     root.mkdir()
     (root / "deployment.yaml").write_text(TINY_DEPLOYMENT)
+    # A relative deployment path, as a user types it (Ultralytics treats those its own way).
     out = subprocess.run(
-        [sys.executable, "-c", PIPELINE, str(root)], capture_output=True, text=True, timeout=600
+        [sys.executable, "-c", PIPELINE, "deploy"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=root.parent,
     )
     return root, out
 

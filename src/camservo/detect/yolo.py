@@ -82,6 +82,8 @@ def train_yolo(
     on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
 ) -> tuple[Path, dict[str, float], float]:
     """Train; returns the best weights, the final validation metrics and the seconds taken."""
+    # Ultralytics puts a relative project under its own runs/ folder: make it absolute.
+    out_dir = Path(out_dir).resolve()
     model, pretrained = _initial_model(cfg)
     if on_epoch is not None:
 
