@@ -1,0 +1,1 @@
+"""The 360-degree orientation estimator (the paper's section IV)."""

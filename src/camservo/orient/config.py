@@ -1,0 +1,41 @@
+"""Settings of the orientation network and its training."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class OrientNetConfig(BaseModel):
+    """The network, as DESIGN.md section 3 and the paper's Table I name its variants."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    backbone: Literal["efficientnet_lite0", "efficientnet_b0"] = "efficientnet_lite0"
+    pretrained: bool = Field(True, description="ImageNet weights (Lite0's come from a wheel)")
+    pooling: Literal["avg", "max"] = "avg"
+    fc_layers: Literal[1, 5] = 1
+    head: Literal["bins", "regression", "sincos"] = Field(
+        "bins", description="bins: the paper's; regression: its baseline; sincos: ours"
+    )
+    n_bins: int = Field(100, ge=4, le=720)
+    hidden: int = Field(256, ge=8, description="width of the hidden layers of the 5-FC head")
+    crop_px: int = Field(128, ge=32, le=512, description="square input; 256 gives 8x8 features")
+    margin: float = Field(0.15, ge=0, le=1, description="box enlarged by this share per side")
+
+
+class OrientTrainConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    net: OrientNetConfig = OrientNetConfig()
+    alpha: float = Field(1.0, ge=0, description="weight of the bin cross-entropy L_D")
+    epochs: int = Field(10, ge=1, le=1000)
+    batch: int = Field(64, ge=1, le=1024)
+    lr: float = Field(1e-3, gt=0)
+    weight_decay: float = Field(1e-4, ge=0)
+    workers: int = Field(2, ge=0, le=16)
+    seed: int = 0
+    test_minutes: float = Field(5.0, ge=0, description="the recording's last minutes: test")
+    val_share: float = Field(0.1, ge=0, lt=1, description="the rest's last share: validation")
+    scarce_minutes: float | None = Field(
+        None, gt=0, description="train on the first minutes only (the paper's scarce runs: 5)"
+    )

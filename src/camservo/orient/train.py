@@ -1,0 +1,142 @@
+"""Training the orientation network on cached crops: best checkpoint by validation.
+
+Crops are decoded and cropped once (the caller's cache) and kept as uint8 in memory;
+each epoch only augments and normalises them.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+from torchvision.transforms import v2
+
+from camservo.orient.config import OrientTrainConfig
+from camservo.orient.crops import IMAGENET_MEAN_RGB, IMAGENET_STD_RGB
+from camservo.orient.losses import orientation_loss
+from camservo.orient.metrics import error_summary
+from camservo.orient.model import OrientationNet
+
+CHECKPOINT_FILE = "orientation.pt"
+
+
+def paper_augmentations() -> v2.Transform:
+    """Brightness, contrast, JPEG compression and blur (the paper's), then ImageNet norm."""
+    return v2.Compose(
+        [
+            v2.RandomApply([v2.JPEG(quality=(40, 95))], p=0.3),
+            v2.RandomApply([v2.GaussianBlur(kernel_size=3, sigma=(0.1, 1.2))], p=0.3),
+            v2.ColorJitter(brightness=0.3, contrast=0.3),
+            v2.ToDtype(torch.float32, scale=True),
+            v2.Normalize(IMAGENET_MEAN_RGB.tolist(), IMAGENET_STD_RGB.tolist()),
+        ]
+    )
+
+
+def plain_transform() -> v2.Transform:
+    return v2.Compose(
+        [
+            v2.ToDtype(torch.float32, scale=True),
+            v2.Normalize(IMAGENET_MEAN_RGB.tolist(), IMAGENET_STD_RGB.tolist()),
+        ]
+    )
+
+
+class CropDataset(Dataset):
+    """Cached uint8 BGR crops (N, S, S, 3) and their headings, as CHW RGB tensors."""
+
+    def __init__(self, crops_bgr: np.ndarray, phi_rad: np.ndarray, transform: v2.Transform):
+        # One conversion for the whole cache: no per-item copies of the channel flip.
+        self.images = torch.from_numpy(
+            np.ascontiguousarray(crops_bgr[..., ::-1].transpose(0, 3, 1, 2))
+        )
+        self.phi = torch.from_numpy(np.asarray(phi_rad, dtype=np.float32))
+        self.transform = transform
+
+    def __len__(self) -> int:
+        return len(self.phi)
+
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.transform(self.images[i]), self.phi[i]
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    checkpoint: Path
+    best_epoch: int
+    val: dict[str, float]
+    train_s: float
+
+
+def predict(net: OrientationNet, loader: DataLoader) -> np.ndarray:
+    net.eval()
+    out = []
+    with torch.no_grad():
+        for x, _ in loader:
+            phi_hat, _ = net.decode(net(x))
+            out.append(phi_hat.numpy())
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def train_orientation(
+    crops_bgr: np.ndarray,
+    phi_rad: np.ndarray,
+    train_idx: np.ndarray,
+    val_idx: np.ndarray,
+    cfg: OrientTrainConfig,
+    out_dir: Path,
+    on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
+) -> TrainResult:
+    """Train on train_idx; keep the checkpoint with the lowest validation median error."""
+    torch.manual_seed(cfg.seed)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    net = OrientationNet(cfg.net)
+    train_set = CropDataset(crops_bgr[train_idx], phi_rad[train_idx], paper_augmentations())
+    val_set = CropDataset(crops_bgr[val_idx], phi_rad[val_idx], plain_transform())
+    loader = DataLoader(
+        train_set,
+        batch_size=cfg.batch,
+        shuffle=True,
+        num_workers=cfg.workers,
+        persistent_workers=cfg.workers > 0,
+        drop_last=len(train_set) > cfg.batch,
+    )
+    val_loader = DataLoader(val_set, batch_size=cfg.batch * 2, num_workers=0)
+    optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(
+        optimiser, max_lr=cfg.lr, total_steps=cfg.epochs * max(1, len(loader)), pct_start=0.15
+    )
+    best = (float("inf"), 0, {})
+    checkpoint = out_dir / CHECKPOINT_FILE
+    t0 = time.monotonic()
+    for epoch in range(1, cfg.epochs + 1):
+        net.train()
+        for x, phi in loader:
+            loss = orientation_loss(cfg.net.head, net(x), phi, cfg.alpha)
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            schedule.step()
+        val = error_summary(predict(net, val_loader), phi_rad[val_idx]) if len(val_set) else {}
+        score = val.get("median_deg", -float(epoch))  # no validation: keep the last epoch
+        if score < best[0] or not len(val_set):
+            best = (score, epoch, val)
+            torch.save({"config": cfg.net.model_dump(), "state_dict": net.state_dict()}, checkpoint)
+        if on_epoch is not None:
+            on_epoch(epoch, cfg.epochs, val)
+    result = TrainResult(checkpoint, best[1], best[2], time.monotonic() - t0)
+    (out_dir / "train_metrics.json").write_text(
+        json.dumps(
+            {"best_epoch": result.best_epoch, "val": result.val, "train_s": result.train_s},
+            indent=1,
+        )
+        + "\n"
+    )
+    return result

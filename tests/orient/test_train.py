@@ -1,0 +1,85 @@
+"""Training and both inference backends on tiny synthetic crops."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from camservo.orient.config import OrientNetConfig, OrientTrainConfig
+from camservo.orient.estimator import (
+    OnnxOrientationEstimator,
+    TorchOrientationEstimator,
+    export_onnx,
+)
+from camservo.orient.train import train_orientation
+from camservo.types import Box, Frame
+
+SIZE = 32
+pytestmark = pytest.mark.slow  # trains a real EfficientNet for two epochs
+
+
+def arrow(phi):
+    """A bright arrow pointing along image heading phi on a dark crop."""
+    img = np.full((SIZE, SIZE, 3), 40, np.uint8)
+    c = SIZE / 2
+    tip = (int(c + 12 * math.cos(phi)), int(c - 12 * math.sin(phi)))
+    tail = (int(c - 8 * math.cos(phi)), int(c + 8 * math.sin(phi)))
+    cv2.arrowedLine(img, tail, tip, (230, 230, 230), 3, tipLength=0.5)
+    return img
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    rng = np.random.default_rng(0)
+    phi = rng.uniform(0, 2 * math.pi, 48)
+    crops = np.stack([arrow(p) for p in phi])
+    cfg = OrientTrainConfig(
+        net=OrientNetConfig(pretrained=False, crop_px=SIZE, margin=0.0),
+        epochs=2,
+        batch=16,
+        workers=0,
+    )
+    out = tmp_path_factory.mktemp("orient")
+    result = train_orientation(crops, phi, np.arange(40), np.arange(40, 48), cfg, out)
+    return result, out
+
+
+def test_training_keeps_the_best_checkpoint_and_its_metrics(trained):
+    result, out = trained
+    assert result.checkpoint.is_file()
+    assert (out / "train_metrics.json").is_file()
+    assert 1 <= result.best_epoch <= 2
+    assert set(result.val) == {"median_deg", "p90_deg", "flip_rate", "n"}
+    assert result.train_s > 0
+
+
+def test_onnx_export_matches_pytorch(trained):
+    result, out = trained
+    onnx_path = export_onnx(result.checkpoint, out / "orientation.onnx")
+    frame = Frame(np.ascontiguousarray(np.tile(arrow(1.0), (3, 3, 1))), 0.0, 0)
+    boxes = [Box(32, 32, 64, 64), Box(0, 0, 32, 32), Box(40, 30, 70, 60)]
+    torch_out = TorchOrientationEstimator(result.checkpoint).estimate_batch(frame, boxes)
+    onnx_out = OnnxOrientationEstimator(onnx_path).estimate_batch(frame, boxes)
+    for (p1, c1), (p2, c2) in zip(torch_out, onnx_out, strict=True):
+        assert min(abs(p1 - p2), 2 * math.pi - abs(p1 - p2)) < 1e-4
+        assert c1 == pytest.approx(c2, abs=1e-4)
+        assert 0 <= p1 < 2 * math.pi and 0 <= c1 <= 1
+
+
+def test_estimate_one_box_and_an_empty_batch(trained):
+    result, _ = trained
+    est = TorchOrientationEstimator(result.checkpoint)
+    frame = Frame(np.ascontiguousarray(np.tile(arrow(2.0), (2, 2, 1))), 0.0, 0)
+    phi, conf = est.estimate(frame, Box(0, 0, 32, 32))
+    assert 0 <= phi < 2 * math.pi and 0 <= conf <= 1
+    assert est.estimate_batch(frame, []) == []
+
+
+def test_bad_checkpoint_is_one_line(tmp_path):
+    from camservo.errors import CamservoError
+
+    bad = tmp_path / "orientation.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(CamservoError, match="cannot be loaded"):
+        TorchOrientationEstimator(bad)
