@@ -21,6 +21,7 @@ from camservo.errors import CamservoError
 from camservo.io import recording
 from camservo.io.recording import (
     CMD_VEL_TOPIC,
+    DETECTION_TOPIC,
     FRAME_INDEX_FILENAME,
     IMAGE_TOPIC,
     TRUTH_TOPIC,
@@ -152,6 +153,7 @@ def test_plain_rosbags_reader_opens_it(bag: Path) -> None:
             IMAGE_TOPIC: ("sensor_msgs/msg/CompressedImage", 30),
             CMD_VEL_TOPIC: ("geometry_msgs/msg/TwistStamped", 30),
             TRUTH_TOPIC: ("camservo_msgs/msg/SimTruth", 30),
+            DETECTION_TOPIC: ("camservo_msgs/msg/RobotDetection", 0),
         }
         conn = next(c for c in reader.connections if c.topic == IMAGE_TOPIC)
         _, t_ns, raw = next(iter(reader.messages(connections=[conn], start=int(0.3e9))))
@@ -423,3 +425,14 @@ def test_garbage_mcap_without_metadata_is_refused_and_left_alone(tmp_path: Path)
     assert_user_error(excinfo, path)
     assert [p.name for p in path.iterdir()] == ["bad.mcap"]
     assert (path / "bad.mcap").read_bytes() == garbage
+
+
+def test_detections_round_trip(tmp_path):
+    from camservo.types import Box
+
+    path = tmp_path / "det"
+    with Recorder(path) as rec:
+        rec.write_detection(0.1, Box(1.0, 2.0, 30.0, 40.0), 0.9)
+        rec.write_detection(0.2, None)
+    with Recording(path) as rec:
+        assert rec.detections() == [(0.1, Box(1.0, 2.0, 30.0, 40.0), 0.9), (0.2, None, 0.0)]

@@ -24,6 +24,7 @@ from camservo.errors import CamservoError
 from camservo.io.base import ClosedOnExit
 from camservo.io.recording_format import (
     CMD_VEL_TOPIC,
+    DETECTION_TOPIC,
     FRAME_INDEX_FILENAME,
     IMAGE_TOPIC,
     METADATA_FILENAME,
@@ -32,9 +33,11 @@ from camservo.io.recording_format import (
     add_standard_connections,
     camservo_typestore,
     decode_command,
+    decode_detection,
     decode_frame,
     decode_truth,
     encode_command,
+    encode_detection,
     encode_frame,
     encode_truth,
     new_bag_writer,
@@ -44,10 +47,11 @@ from camservo.io.recording_format import (
 )
 from camservo.io.recording_recover import recover_recording, try_lock_exclusive
 from camservo.truth import GroundTruth
-from camservo.types import Frame, Twist
+from camservo.types import Box, Frame, Twist
 
 __all__ = [
     "CMD_VEL_TOPIC",
+    "DETECTION_TOPIC",
     "FRAME_INDEX_FILENAME",
     "IMAGE_TOPIC",
     "TRUTH_TOPIC",
@@ -160,6 +164,11 @@ class Recorder(ClosedOnExit):
         """Record the simulator's ground truth for one frame."""
         with _one_line_errors(self.path, "cannot record truth"):
             self._write(TRUTH_TOPIC, *encode_truth(truth))
+
+    def write_detection(self, t_s: float, box: Box | None, score: float = 0.0) -> None:
+        """Record the robot's detected box in the frame stamped t_s (None: not found)."""
+        with _one_line_errors(self.path, "cannot record detection"):
+            self._write(DETECTION_TOPIC, *encode_detection(t_s, box, score))
 
     def _write(self, topic: str, t_ns: int, raw: bytes) -> None:
         if self._closed:
@@ -320,6 +329,11 @@ class Recording(ClosedOnExit):
         """All ground-truth records, in time order (empty for real-camera recordings)."""
         with self._reading():
             return [decode_truth(raw) for _, _, raw in self._messages(TRUTH_TOPIC)]
+
+    def detections(self) -> list[tuple[float, Box | None, float]]:
+        """(frame time, box or None, score) as the pipeline detected the robot, in time order."""
+        with self._reading():
+            return [decode_detection(raw) for _, _, raw in self._messages(DETECTION_TOPIC)]
 
     def close(self) -> None:
         if self._reader.is_open:

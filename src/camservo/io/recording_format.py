@@ -27,15 +27,18 @@ from camservo.types import Box, Frame, Twist
 IMAGE_TOPIC = "/camera/image/compressed"
 CMD_VEL_TOPIC = "/cmd_vel"
 TRUTH_TOPIC = "/sim/truth"
+DETECTION_TOPIC = "/camservo/detection"
 
 IMAGE_MSGTYPE = "sensor_msgs/msg/CompressedImage"
 CMD_VEL_MSGTYPE = "geometry_msgs/msg/TwistStamped"
 TRUTH_MSGTYPE = "camservo_msgs/msg/SimTruth"
+DETECTION_MSGTYPE = "camservo_msgs/msg/RobotDetection"
 
 TOPIC_MSGTYPES: dict[str, str] = {
     IMAGE_TOPIC: IMAGE_MSGTYPE,
     CMD_VEL_TOPIC: CMD_VEL_MSGTYPE,
     TRUTH_TOPIC: TRUTH_MSGTYPE,
+    DETECTION_TOPIC: DETECTION_MSGTYPE,
 }
 
 IMAGE_FRAME_ID = "camera"
@@ -65,6 +68,13 @@ float64[4] box_xyxy_px
 float64 visible_fraction
 """
 
+ROBOT_DETECTION_MSGDEF = """\
+std_msgs/Header header
+bool detected
+float64[4] box_xyxy_px
+float64 score
+"""
+
 _NS_PER_S = 1_000_000_000
 
 
@@ -73,6 +83,7 @@ def camservo_typestore() -> Typestore:
     """The ROS 2 Humble typestore with camservo's own message types registered."""
     store = get_typestore(Stores.ROS2_HUMBLE)
     store.register(get_types_from_msg(SIM_TRUTH_MSGDEF, TRUTH_MSGTYPE))
+    store.register(get_types_from_msg(ROBOT_DETECTION_MSGDEF, DETECTION_MSGTYPE))
     return store
 
 
@@ -198,6 +209,24 @@ def decode_truth(raw: bytes) -> GroundTruth:
         box=Box.from_xyxy(msg.box_xyxy_px) if msg.box_valid else None,
         visible_fraction=float(msg.visible_fraction),
     )
+
+
+def encode_detection(t_s: float, box: Box | None, score: float) -> tuple[int, bytes]:
+    """The robot's box as the pipeline saw it in the frame stamped t_s (None: not found)."""
+    t_ns = t_s_to_ns(t_s)
+    msg = camservo_typestore().types[DETECTION_MSGTYPE](
+        header=_header(t_ns, IMAGE_FRAME_ID),
+        detected=box is not None,
+        box_xyxy_px=np.asarray(box.xyxy_px if box else (0.0, 0.0, 0.0, 0.0), dtype=np.float64),
+        score=float(score if box else 0.0),
+    )
+    return t_ns, _serialize(msg, DETECTION_MSGTYPE)
+
+
+def decode_detection(raw: bytes) -> tuple[float, Box | None, float]:
+    msg = _deserialize(raw, DETECTION_MSGTYPE)
+    box = Box.from_xyxy(msg.box_xyxy_px) if msg.detected else None
+    return ns_to_t_s(_stamp_ns(msg.header)), box, float(msg.score)
 
 
 def write_frame_index(bag_dir: Path, stamps_ns: list[int] | np.ndarray) -> None:

@@ -1,0 +1,1 @@
+"""Geofenced wandering: the robot labels its own heading by driving around inside a polygon."""

@@ -1,0 +1,140 @@
+"""The wander controller: straight ahead, a random open-loop turn at the fence, repeat.
+
+It sees only the detector's box and the clock, and turns with the rotation model from
+the spins (seconds per radian at the commanded rate). It reads its heading only from its
+own recent straight motion (the box-to-box vector, as the labels do): at the fence the
+random turn aims at a random heading toward the inside when that motion is known, and is
+uniform otherwise. When the box is outside and still moving out, it turns toward the
+polygon's centre and drives back in. With no detection for blind_timeout_s it stops until
+the robot is seen again.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from camservo.angles import angle_diff, image_heading
+from camservo.spin.schema import RotationCalibration
+from camservo.types import STOP, Box, Twist
+from camservo.wander.geofence import Geofence
+
+
+class WanderConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    v_mps: float = Field(0.25, gt=0, le=1.5)
+    min_turn_deg: float = Field(90.0, ge=0, le=360)
+    max_turn_deg: float = Field(270.0, ge=0, le=360)
+    blind_timeout_s: float = Field(0.5, gt=0, le=5)
+    boundary_margin: float = Field(
+        0.5,
+        ge=0,
+        le=3,
+        description="turn when the box's ground point is this many box widths from the edge",
+    )
+    grace_s: float = Field(2.0, ge=0, description="after a turn, drive this long before the next")
+    motion_window_s: float = Field(
+        1.0, gt=0, description="recent straight motion that gives heading"
+    )
+    min_motion_px: float = Field(6.0, gt=0)
+    seed: int = 0
+
+
+@dataclass
+class _Turn:
+    until_s: float
+    omega_radps: float
+    then: str
+
+
+class WanderController:
+    def __init__(self, fence: Geofence, rotation: RotationCalibration, cfg: WanderConfig) -> None:
+        self.fence, self.rotation, self.cfg = fence, rotation, cfg
+        self.rng = np.random.default_rng(cfg.seed)
+        self.mode = "straight"
+        self.turn: _Turn | None = None
+        self.last_seen_s: float | None = None
+        self.straight_since_s = 0.0
+        self.track: deque[tuple[float, float, float, float]] = deque()  # t, u, v, distance
+        self.blind_stops = 0
+
+    # A turn by angle_rad at the commanded rate lasts angle * seconds-per-radian.
+    def _start_turn(self, t_s: float, angle_rad: float, then: str) -> Twist:
+        omega = math.copysign(self.rotation.commanded_omega_radps, angle_rad)
+        self.turn = _Turn(t_s + abs(angle_rad) * self.rotation.s_per_rad, omega, then)
+        self.mode = "turn"
+        self.track.clear()
+        return Twist(0.0, omega)
+
+    def _go_straight(self, t_s: float, mode: str = "straight") -> Twist:
+        self.mode, self.straight_since_s = mode, t_s
+        return Twist(self.cfg.v_mps, 0.0)
+
+    def _motion(self) -> tuple[float | None, bool]:
+        """(image heading from recent straight motion, whether it leads out of the fence)."""
+        if len(self.track) < 2:
+            return None, False
+        _, u1, v1, d1 = self.track[0]
+        _, u2, v2, d2 = self.track[-1]
+        if math.hypot(u2 - u1, v2 - v1) < self.cfg.min_motion_px:
+            return None, False
+        return image_heading(u1, v1, u2, v2), d2 < d1
+
+    def step(self, t_s: float, box: Box | None) -> Twist:
+        """The command for this frame's detection (None: the robot was not found)."""
+        if box is None:
+            if self.last_seen_s is None or t_s - self.last_seen_s >= self.cfg.blind_timeout_s:
+                if self.mode != "blind":
+                    self.blind_stops += 1
+                self.mode, self.turn = "blind", None
+                return STOP
+            # A short miss: carry on with what it was doing.
+            return self._turning(t_s) if self.mode == "turn" else Twist(self.cfg.v_mps, 0.0)
+        self.last_seen_s = t_s
+        if self.mode == "blind":
+            self.track.clear()
+            return self._go_straight(t_s)
+        if self.mode == "turn":
+            return self._turning(t_s)
+        u, v = box.bottom_centre_px
+        distance = self.fence.signed_distance_px(u, v)
+        margin = self.cfg.boundary_margin * box.width_px
+        self.track.append((t_s, u, v, distance))
+        while self.track and self.track[0][0] < t_s - self.cfg.motion_window_s:
+            self.track.popleft()
+        heading, moving_out = self._motion()
+        driven_s = t_s - self.straight_since_s
+        if distance < 0 and moving_out and driven_s >= self.cfg.motion_window_s:
+            return self._come_back(t_s, u, v, heading)
+        if self.mode == "returning":
+            return self._go_straight(t_s) if distance > margin else Twist(self.cfg.v_mps, 0.0)
+        if distance < margin and driven_s >= self.cfg.grace_s:
+            return self._start_turn(t_s, self._random_turn(u, v, heading), "straight")
+        return Twist(self.cfg.v_mps, 0.0)
+
+    def _random_turn(self, u: float, v: float, heading: float | None) -> float:
+        """A random turn; with the heading known from motion, one that points back inside."""
+        if heading is None:
+            lo, hi = math.radians(self.cfg.min_turn_deg), math.radians(self.cfg.max_turn_deg)
+            return float(self.rng.uniform(lo, hi)) * (1 if self.rng.random() < 0.5 else -1)
+        cu, cv = self.fence.centroid_px
+        target = image_heading(u, v, cu, cv) + float(self.rng.uniform(-1.0, 1.0))
+        return float(angle_diff(target, heading))
+
+    def _turning(self, t_s: float) -> Twist:
+        assert self.turn is not None
+        if t_s < self.turn.until_s:
+            return Twist(0.0, self.turn.omega_radps)
+        then = self.turn.then
+        self.turn = None
+        return self._go_straight(t_s, then)
+
+    def _come_back(self, t_s: float, u: float, v: float, heading: float | None) -> Twist:
+        cu, cv = self.fence.centroid_px
+        home = image_heading(u, v, cu, cv)
+        angle = math.pi if heading is None else float(angle_diff(home, heading))
+        return self._start_turn(t_s, angle, "returning")

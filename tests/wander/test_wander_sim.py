@@ -1,0 +1,92 @@
+"""Geofenced wandering in the simulator, with a detector that reads the true box.
+
+The stand-in detector is test code (it reads ground truth); the controller and the loop
+are what run with the trained detector in a deployment.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from camservo.detect.detector import Detection, Detector
+from camservo.io.recording import Recording
+from camservo.sim.config import CameraConfig, SimConfig
+from camservo.sim.devices import SimCamera, SimRobot
+from camservo.sim.operator import drive_area_geofence
+from camservo.sim.world import Simulation
+from camservo.spin.schema import RotationCalibration
+from camservo.wander.controller import WanderConfig, WanderController
+from camservo.wander.run import run_wander
+
+ROTATION = RotationCalibration(
+    commanded_omega_radps=1.5,
+    s_per_rad=0.70,
+    s_per_rad_std=0.01,
+    effective_omega_radps=1 / 0.70,
+    per_spin_s_per_rad=[0.70],
+)
+
+
+class TruthDetector(Detector):
+    def __init__(self, camera: SimCamera, blind_from_s=None, blind_to_s=None):
+        self.camera, self.blind = camera, (blind_from_s, blind_to_s)
+
+    def detect(self, frame):
+        truth = self.camera.last_truth_for_evaluation
+        lo, hi = self.blind
+        if truth.box is None or (lo is not None and lo <= frame.t_s < hi):
+            return []
+        return [Detection(truth.box, 0.9)]
+
+
+def wander_in(room, seconds, tmp_path, blind=(None, None)):
+    cfg = SimConfig(
+        room=room, actors=False, camera=CameraConfig(width_px=320, height_px=240, fps=10)
+    )
+    sim = Simulation(cfg)
+    fence = drive_area_geofence(sim.room, sim.camera)
+    camera = SimCamera(sim)
+    controller = WanderController(fence, ROTATION, WanderConfig(seed=1))
+    with sim:
+        summary = run_wander(
+            camera,
+            SimRobot(sim),
+            TruthDetector(camera, *blind),
+            controller,
+            tmp_path / "wander",
+            seconds,
+            lambda: camera.last_truth_for_evaluation,
+        )
+    return summary, sim
+
+
+@pytest.mark.slow
+def test_wandering_stays_inside_the_drawn_fence(tmp_path):
+    summary, sim = wander_in("empty_room", 90.0, tmp_path)
+    assert summary.turns >= 3 and summary.detected_share == 1.0
+    x_lo, y_lo, x_hi, y_hi = sim.room.drive_area
+    with Recording(tmp_path / "wander") as rec:
+        truths = rec.truths()
+        commands = rec.commands()
+    xy = np.array([(t.x_m, t.y_m) for t in truths])
+    outside_m = np.maximum.reduce(
+        [x_lo - xy[:, 0], xy[:, 0] - x_hi, y_lo - xy[:, 1], xy[:, 1] - y_hi, 0 * xy[:, 0]]
+    )
+    assert outside_m.max() < 0.35  # never more than the robot's own size out
+    assert commands[-1][1].is_zero
+    travelled = np.sum(np.hypot(*np.diff(xy, axis=0).T))
+    assert travelled > 8.0  # it really wandered
+
+
+@pytest.mark.slow
+def test_no_detection_stops_the_robot_within_the_timeout(tmp_path):
+    summary, _ = wander_in("empty_room", 12.0, tmp_path, blind=(5.0, 8.0))
+    with Recording(tmp_path / "wander") as rec:
+        commands = rec.commands()
+    # Commands from 5.0 + blind_timeout (0.5 s) until sight returns at 8.0 are all zero.
+    blind = [tw for t, tw in commands if 5.0 + 0.5 + 1e-6 <= t < 8.0]
+    assert blind and all(tw.is_zero for tw in blind)
+    assert summary.blind_stops == 1
+    assert any(not tw.is_zero for t, tw in commands if t > 8.0)
+    assert math.isfinite(summary.seconds)
