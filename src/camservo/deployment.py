@@ -19,8 +19,10 @@ from pydantic import BaseModel, ConfigDict
 from camservo.config import load_config, write_config
 from camservo.detect.config import DetectorTrainConfig
 from camservo.errors import CamservoError
+from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
 from camservo.sim.config import SimConfig
 from camservo.spin.config import SpinConfig
+from camservo.wander.controller import WanderConfig
 
 
 class DeploymentConfig(BaseModel):
@@ -28,6 +30,9 @@ class DeploymentConfig(BaseModel):
     sim: SimConfig = SimConfig()
     spin: SpinConfig = SpinConfig()
     detector: DetectorTrainConfig = DetectorTrainConfig()
+    wander: WanderConfig = WanderConfig()
+    orient_labels: OrientLabelConfig = OrientLabelConfig()
+    orient: OrientTrainConfig = OrientTrainConfig()
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,22 @@ class Deployment:
     @property
     def detector_dir(self) -> Path:
         return self.root / "detector"
+
+    @property
+    def geofence(self) -> Path:
+        return self.root / "wander" / "geofence.json"
+
+    @property
+    def wander_recording(self) -> Path:
+        return self.root / "wander" / "recording"
+
+    @property
+    def orientation_labels(self) -> Path:
+        return self.root / "wander" / "orientation_labels.npz"
+
+    @property
+    def orient_dir(self) -> Path:
+        return self.root / "orient"
 
     def load_config(self) -> DeploymentConfig:
         """The deployment's config, or the defaults for a new deployment."""

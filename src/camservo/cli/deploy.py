@@ -109,3 +109,63 @@ def train_detector(
         f"{summary.val_images} held-out crops; trained in {summary.train_s:.0f} s; "
         f"{summary.weights}, {summary.onnx}"
     )
+
+
+def wander(
+    deployment: DeployOpt,
+    minutes: Annotated[float, typer.Option(help="how long to wander (simulated minutes)")] = 45.0,
+) -> None:
+    """Wander inside the geofence on the trained detector alone, recording (simulator)."""
+    from camservo.sim.wander_sim import wander_in_sim
+
+    deploy = open_deployment(deployment)
+    summary = wander_in_sim(deploy, minutes)
+    state = "interrupted, kept" if summary.interrupted else "recorded"
+    console.print(
+        f"{state} {summary.seconds / 60:.1f} min of wandering in {deploy.wander_recording}: "
+        f"{summary.turns} turns, robot detected in {100 * summary.detected_share:.1f} % of "
+        f"frames, {summary.blind_stops} stops for lack of detection"
+    )
+
+
+@label_app.command("orientation")
+def label_orientation(deployment: DeployOpt) -> None:
+    """Heading labels from the vector between detected boxes a short time apart."""
+    from camservo.orient.steps import label_orientation as run
+
+    deploy = open_deployment(deployment)
+    cfg = deploy.load_config()
+    labels = run(deploy, cfg.orient_labels)
+    deploy.save_config(cfg)
+    console.print(
+        f"labelled {labels.labelled.size} of {len(labels.times_s)} frames "
+        f"(interval {cfg.orient_labels.interval_s:g} s, at least "
+        f"{cfg.orient_labels.min_move_px:g} px of motion): {deploy.orientation_labels}"
+    )
+
+
+@train_app.command("orientation")
+def train_orientation(
+    deployment: DeployOpt,
+    epochs: Annotated[int | None, typer.Option(help="training epochs")] = None,
+    scarce: Annotated[bool, typer.Option(help="train on the first 5 minutes only")] = False,
+    name: Annotated[str, typer.Option(help="folder of this model under orient/")] = "model",
+) -> None:
+    """Train the orientation estimator on the wander labels; exports ONNX beside it."""
+    from camservo.orient.steps import train_orientation_step
+
+    deploy = open_deployment(deployment)
+    cfg = deploy.load_config()
+    updates: dict[str, object] = {}
+    if epochs is not None:
+        updates["epochs"] = epochs
+    if scarce:
+        updates["scarce_minutes"] = 5.0
+    orient = cfg.orient.model_validate({**cfg.orient.model_dump(), **updates})
+    metrics = train_orientation_step(deploy, orient, name)
+    deploy.save_config(cfg.model_copy(update={"orient": orient}))
+    test = metrics["test_vs_labels"] or {}
+    console.print(
+        f"orientation model {name}: test median {test.get('median_deg', float('nan')):.2f} deg "
+        f"against the labels, trained in {metrics['train_min']:.1f} min: {metrics['onnx']}"
+    )

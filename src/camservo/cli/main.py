@@ -18,6 +18,7 @@ app = typer.Typer(
 )
 app.add_typer(sim.app, name="sim")
 app.command()(deploy.spin)
+app.command()(deploy.wander)
 app.add_typer(deploy.label_app, name="label")
 app.add_typer(deploy.train_app, name="train")
 

@@ -39,3 +39,15 @@ class OrientTrainConfig(BaseModel):
     scarce_minutes: float | None = Field(
         None, gt=0, description="train on the first minutes only (the paper's scarce runs: 5)"
     )
+
+
+class OrientLabelConfig(BaseModel):
+    """How box-to-box heading labels are made from a wander recording."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    # 1 s: measured best of 0.3, 0.5 and 1 s against the true heading (benchmarks/orient_labels.py).
+    interval_s: float = Field(1.0, gt=0, le=10, description="time between the two boxes")
+    min_move_px: float = Field(8.0, ge=0, description="less motion than this: no label")
+    turn_pad_s: float = Field(
+        0.4, ge=0, le=5, description="after a turn command ends the robot still spins down"
+    )

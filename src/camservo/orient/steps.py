@@ -1,0 +1,150 @@
+"""`camservo label orientation` and `camservo train orientation`, on a deployment."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rich.progress import Progress, track
+
+from camservo.config import write_config
+from camservo.deployment import Deployment
+from camservo.errors import CamservoError
+from camservo.io.recording import Recording
+from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
+from camservo.orient.crops import square_crop
+from camservo.orient.estimator import export_onnx
+from camservo.orient.labels import box_track_labels
+from camservo.orient.metrics import error_summary
+from camservo.orient.splits import time_splits
+from camservo.orient.train import CropDataset, plain_transform, predict, train_orientation
+from camservo.types import Box
+
+
+@dataclass(frozen=True)
+class OrientationLabels:
+    times_s: np.ndarray  # (N,) every frame of the wander recording
+    boxes_xyxy_px: np.ndarray  # (N, 4), NaN where the robot was not detected
+    phi_rad: np.ndarray  # (N,), NaN where there is no label
+
+    @property
+    def labelled(self) -> np.ndarray:
+        return np.flatnonzero(np.isfinite(self.phi_rad))
+
+    def save(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, times_s=self.times_s, boxes_xyxy_px=self.boxes_xyxy_px, phi_rad=self.phi_rad)
+
+    @classmethod
+    def load(cls, path: Path) -> OrientationLabels:
+        if not Path(path).is_file():
+            raise CamservoError(
+                f"{str(path)!r} does not exist; run `camservo label orientation` first"
+            )
+        with np.load(path) as data:
+            return cls(data["times_s"], data["boxes_xyxy_px"], data["phi_rad"])
+
+
+def _turning_frames(times_s: np.ndarray, commands: list, pad_s: float) -> np.ndarray:
+    """Frames at which a turn on the spot was commanded, or ended less than pad_s ago."""
+    turn_times = np.array([t for t, tw in commands if tw.omega_radps != 0.0])
+    if turn_times.size == 0:
+        return np.zeros(len(times_s), bool)
+    # The latest turn command at or before each frame; within pad_s it still counts.
+    k = np.searchsorted(turn_times, times_s, side="right") - 1
+    return (k >= 0) & (times_s - turn_times[np.maximum(k, 0)] <= pad_s)
+
+
+def label_orientation(deploy: Deployment, cfg: OrientLabelConfig) -> OrientationLabels:
+    path = deploy.require(deploy.wander_recording, "camservo wander")
+    with Recording(path) as rec:
+        times_s = rec.times_s.copy()
+        detections = rec.detections()
+        commands = rec.commands()
+    if len(times_s) == 0:
+        raise CamservoError(f"wander recording {str(path)!r} has no frames")
+    if len(detections) != len(times_s):
+        raise CamservoError(f"wander recording {str(path)!r} lacks a detection for every frame")
+    boxes = np.full((len(times_s), 4), np.nan)
+    for i, (_, box, _) in enumerate(detections):
+        if box is not None:
+            boxes[i] = box.xyxy_px
+    centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], axis=1)
+    turning = _turning_frames(times_s, commands, cfg.turn_pad_s)
+    phi = box_track_labels(times_s, centres, turning, cfg.interval_s, cfg.min_move_px)
+    labels = OrientationLabels(times_s, boxes, phi)
+    if labels.labelled.size == 0:
+        raise CamservoError(f"wander recording {str(path)!r} gave no labelled frames")
+    labels.save(deploy.orientation_labels)
+    return labels
+
+
+def crop_cache(
+    deploy: Deployment, labels: OrientationLabels, crop_px: int, margin: float
+) -> np.ndarray:
+    """Crops of every labelled frame, decoded and cropped once, cached on disk."""
+    path = deploy.orient_dir / f"crops_{crop_px}px_m{margin:g}.npy"
+    idx = labels.labelled
+    if path.is_file():
+        crops = np.load(path, mmap_mode="r")
+        if len(crops) == len(idx):
+            return np.asarray(crops)
+    crops = np.empty((len(idx), crop_px, crop_px, 3), np.uint8)
+    with Recording(deploy.wander_recording) as rec:
+        for k, i in enumerate(track(idx, description="Cropping frames")):
+            crops[k] = square_crop(
+                rec.frame(int(i)).image_bgr, Box.from_xyxy(labels.boxes_xyxy_px[i]), margin, crop_px
+            )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.save(path, crops)
+    return crops
+
+
+def train_orientation_step(
+    deploy: Deployment, cfg: OrientTrainConfig, name: str = "model"
+) -> dict[str, object]:
+    """Train one model on the deployment's labels; returns (and writes) its metrics."""
+    labels = OrientationLabels.load(deploy.orientation_labels)
+    crops = crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
+    phi = labels.phi_rad[labels.labelled]
+    times = labels.times_s[labels.labelled]
+    splits = time_splits(times, cfg.test_minutes, cfg.val_share, cfg.scarce_minutes)
+    out = deploy.orient_dir / name
+    with Progress() as progress:
+        task = progress.add_task(f"Training {name}", total=cfg.epochs)
+
+        def on_epoch(epoch: int, epochs: int, val: dict[str, float]) -> None:
+            median = val.get("median_deg", float("nan"))
+            progress.update(
+                task, completed=epoch, description=f"Training {name} (val {median:.2f} deg)"
+            )
+
+        result = train_orientation(crops, phi, splits.train, splits.val, cfg, out, on_epoch)
+    onnx = export_onnx(result.checkpoint, out / "orientation.onnx")
+    test = {}
+    if len(splits.test):
+        from torch.utils.data import DataLoader
+
+        from camservo.orient.estimator import load_checkpoint
+
+        loader = DataLoader(
+            CropDataset(crops[splits.test], phi[splits.test], plain_transform()),
+            batch_size=cfg.batch * 2,
+        )
+        test = error_summary(predict(load_checkpoint(result.checkpoint), loader), phi[splits.test])
+    metrics = {
+        "checkpoint": str(result.checkpoint),
+        "onnx": str(onnx),
+        "best_epoch": result.best_epoch,
+        "train_frames": len(splits.train),
+        "val_frames": len(splits.val),
+        "test_frames": len(splits.test),
+        "val_vs_labels": result.val,
+        "test_vs_labels": test,
+        "train_min": result.train_s / 60.0,
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
+    write_config(cfg, out / "orient_config.yaml")
+    return metrics
