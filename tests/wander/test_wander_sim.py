@@ -56,7 +56,7 @@ def wander_in(room, seconds, tmp_path, blind=(None, None)):
             controller,
             tmp_path / "wander",
             seconds,
-            lambda: camera.last_truth_for_evaluation,
+            lambda rec: rec.write_truth(camera.last_truth_for_evaluation),
         )
     return summary, sim
 

@@ -11,6 +11,7 @@ from camservo.config import load_json, write_json
 from camservo.deployment import Deployment
 from camservo.detect.detector import load_detector
 from camservo.detect.steps import ONNX_FILE
+from camservo.io.recording import Recorder
 from camservo.sim.devices import SimCamera, SimRobot
 from camservo.sim.operator import drive_area_geofence
 from camservo.sim.world import Simulation
@@ -39,6 +40,11 @@ def wander_in_sim(deploy: Deployment, minutes: float) -> WanderSummary:
         fence = load_json(deploy.geofence, Geofence, "geofence")
         camera = SimCamera(sim)
         controller = WanderController(fence, rotation, cfg.wander)
+
+        def record_truth(rec: Recorder) -> None:
+            if camera.last_truth_for_evaluation is not None:
+                rec.write_truth(camera.last_truth_for_evaluation)
+
         return run_wander(
             camera,
             SimRobot(sim),

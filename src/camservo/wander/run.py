@@ -1,8 +1,8 @@
 """The wander loop: camera -> detector -> wander controller -> robot, all of it recorded.
 
 Works on any FrameSource and RobotLink; the robot is stopped on every way out (end,
-fault, Ctrl-C). In the simulator a truth hook adds ground truth to the recording, for
-evaluation only.
+fault, Ctrl-C). `also_record` lets the simulator add its ground truth of each frame to the
+recording, for evaluation only; this loop never looks at it.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from camservo.detect.detector import Detector, RobotTracker
 from camservo.interrupt import stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.recording import Recorder
-from camservo.truth import GroundTruth
 from camservo.wander.controller import WanderController
 
 
@@ -38,7 +37,7 @@ def run_wander(
     controller: WanderController,
     out: Path,
     duration_s: float,
-    truth_of_last_frame: Callable[[], GroundTruth | None] | None = None,
+    also_record: Callable[[Recorder], None] | None = None,
 ) -> WanderSummary:
     tracker = RobotTracker()
     frames = detected = turns = 0
@@ -58,8 +57,8 @@ def run_wander(
                 t_s, chosen.box if chosen else None, chosen.score if chosen else 0.0
             )
             rec.write_command(t_s, sent)
-            if truth_of_last_frame is not None and (truth := truth_of_last_frame()) is not None:
-                rec.write_truth(truth)
+            if also_record is not None:
+                also_record(rec)
             frames += 1
             detected += int(chosen is not None)
             progress.update(task, completed=t_s - t_first)
