@@ -35,11 +35,8 @@ def spin(
 
     deploy = open_deployment(deployment, create=True)
     current = deploy.load_config()
-    sim_cfg = (
-        resolve_config(config, room, robot, seed)
-        if (config or room or robot or seed)
-        else current.sim
-    )
+    # The deployment's own simulator settings, with the command line's on top.
+    sim_cfg = resolve_config(config, room, robot, seed, base=current.sim)
     cfg = current.model_copy(update={"sim": sim_cfg})
     session = record_spins(cfg.sim, cfg.spin, deploy.spin_recording)
     deploy.save_config(cfg)

@@ -29,10 +29,16 @@ SeedOpt = Annotated[int | None, typer.Option("--seed", help="random seed")]
 
 
 def resolve_config(
-    config: Path | None, room: str | None = None, robot: str | None = None, seed: int | None = None
+    config: Path | None,
+    room: str | None = None,
+    robot: str | None = None,
+    seed: int | None = None,
+    base: SimConfig | None = None,
 ) -> SimConfig:
-    """The config file (or defaults) with the command line's choices on top, validated."""
-    base = load_config(config, SimConfig) if config else SimConfig()
+    """The config file (else base, else defaults) with the command line's choices on top."""
+    if config:
+        base = load_config(config, SimConfig)
+    base = base or SimConfig()
     chosen = {"room": room, "robot": robot, "seed": seed}
     overrides = {k: v for k, v in chosen.items() if v is not None}
     try:

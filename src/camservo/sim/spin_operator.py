@@ -68,6 +68,7 @@ class _Operator:
         self.turned_rad = 0.0
         self.last_yaw = sim.state.yaw_rad
         self.spin_started_frame = -1
+        self.spin_started_s = 0.0
 
     def _set(self, mode: str) -> None:
         self.mode, self.mode_since_s = mode, self.sim.t_s
