@@ -106,3 +106,11 @@ def test_train_step_writes_model_onnx_and_metrics(tmp_path):
     assert metrics["test_frames"] > 0 and metrics["train_frames"] > metrics["val_frames"] > 0
     assert set(metrics["test_vs_labels"]) == {"median_deg", "p90_deg", "flip_rate", "n"}
     assert list(deploy.orient_dir.glob("crops_32px_*.npy"))  # cropped once, cached
+
+
+def test_empty_recording_is_a_clear_error(tmp_path):
+    d = open_deployment(tmp_path / "d", create=True)
+    with Recorder(d.wander_recording):
+        pass
+    with pytest.raises(CamservoError, match="has no frames"):
+        label_orientation(d, OrientLabelConfig())
