@@ -1,0 +1,112 @@
+"""The Zenoh robot link against a real Zenoh subscriber on loopback."""
+
+import socket
+import threading
+import time
+
+import pytest
+
+from camservo.io.ros2 import cdr_to_twist
+from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
+from camservo.types import Twist
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Receiver:
+    """A robot-side Zenoh peer listening on loopback, recording what arrives."""
+
+    def __init__(self, port, key="cmd_vel", msg_type="Twist"):
+        self.session = open_session(ZenohConfig(listen=[f"tcp/127.0.0.1:{port}"]))
+        self.got = []
+        self.lock = threading.Lock()
+        self.msg_type = msg_type
+        self.sub = self.session.declare_subscriber(key, self._on)
+
+    def _on(self, sample):
+        with self.lock:
+            self.got.append(
+                (time.monotonic(), cdr_to_twist(sample.payload.to_bytes(), self.msg_type))
+            )
+
+    def wait_for(self, predicate, timeout_s=3.0):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self.lock:
+                if predicate(list(self.got)):
+                    return list(self.got)
+            time.sleep(0.02)
+        raise AssertionError(f"not seen in {timeout_s} s: {self.got[-5:]}")
+
+    def close(self):
+        self.session.close()
+
+
+@pytest.fixture
+def robot_side():
+    port = free_port()
+    rx = Receiver(port)
+    yield port, rx
+    rx.close()
+
+
+def link_to(port, **kwargs):
+    return ZenohRobotLink(
+        ZenohLinkConfig(zenoh=ZenohConfig(connect=[f"tcp/127.0.0.1:{port}"], listen=[]), **kwargs)
+    )
+
+
+def test_commands_arrive_clipped_and_are_repeated(robot_side):
+    port, rx = robot_side
+    with link_to(port, repeat_hz=20, max_v_mps=0.5) as link:
+        time.sleep(0.3)  # let the peers connect
+        assert link.send(Twist(0.9, 0.2)) == Twist(0.5, 0.2)
+        got = rx.wait_for(lambda g: sum(1 for _, tw in g if tw == Twist(0.5, 0.2)) >= 4)
+        assert all(tw.v_mps <= 0.5 for _, tw in got)
+
+
+def test_watchdog_sends_zero_when_the_loop_stops_calling(robot_side):
+    port, rx = robot_side
+    with link_to(port, repeat_hz=20, watchdog_s=0.3) as link:
+        time.sleep(0.3)
+        link.send(Twist(0.3, 0.0))
+        t_sent = time.monotonic()
+        got = rx.wait_for(lambda g: g and g[-1][1].is_zero and any(not tw.is_zero for _, tw in g))
+        first_zero = next(t for t, tw in got if tw.is_zero and t > t_sent)
+        assert first_zero - t_sent < 0.3 + 0.2  # watchdog plus one repeat period and slack
+        assert link.watchdog_stops == 1
+
+
+def test_close_and_stop_send_zero(robot_side):
+    port, rx = robot_side
+    link = link_to(port, repeat_hz=5)
+    time.sleep(0.3)
+    link.send(Twist(0.3, 0.1))
+    rx.wait_for(lambda g: any(tw == Twist(0.3, 0.1) for _, tw in g))
+    link.close()
+    got = rx.wait_for(lambda g: g[-1][1].is_zero)
+    assert got[-1][1] == Twist(0.0, 0.0)
+    link.close()  # twice is fine
+
+
+def test_twist_stamped_on_another_key():
+    port = free_port()
+    rx = Receiver(port, key="robot1/cmd_vel", msg_type="TwistStamped")
+    try:
+        with link_to(port, key="robot1/cmd_vel", msg_type="TwistStamped") as link:
+            time.sleep(0.3)
+            link.send(Twist(0.2, -0.4))
+            rx.wait_for(lambda g: any(tw == Twist(0.2, -0.4) for _, tw in g))
+    finally:
+        rx.close()
+
+
+def test_bad_endpoint_is_one_line():
+    from camservo.errors import CamservoError
+
+    with pytest.raises(CamservoError, match="could not open"):
+        ZenohRobotLink(ZenohLinkConfig(zenoh=ZenohConfig(listen=["nonsense/1.2.3.4:1"])))
