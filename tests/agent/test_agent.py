@@ -1,0 +1,144 @@
+import io
+import os
+import time
+
+import pytest
+
+from camservo.agent.agent import AgentConfig, RobotAgent
+from camservo.agent.drivers import Driver, PrintDriver, SerialDriver
+from camservo.errors import CamservoError
+from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
+from camservo.types import Twist
+
+
+class RecordingDriver(Driver):
+    def __init__(self):
+        self.applied = []
+
+    def apply(self, twist):
+        self.applied.append((time.monotonic(), twist))
+
+
+def free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_until(predicate, timeout_s=3.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.02)
+    raise AssertionError("condition not met in time")
+
+
+@pytest.fixture
+def agent_and_port():
+    port = free_port()
+    driver = RecordingDriver()
+    agent = RobotAgent(AgentConfig(zenoh=ZenohConfig(listen=[f"tcp/127.0.0.1:{port}"])), driver)
+    yield agent, driver, port
+    agent.close()
+
+
+def controller_link(port, **kwargs):
+    cfg = ZenohLinkConfig(zenoh=ZenohConfig(connect=[f"tcp/127.0.0.1:{port}"], listen=[]), **kwargs)
+    return ZenohRobotLink(cfg)
+
+
+def test_commands_reach_the_driver(agent_and_port):
+    agent, driver, port = agent_and_port
+    with controller_link(port) as link:
+        time.sleep(0.3)
+        link.send(Twist(0.3, -0.5))
+        wait_until(lambda: any(tw == Twist(0.3, -0.5) for _, tw in driver.applied))
+    assert agent.stats.malformed == 0
+
+
+def test_peer_gone_stops_the_robot_within_the_timeout(agent_and_port):
+    agent, driver, port = agent_and_port
+    link = controller_link(port, repeat_hz=20, watchdog_s=5.0)
+    time.sleep(0.3)
+    link.send(Twist(0.3, 0.0))
+    wait_until(lambda: agent.stats.received > 2)
+    # The controller's process dies: no close, no zero, its session just goes away.
+    link._closed.set()
+    link.session.close()
+    t_gone = time.monotonic()
+    wait_until(lambda: agent.stats.timeouts == 1, timeout_s=2.0)
+    t_stop = next(t for t, tw in reversed(driver.applied) if tw.is_zero)
+    assert t_stop - t_gone < 0.5 + 0.2  # the timeout, one watchdog tick and slack
+
+
+def test_malformed_payloads_are_counted_and_dropped(agent_and_port):
+    agent, driver, port = agent_and_port
+    session = open_session(ZenohConfig(connect=[f"tcp/127.0.0.1:{port}"], listen=[]))
+    try:
+        pub = session.declare_publisher("cmd_vel")
+        time.sleep(0.3)
+        for payload in (b"", b"\x00\x01\x00\x00xx", b"\xff" * 100):
+            pub.put(payload)
+        wait_until(lambda: agent.stats.malformed == 3)
+        assert driver.applied == [] and agent.stats.received == 0
+    finally:
+        session.close()
+    with controller_link(port) as link:  # still alive and well
+        time.sleep(0.3)
+        link.send(Twist(0.1, 0.0))
+        wait_until(lambda: agent.stats.received >= 1)
+
+
+def test_print_driver_prints_each_command():
+    out = io.StringIO()
+    PrintDriver(out).apply(Twist(0.25, -1.0))
+    assert out.getvalue() == "v_mps=+0.250 omega_radps=-1.000\n"
+
+
+def test_serial_driver_writes_lines_to_a_pseudo_terminal():
+    master, slave = os.openpty()
+    try:
+        driver = SerialDriver(os.ttyname(slave))
+        driver.apply(Twist(0.25, -1.0))
+        driver.close()  # stops first
+        time.sleep(0.1)
+        assert os.read(master, 1000) == b"V 0.250 W -1.000\nV 0.000 W 0.000\n"
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_serial_port_that_does_not_exist_is_one_line():
+    with pytest.raises(CamservoError, match="serial port '/dev/no-such-tty' cannot be opened"):
+        SerialDriver("/dev/no-such-tty")
+
+
+def test_robot_agent_command_runs_and_stops_on_sigterm():
+    import signal
+    import subprocess
+    import sys
+
+    port = free_port()
+    code = "from camservo.cli.main import main; main()"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, "robot-agent", "--listen", f"tcp/127.0.0.1:{port}"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        time.sleep(2.0)
+        with controller_link(port) as link:
+            time.sleep(0.5)
+            link.send(Twist(0.2, 0.0))
+            time.sleep(0.5)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=20)
+    assert proc.returncode == 0, err
+    assert "v_mps=+0.200" in out
+    assert out.rstrip().splitlines()[-2].startswith("v_mps=+0.000")  # stopped on the way out
+    assert "malformed" in out.splitlines()[-1]
