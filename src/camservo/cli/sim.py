@@ -111,3 +111,40 @@ def record(
     console.print(
         f"{state} {summary.path}: {summary.frames} frames, {summary.sim_seconds:.1f} s simulated"
     )
+
+
+@app.command()
+def serve(
+    room: RoomOpt = None,
+    robot: RobotOpt = None,
+    seed: SeedOpt = None,
+    config: ConfigOpt = None,
+    host: Annotated[str, typer.Option(help="address of the MJPEG stream")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="port of the MJPEG stream")] = 8090,
+    zenoh_listen: Annotated[
+        list[str] | None, typer.Option(help="Zenoh endpoint for cmd_vel (repeatable)")
+    ] = None,
+    key: Annotated[str, typer.Option(help="Zenoh key of the commands")] = "cmd_vel",
+) -> None:
+    """Run the simulator in real time as a camera (HTTP MJPEG) and a robot (Zenoh cmd_vel)."""
+    from camservo.interrupt import stop_on_signals
+    from camservo.io.zenoh_link import ZenohConfig
+    from camservo.sim.serve import ServeConfig, ServeStats
+    from camservo.sim.serve import serve as run
+
+    cfg = resolve_config(config, room, robot, seed)
+    listen = zenoh_listen or ["tcp/127.0.0.1:7447"]
+    serve_cfg = ServeConfig(host=host, port=port, key=key, zenoh=ZenohConfig(listen=listen))
+
+    def ready(url: str) -> None:
+        console.print(f"camera {url}  robot: Twist on Zenoh '{key}' at {listen}  (Ctrl-C stops)")
+
+    def rate(stats: ServeStats) -> None:
+        console.print(f"serving {stats.rate_hz:.1f} frames/s, {stats.commands} commands")
+
+    with stop_on_signals() as stop:
+        stats = run(cfg, serve_cfg, stop, ready, rate)
+    console.print(
+        f"served {stats.frames} frames; {stats.commands} commands, {stats.malformed} malformed, "
+        f"{stats.timeouts} safety stops"
+    )

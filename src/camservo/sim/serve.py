@@ -1,0 +1,142 @@
+"""`camservo sim serve`: the simulator as its own process behind real interfaces.
+
+Its camera is an HTTP MJPEG stream on 127.0.0.1 (as an IP camera's would be) and it takes
+ROS 2 Twist commands from a Zenoh subscriber on cmd_vel (as a robot behind
+zenoh-bridge-ros2dds would), so the pipeline drives it exactly as it would drive a real
+robot. It runs in real time and serves what it can render; with no valid command for
+timeout_s the simulated robot stops by itself. Ground truth goes out on its own Zenoh key,
+as JSON, for evaluation only.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import zenoh
+from pydantic import BaseModel, ConfigDict, Field
+
+from camservo.errors import CamservoError
+from camservo.interrupt import StopRequest
+from camservo.io.mjpeg import MjpegServer
+from camservo.io.ros2 import TwistType, cdr_to_twist
+from camservo.io.zenoh_link import ZenohConfig, open_session
+from camservo.sim.config import SimConfig
+from camservo.sim.world import Simulation
+from camservo.truth import GroundTruth
+from camservo.types import STOP, Twist
+
+
+class ServeConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    host: str = "127.0.0.1"
+    port: int = Field(8090, ge=0, le=65535)
+    key: str = "cmd_vel"
+    msg_type: TwistType = "Twist"
+    zenoh: ZenohConfig = ZenohConfig(listen=["tcp/127.0.0.1:7447"])
+    timeout_s: float = Field(0.5, gt=0, le=10)
+    truth_key: str = "camservo/sim/truth"
+
+
+@dataclass
+class ServeStats:
+    frames: int = 0
+    commands: int = 0
+    malformed: int = 0
+    timeouts: int = 0
+    rate_hz: float = 0.0
+
+
+def truth_json(truth: GroundTruth) -> bytes:
+    return json.dumps(
+        {
+            "frame_index": truth.frame_index,
+            "t_s": truth.t_s,
+            "x_m": truth.x_m,
+            "y_m": truth.y_m,
+            "yaw_rad": truth.yaw_rad,
+            "phi_image_rad": truth.phi_image_rad,
+            "box_xyxy_px": list(truth.box.xyxy_px) if truth.box else None,
+            "visible_fraction": truth.visible_fraction,
+        }
+    ).encode()
+
+
+class _Commands:
+    """The newest command from the Zenoh thread, taken by the simulation loop."""
+
+    def __init__(self, msg_type: TwistType, stats: ServeStats) -> None:
+        self.msg_type, self.stats = msg_type, stats
+        self.lock = threading.Lock()
+        self.pending: Twist | None = None
+        self.last_valid_s: float | None = None
+
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        try:
+            twist = cdr_to_twist(sample.payload.to_bytes(), self.msg_type)
+        except CamservoError:
+            with self.lock:
+                self.stats.malformed += 1
+            return
+        with self.lock:
+            self.pending, self.last_valid_s = twist, time.monotonic()
+            self.stats.commands += 1
+
+    def take(self) -> tuple[Twist | None, float | None]:
+        with self.lock:
+            pending, self.pending = self.pending, None
+            return pending, self.last_valid_s
+
+
+def serve(
+    sim_config: SimConfig,
+    cfg: ServeConfig,
+    stop: StopRequest,
+    on_ready: Callable[[str], None] | None = None,
+    on_rate: Callable[[ServeStats], None] | None = None,
+) -> ServeStats:
+    """Run until stop is requested; returns what was served.
+
+    on_ready gets the stream's URL once serving; on_rate gets the stats every 2 s.
+    """
+    stats = ServeStats()
+    sim = Simulation(sim_config.model_copy(update={"clock": "realtime"}))
+    commands = _Commands(cfg.msg_type, stats)
+    with sim:
+        server = MjpegServer(cfg.host, cfg.port)
+        session = open_session(cfg.zenoh)
+        try:
+            subscriber = session.declare_subscriber(cfg.key, commands.on_sample)
+            truth_pub = session.declare_publisher(cfg.truth_key)
+            if on_ready is not None:
+                on_ready(server.url)
+            moving = False
+            t0, n0 = time.monotonic(), 0
+            while not stop.requested:
+                twist, last_valid_s = commands.take()
+                if twist is not None:
+                    sim.command(twist)
+                    moving = not twist.is_zero
+                elif moving and (
+                    last_valid_s is None or time.monotonic() - last_valid_s > cfg.timeout_s
+                ):
+                    sim.command(STOP)  # nobody is commanding: the robot's own safety stop
+                    stats.timeouts += 1
+                    moving = False
+                _, render = sim.capture()
+                server.publish(render.image_bgr)
+                truth_pub.put(truth_json(render.truth))
+                stats.frames += 1
+                if time.monotonic() - t0 >= 2.0:
+                    stats.rate_hz = (stats.frames - n0) / (time.monotonic() - t0)
+                    t0, n0 = time.monotonic(), stats.frames
+                    if on_rate is not None:
+                        on_rate(stats)
+            subscriber.undeclare()
+        finally:
+            server.close()
+            session.close()
+    return stats
