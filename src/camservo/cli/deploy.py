@@ -110,13 +110,31 @@ def train_detector(
 
 def wander(
     deployment: DeployOpt,
-    minutes: Annotated[float, typer.Option(help="how long to wander (simulated minutes)")] = 45.0,
+    minutes: Annotated[float, typer.Option(help="how long to wander")] = 45.0,
+    camera: Annotated[
+        str | None,
+        typer.Option(help="USB index, RTSP/HTTP URL or video file; the simulator if not given"),
+    ] = None,
+    robot: Annotated[Literal["zenoh"], typer.Option(help="how commands reach the robot")] = "zenoh",
+    zenoh_connect: Annotated[
+        list[str] | None, typer.Option(help="Zenoh endpoint of the robot (repeatable)")
+    ] = None,
+    key: Annotated[str, typer.Option(help="Zenoh key of the commands")] = "cmd_vel",
 ) -> None:
-    """Wander inside the geofence on the trained detector alone, recording (simulator)."""
-    from camservo.sim.wander_sim import wander_in_sim
-
+    """Wander inside the geofence on the trained detector alone, recording it."""
     deploy = open_deployment(deployment)
-    summary = wander_in_sim(deploy, minutes)
+    if camera is None:
+        from camservo.sim.wander_sim import wander_in_sim
+
+        summary = wander_in_sim(deploy, minutes)
+    else:
+        from camservo.io.camera import CameraConfig
+        from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig
+        from camservo.wander.real import wander_real
+
+        zenoh_cfg = ZenohConfig(connect=zenoh_connect or ["tcp/127.0.0.1:7447"], listen=[])
+        link = ZenohLinkConfig(key=key, zenoh=zenoh_cfg)
+        summary = wander_real(deploy, CameraConfig(source=camera), link, minutes)
     state = "interrupted, kept" if summary.interrupted else "recorded"
     console.print(
         f"{state} {summary.seconds / 60:.1f} min of wandering in {deploy.wander_recording}: "

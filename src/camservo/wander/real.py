@@ -1,0 +1,40 @@
+"""Geofenced wandering on a real camera and a real robot (or `camservo sim serve`)."""
+
+from __future__ import annotations
+
+from camservo.config import load_json
+from camservo.deployment import Deployment
+from camservo.detect.detector import load_detector
+from camservo.detect.steps import ONNX_FILE
+from camservo.io.camera import CameraConfig, OpenCvCamera
+from camservo.io.zenoh_link import ZenohLinkConfig, ZenohRobotLink
+from camservo.spin.schema import RotationCalibration
+from camservo.wander.controller import WanderController
+from camservo.wander.geofence import Geofence
+from camservo.wander.run import WanderSummary, run_wander
+
+
+def wander_real(
+    deploy: Deployment, camera: CameraConfig, link: ZenohLinkConfig, minutes: float
+) -> WanderSummary:
+    """Wander with the deployment's detector, spin calibration and drawn geofence."""
+    cfg = deploy.load_config()
+    rotation = load_json(
+        deploy.require(deploy.rotation_calibration, "camservo label spins"),
+        RotationCalibration,
+        "rotation calibration",
+    )
+    fence = load_json(deploy.require(deploy.geofence, "drawing the geofence"), Geofence, "geofence")
+    detector = load_detector(
+        deploy.require(deploy.detector_dir / ONNX_FILE, "camservo train detector"),
+        conf=cfg.detector.conf,
+        iou=cfg.detector.iou,
+    )
+    source = OpenCvCamera(camera)
+    try:
+        robot = ZenohRobotLink(link)
+    except BaseException:
+        source.close()
+        raise
+    controller = WanderController(fence, rotation, cfg.wander)
+    return run_wander(source, robot, detector, controller, deploy.wander_recording, minutes * 60.0)
