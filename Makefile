@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.camservo-installed
 
-.PHONY: demo test bench setup clean
+.PHONY: demo test bench bench-detector setup clean
 
 setup: $(STAMP)
 
@@ -29,6 +29,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/sim_render.py
+
+# Hours on 2 cores: every room with both robots (see README, "Detector figures").
+bench-detector: $(STAMP)
+	$(BIN)/python benchmarks/detector.py
 
 clean:
 	rm -rf $(VENV) runs test-artifacts
