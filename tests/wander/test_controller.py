@@ -1,0 +1,74 @@
+import math
+
+import pytest
+
+from camservo.spin.schema import RotationCalibration
+from camservo.types import Box, Twist
+from camservo.wander.controller import WanderConfig, WanderController
+from camservo.wander.geofence import Geofence
+
+FENCE = Geofence(image_wh=(640, 480), polygon_px=[(100, 100), (540, 100), (540, 400), (100, 400)])
+ROTATION = RotationCalibration(
+    commanded_omega_radps=1.5,
+    s_per_rad=0.8,
+    s_per_rad_std=0.0,
+    effective_omega_radps=1.25,
+    per_spin_s_per_rad=[0.8],
+)
+
+
+def box_at(u, v, size=20):
+    """A box whose bottom centre is (u, v)."""
+    return Box(u - size / 2, v - size, u + size / 2, v)
+
+
+def test_drives_straight_inside_then_turns_open_loop_at_the_fence():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=0.0, seed=3))
+    t, u = 0.0, 300.0
+    while True:
+        cmd = ctl.step(t, box_at(u, 250))
+        if cmd.omega_radps != 0.0:
+            break
+        assert cmd == Twist(0.25, 0.0)
+        t, u = t + 0.1, u + 10.0  # moving right, toward the fence at u = 540
+    assert u > 540 - 0.5 * 20 - 10  # within half a box width of the edge
+    # The turn lasts angle * seconds-per-radian at the commanded rate.
+    assert abs(cmd.omega_radps) == pytest.approx(1.5)
+    turn = ctl.turn
+    angle = (turn.until_s - t) / ROTATION.s_per_rad
+    assert math.radians(30) < angle < math.radians(330)
+    # Heading was known (moving right, phi = 0): it turns toward the inside (phi near pi).
+    assert abs(angle - math.pi) < 1.0 + 1e-6
+    while t < turn.until_s - 1e-9:
+        assert ctl.step(t, box_at(u, 250)).omega_radps == cmd.omega_radps
+        t += 0.1
+    assert ctl.step(t + 0.1, box_at(u, 250)) == Twist(0.25, 0.0)
+
+
+def test_short_misses_carry_on_and_a_long_one_stops():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(blind_timeout_s=0.5))
+    assert ctl.step(0.0, box_at(300, 250)) == Twist(0.25, 0.0)
+    assert ctl.step(0.3, None) == Twist(0.25, 0.0)
+    assert ctl.step(0.6, None) == Twist(0.0, 0.0)
+    assert ctl.mode == "blind" and ctl.blind_stops == 1
+    assert ctl.step(0.7, None) == Twist(0.0, 0.0)
+    assert ctl.blind_stops == 1
+    assert ctl.step(0.8, box_at(300, 250)) == Twist(0.25, 0.0)
+
+
+def test_never_detected_means_never_moving():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig())
+    assert ctl.step(0.0, None) == Twist(0.0, 0.0)
+
+
+def test_outside_and_moving_out_turns_toward_the_centre():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=100.0, motion_window_s=0.5))
+    t, v = 0.0, 380.0
+    cmd = Twist(0.25, 0.0)
+    while cmd.omega_radps == 0.0 and t < 5.0:
+        cmd = ctl.step(t, box_at(320, v))
+        t, v = t + 0.1, v + 8.0  # moving down the image, out through the bottom edge
+    assert ctl.mode == "turn" and ctl.turn.then == "returning"
+    # Heading 3pi/2 (down), centre is up (pi/2): a half turn.
+    angle = (ctl.turn.until_s - (t - 0.1)) / ROTATION.s_per_rad
+    assert angle == pytest.approx(math.pi, abs=0.1)
