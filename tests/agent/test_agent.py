@@ -9,6 +9,7 @@ from camservo.agent.drivers import Driver, PrintDriver, SerialDriver
 from camservo.errors import CamservoError
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
 from camservo.types import Twist
+from netutil import free_port
 
 
 class RecordingDriver(Driver):
@@ -17,14 +18,6 @@ class RecordingDriver(Driver):
 
     def apply(self, twist):
         self.applied.append((time.monotonic(), twist))
-
-
-def free_port():
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def wait_until(predicate, timeout_s=3.0):

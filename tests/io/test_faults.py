@@ -5,7 +5,6 @@ robot; when frames return the loop drives again; after give_up_s the loop ends a
 link's close sends zero.
 """
 
-import socket
 import threading
 import time
 
@@ -19,12 +18,7 @@ from camservo.io.mjpeg import MjpegServer
 from camservo.io.ros2 import cdr_to_twist
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
 from camservo.types import Twist
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from netutil import free_port
 
 
 class Feed:

@@ -1,6 +1,5 @@
 """The Zenoh robot link against a real Zenoh subscriber on loopback."""
 
-import socket
 import threading
 import time
 
@@ -9,12 +8,7 @@ import pytest
 from camservo.io.ros2 import cdr_to_twist
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
 from camservo.types import Twist
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from netutil import free_port
 
 
 class Receiver:

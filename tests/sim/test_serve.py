@@ -2,7 +2,6 @@
 
 import json
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -14,12 +13,7 @@ from camservo.io.camera import CameraConfig, OpenCvCamera
 from camservo.io.ros2 import twist_to_cdr
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
 from camservo.types import Twist
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from netutil import free_port
 
 
 @pytest.fixture
