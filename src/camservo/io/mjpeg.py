@@ -9,8 +9,9 @@ from __future__ import annotations
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
-import cv2
 import numpy as np
+
+from camservo.io.recording_format import encode_jpeg
 
 BOUNDARY = "camservoframe"
 STREAM_PATH = "/stream.mjpg"
@@ -77,9 +78,7 @@ class MjpegServer:
         self.latest.put(jpeg)
 
     def publish(self, image_bgr: np.ndarray) -> None:
-        ok, buf = cv2.imencode(".jpg", image_bgr, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
-        if ok:
-            self.latest.put(buf.tobytes())
+        self.latest.put(encode_jpeg(image_bgr, self.jpeg_quality).tobytes())
 
     def close(self) -> None:
         with self.latest.cond:

@@ -14,6 +14,8 @@ from functools import cached_property
 import cv2
 import numpy as np
 
+from camservo.io.recording_format import encode_jpeg
+
 
 def look_at(eye_m: np.ndarray, target_m: np.ndarray, up: np.ndarray) -> np.ndarray:
     """OpenGL view matrix (world to camera, camera looking down its -z)."""
@@ -162,7 +164,4 @@ def add_sensor_noise(image: np.ndarray, std_dn: float, rng: np.random.Generator)
 
 
 def jpeg_roundtrip(image_bgr: np.ndarray, quality: int) -> np.ndarray:
-    ok, buf = cv2.imencode(".jpg", image_bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    if not ok:
-        raise RuntimeError("JPEG encoding failed")
-    return cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    return cv2.imdecode(encode_jpeg(image_bgr, int(quality)), cv2.IMREAD_COLOR)

@@ -9,30 +9,19 @@ from __future__ import annotations
 
 from camservo.config import load_json, write_json
 from camservo.deployment import Deployment
-from camservo.detect.detector import load_detector
-from camservo.detect.steps import ONNX_FILE
 from camservo.io.recording import Recorder
 from camservo.sim.devices import SimCamera, SimRobot
 from camservo.sim.operator import drive_area_geofence
 from camservo.sim.world import Simulation
-from camservo.spin.schema import RotationCalibration
 from camservo.wander.controller import WanderController
 from camservo.wander.geofence import Geofence
+from camservo.wander.real import load_rotation_and_detector
 from camservo.wander.run import WanderSummary, run_wander
 
 
 def wander_in_sim(deploy: Deployment, minutes: float) -> WanderSummary:
     cfg = deploy.load_config()
-    rotation = load_json(
-        deploy.require(deploy.rotation_calibration, "camservo label spins"),
-        RotationCalibration,
-        "rotation calibration",
-    )
-    detector = load_detector(
-        deploy.require(deploy.detector_dir / ONNX_FILE, "camservo train detector"),
-        conf=cfg.detector.conf,
-        iou=cfg.detector.iou,
-    )
+    rotation, detector = load_rotation_and_detector(deploy)
     sim = Simulation(cfg.sim)
     with sim:
         if not deploy.geofence.exists():

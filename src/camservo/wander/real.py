@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from camservo.config import load_json
 from camservo.deployment import Deployment
-from camservo.detect.detector import load_detector
+from camservo.detect.detector import Detector, load_detector
 from camservo.detect.steps import ONNX_FILE
 from camservo.io.camera import CameraConfig, OpenCvCamera
 from camservo.io.zenoh_link import ZenohLinkConfig, ZenohRobotLink
@@ -14,22 +14,29 @@ from camservo.wander.geofence import Geofence
 from camservo.wander.run import WanderSummary, run_wander
 
 
-def wander_real(
-    deploy: Deployment, camera: CameraConfig, link: ZenohLinkConfig, minutes: float
-) -> WanderSummary:
-    """Wander with the deployment's detector, spin calibration and drawn geofence."""
+def load_rotation_and_detector(deploy: Deployment) -> tuple[RotationCalibration, Detector]:
+    """What wandering needs from the earlier steps: the turn model and the ONNX detector."""
     cfg = deploy.load_config()
     rotation = load_json(
         deploy.require(deploy.rotation_calibration, "camservo label spins"),
         RotationCalibration,
         "rotation calibration",
     )
-    fence = load_json(deploy.require(deploy.geofence, "drawing the geofence"), Geofence, "geofence")
     detector = load_detector(
         deploy.require(deploy.detector_dir / ONNX_FILE, "camservo train detector"),
         conf=cfg.detector.conf,
         iou=cfg.detector.iou,
     )
+    return rotation, detector
+
+
+def wander_real(
+    deploy: Deployment, camera: CameraConfig, link: ZenohLinkConfig, minutes: float
+) -> WanderSummary:
+    """Wander with the deployment's detector, spin calibration and drawn geofence."""
+    cfg = deploy.load_config()
+    rotation, detector = load_rotation_and_detector(deploy)
+    fence = load_json(deploy.require(deploy.geofence, "drawing the geofence"), Geofence, "geofence")
     source = OpenCvCamera(camera)
     try:
         robot = ZenohRobotLink(link)
