@@ -1,16 +1,17 @@
 """The paper's Table I in the simulator: six orientation models, full and scarce data.
 
 Per room (turtlebot2, 640x480): a deployment with a trained detector (reused from
-benchmarks/detector.py's work folder when there, else made), a geofenced wander recorded
-at --fps on the detector alone, box-to-box labels, then each model trained on the full
-data and on the first 5 minutes ("scarce"), and scored on the last 5 minutes against the
-labels (the paper's metric) and against the true heading. Everything is cached: a rerun
-does only what is missing (recordings, rows), so the run can be spread over sessions.
+benchmarks/detector.py's work folder), a geofenced wander recorded at --fps on the
+detector alone, box-to-box labels, then each model trained on the full data and on the
+first minutes ("scarce"), and scored on the last minutes against the labels (the paper's
+metric) and against the true heading. Rooms run in parallel processes (--jobs), one
+torch thread each. Everything is cached per room: a rerun does only what is missing
+(recordings, rows), so the run can be spread over sessions.
 
-    .venv/bin/python benchmarks/orientation.py --profile quick   # 2 rooms, 15 min, 3 models
+    .venv/bin/python benchmarks/orientation.py --profile quick   # 2 rooms, 8 min, 3 models
     .venv/bin/python benchmarks/orientation.py --profile full    # 5 rooms, 45 min, 6 models
 
-Writes benchmarks/results/orientation_table.{md,csv} and orientation.json.
+Writes benchmarks/results/orientation_table[_quick].{md,csv} and orientation[_quick].json.
 """
 
 from __future__ import annotations
@@ -19,12 +20,16 @@ import argparse
 import csv
 import json
 import shutil
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 from torch.utils.data import DataLoader
 
 from camservo.deployment import DeploymentConfig, open_deployment
+from camservo.detect.steps import WINDOW_ONNX_FILE, export_window_model
 from camservo.io.recording import Recording
 from camservo.orient.config import OrientNetConfig, OrientTrainConfig
 from camservo.orient.estimator import load_checkpoint
@@ -51,18 +56,28 @@ MODELS = {
     "(sin, cos)": {"head": "sincos", "pooling": "avg", "fc_layers": 1},
 }
 DEFAULT_MODEL = "Avg Pool - 1 FC"
+ROBOT_SIZE_M = 0.35  # the turtlebot2's Kobuki base
+# Epochs per data set: the full 40 minutes give ~220 steps of 32 an epoch, the scarce
+# 5 minutes ~28, so the scarce runs get more epochs for a comparable number of steps.
 PROFILES = {
     "quick": {
         "rooms": ["office_1", "empty_room"],
-        "minutes": 15.0,
+        "minutes": 8.0,
+        "test_minutes": 2.0,
+        "scarce_minutes": 3.0,
+        "epochs": {"full": 3, "scarce": 10},
         "models": ["Pure Regression", "Avg Pool - 1 FC", "(sin, cos)"],
     },
     "full": {
         "rooms": ["office_1", "workshop", "meeting_room", "empty_room", "office_2"],
         "minutes": 45.0,
+        "test_minutes": 5.0,
+        "scarce_minutes": 5.0,
+        "epochs": {"full": 6, "scarce": 30},
         "models": list(MODELS),
     },
 }
+BARS = {"full_labels_deg": 2.5, "scarce_labels_deg": 6.0, "true_deg": 3.5, "flip_rate": 0.01}
 # The paper's Table I: median degrees and training minutes, full (top) and scarce (bottom).
 PAPER = {
     "full": {
@@ -99,29 +114,40 @@ def room_deployment(room: str, work: Path, detector_work: Path, fps: float):
         )
     sim = SimConfig(room=room, camera=CameraConfig(width_px=640, height_px=480, fps=fps))
     deploy.save_config(DeploymentConfig(sim=sim))
+    if not (deploy.detector_dir / WINDOW_ONNX_FILE).exists():
+        export_window_model(deploy)
     return deploy
 
 
 def wander_stats(deploy) -> dict[str, float]:
-    """Ground-truth check of the wander: distance outside the drawn area, longest blind run."""
-    room = get_room(deploy.load_config().sim.room)
+    """Ground truth on the wander: how far outside the drawn area, how long driven blind."""
+    cfg = deploy.load_config()
+    room = get_room(cfg.sim.room)
     with Recording(deploy.wander_recording) as rec:
-        truths, detections = rec.truths(), rec.detections()
+        truths, detections, commands = rec.truths(), rec.detections(), rec.commands()
         times = rec.times_s
     x_lo, y_lo, x_hi, y_hi = room.drive_area
     xy = np.array([(t.x_m, t.y_m) for t in truths])
     outside = np.maximum.reduce(
         [x_lo - xy[:, 0], xy[:, 0] - x_hi, y_lo - xy[:, 1], xy[:, 1] - y_hi, np.zeros(len(xy))]
     )
-    blind, longest, start = False, 0.0, 0.0
+    # Longest time since the last detection at which a moving command was still in force.
+    cmd_t = np.array([t for t, _ in commands])
+    moving = np.array([not tw.is_zero for _, tw in commands])
+    last_seen, blind_driving = times[0], 0.0
     for t, (_, box, _) in zip(times, detections, strict=True):
-        if box is None and not blind:
-            blind, start = True, t
-        elif box is not None and blind:
-            blind, longest = False, max(longest, t - start)
+        if box is not None:
+            last_seen = t
+            continue
+        k = np.searchsorted(cmd_t, t, side="right") - 1
+        if k >= 0 and moving[k]:
+            blind_driving = max(blind_driving, t - last_seen)
     return {
         "max_outside_m": float(outside.max()),
-        "max_blind_s": float(longest),
+        "robot_size_m": ROBOT_SIZE_M,
+        "max_blind_driving_s": float(blind_driving),
+        "blind_timeout_s": cfg.wander.blind_timeout_s,
+        "detected_share": float(np.mean([box is not None for _, box, _ in detections])),
         "minutes": float(times[-1] - times[0]) / 60.0,
     }
 
@@ -143,47 +169,103 @@ def score_vs_truth(deploy, metrics: dict, cfg: OrientTrainConfig) -> dict[str, f
     )
 
 
-def write_tables(rows: dict, rooms: list[str], models: list[str], command: str) -> None:
-    with (RESULTS / "orientation_table.csv").open("w", newline="") as f:
+def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrainConfig:
+    base = OrientTrainConfig()
+    return base.model_copy(
+        update={
+            "net": OrientNetConfig(**{**base.net.model_dump(), **MODELS[model]}),
+            "test_minutes": prof["test_minutes"],
+            "scarce_minutes": prof["scarce_minutes"] if data == "scarce" else None,
+            "epochs": prof["epochs"][data],
+            "workers": workers,
+        }
+    )
+
+
+def run_name(data: str, model: str) -> str:
+    return "".join(c for c in f"{data}_{model}" if c.isalnum() or c == "_")
+
+
+def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace) -> dict:
+    """Record, label, train and score one room; its state file makes it resumable."""
+    import torch
+
+    torch.set_num_threads(args.threads)
+    deploy = room_deployment(room, args.work / args.profile, args.detector_work, args.fps)
+    state_path = deploy.root / "rows.json"
+    state = json.loads(state_path.read_text()) if state_path.exists() else {"rows": {}}
+    if not deploy.wander_recording.exists():
+        t0 = time.monotonic()
+        wander_in_sim(deploy, prof["minutes"])
+        state["wander_wall_s"] = time.monotonic() - t0
+    state["wander"] = wander_stats(deploy)
+    labels = label_orientation(deploy, deploy.load_config().orient_labels)
+    state["labelled_frames"] = int(labels.labelled.size)
+    for data in ("full", "scarce"):
+        for model in models:
+            key = f"{data}|{model}"
+            if key in state["rows"]:
+                continue
+            cfg = model_config(prof, model, data, args.workers)
+            metrics = train_orientation_step(deploy, cfg, run_name(data, model))
+            truth = score_vs_truth(deploy, metrics, cfg)
+            labels_err = metrics["test_vs_labels"]
+            state["rows"][key] = {
+                "median_deg_labels": labels_err["median_deg"],
+                "p90_deg_labels": labels_err["p90_deg"],
+                "flip_rate_labels": labels_err["flip_rate"],
+                "median_deg_true": truth["median_deg"],
+                "p90_deg_true": truth["p90_deg"],
+                "flip_rate_true": truth["flip_rate"],
+                "train_min": metrics["train_min"],
+                "train_frames": metrics["train_frames"],
+                "test_frames": metrics["test_frames"],
+                "best_epoch": metrics["best_epoch"],
+            }
+            state_path.write_text(json.dumps(state, indent=1))
+            print(room, key, json.dumps(state["rows"][key]), flush=True)
+    state_path.write_text(json.dumps(state, indent=1))
+    return state
+
+
+def paper_median(data: str, model: str, room: str) -> float | None:
+    paper = PAPER.get(data, {}).get(model)
+    return paper[PAPER_ROOMS.index(room)] if paper else None
+
+
+ROW_KEYS = [
+    "median_deg_labels",
+    "p90_deg_labels",
+    "flip_rate_labels",
+    "median_deg_true",
+    "p90_deg_true",
+    "flip_rate_true",
+    "train_min",
+    "train_frames",
+]
+
+
+def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
+    rooms, models = prof["rooms"], prof["models"]
+    with (RESULTS / f"orientation_table{suffix}.csv").open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(
-            [
-                "data",
-                "model",
-                "room",
-                "median_deg_labels",
-                "median_deg_true",
-                "p90_deg_true",
-                "flip_rate",
-                "train_min",
-                "paper_median_deg",
-            ]
-        )
-        for key, r in sorted(rows.items()):
-            data, model, room = key.split("|")
-            paper = PAPER.get(data, {}).get(model)
-            w.writerow(
-                [
-                    data,
-                    model,
-                    room,
-                    r["median_deg_labels"],
-                    r["median_deg_true"],
-                    r["p90_deg_true"],
-                    r["flip_rate"],
-                    r["train_min"],
-                    paper[PAPER_ROOMS.index(room)] if paper else "",
-                ]
-            )
+        w.writerow(["data", "model", "room", *ROW_KEYS, "paper_median_deg"])
+        for room, state in sorted(states.items()):
+            for key, r in sorted(state["rows"].items()):
+                data, model = key.split("|")
+                paper = paper_median(data, model, room)
+                w.writerow([data, model, room, *(r[k] for k in ROW_KEYS), paper or ""])
     lines = [
-        f"Made by `{command}`. Cells: median error against the box-to-box labels / against the "
-        "true heading (degrees), training minutes on 2 CPU cores, and the paper's median in "
+        f"Made by `{command}`. Each cell: median error on the test minutes against the "
+        "box-to-box labels (the paper's metric) / against the true heading, in degrees; "
+        "the share of errors above 90 degrees against the true heading; training minutes "
+        "on 2 CPU cores (one thread each, rooms two at a time); the paper's median in "
         "brackets.",
         "",
     ]
     for data in ("full", "scarce"):
         lines += [
-            f"**{data}**",
+            f"**{data} data**",
             "",
             "| model | " + " | ".join(rooms) + " |",
             "|---" * (len(rooms) + 1) + "|",
@@ -191,92 +273,88 @@ def write_tables(rows: dict, rooms: list[str], models: list[str], command: str) 
         for model in models:
             cells = []
             for room in rooms:
-                r = rows.get(f"{data}|{model}|{room}")
-                paper = PAPER.get(data, {}).get(model)
-                p = f" ({paper[PAPER_ROOMS.index(room)]:.2f})" if paper else ""
+                r = states.get(room, {}).get("rows", {}).get(f"{data}|{model}")
+                paper = paper_median(data, model, room)
+                p = f" ({paper:.2f})" if paper else ""
                 cells.append(
                     f"{r['median_deg_labels']:.2f} / {r['median_deg_true']:.2f}, "
-                    f"{r['train_min']:.1f} min{p}"
+                    f"flips {100 * r['flip_rate_true']:.1f} %, {r['train_min']:.1f} min{p}"
                     if r
-                    else "not run"
+                    else f"not run{p}"
                 )
             lines.append(f"| {model} | " + " | ".join(cells) + " |")
         lines.append("")
-    (RESULTS / "orientation_table.md").write_text("\n".join(lines))
+    (RESULTS / f"orientation_table{suffix}.md").write_text("\n".join(lines))
+
+
+def meets_bars(rows: dict) -> dict[str, bool] | None:
+    full, scarce = rows.get(f"full|{DEFAULT_MODEL}"), rows.get(f"scarce|{DEFAULT_MODEL}")
+    if full is None or scarce is None:
+        return None
+    return {
+        "full_labels": full["median_deg_labels"] <= BARS["full_labels_deg"],
+        "scarce_labels": scarce["median_deg_labels"] <= BARS["scarce_labels_deg"],
+        "full_true": full["median_deg_true"] <= BARS["true_deg"],
+        "full_flips": full["flip_rate_true"] < BARS["flip_rate"],
+    }
+
+
+def summary(states: dict, prof: dict, profile: str) -> dict:
+    rooms = {}
+    for room in prof["rooms"]:
+        state = states.get(room)
+        if state is None:
+            continue
+        rows = state["rows"]
+        wander = state["wander"]
+        rooms[room] = {
+            "default_full": rows.get(f"full|{DEFAULT_MODEL}"),
+            "default_scarce": rows.get(f"scarce|{DEFAULT_MODEL}"),
+            "bars": meets_bars(rows),
+            "wander": wander,
+            "wander_inside": wander["max_outside_m"] <= wander["robot_size_m"],
+            "never_blind_driving": wander["max_blind_driving_s"]
+            <= wander["blind_timeout_s"] + 1.0 / 5.0 + 1e-6,
+            "wander_wall_s": state.get("wander_wall_s"),
+            "labelled_frames": state.get("labelled_frames"),
+        }
+    return {"profile": profile, "default_model": DEFAULT_MODEL, "bars": BARS, "rooms": rooms}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--profile", choices=list(PROFILES), default="quick")
-    parser.add_argument(
-        "--fps", type=float, default=5.0, help="camera rate of the wander recordings"
-    )
-    parser.add_argument("--epochs", type=int, default=None)
+    parser.add_argument("--rooms", nargs="+", help="a subset of the profile's rooms")
+    parser.add_argument("--models", nargs="+", help="a subset of the profile's models")
+    parser.add_argument("--fps", type=float, default=5.0, help="camera rate of the wanders")
+    parser.add_argument("--jobs", type=int, default=2, help="rooms in parallel")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads per room")
+    parser.add_argument("--workers", type=int, default=1, help="DataLoader workers per room")
     parser.add_argument("--work", type=Path, default=Path("runs/bench_orient"))
     parser.add_argument("--detector-work", type=Path, default=Path("runs/bench_detector"))
     args = parser.parse_args()
     prof = PROFILES[args.profile]
-    state_path = args.work / f"rows_{args.profile}.json"
-    state = (
-        json.loads(state_path.read_text()) if state_path.exists() else {"rows": {}, "wander": {}}
-    )
-    command = f"python benchmarks/orientation.py --profile {args.profile} --fps {args.fps:g}"
+    rooms = args.rooms or prof["rooms"]
+    models = args.models or prof["models"]
+    for name in [*rooms, *models]:
+        if name not in prof["rooms"] and name not in MODELS:
+            raise SystemExit(f"unknown room or model {name!r}")
+    t0 = time.monotonic()
+    with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(run_room, room, prof, models, args) for room in rooms]
+        for f in futures:
+            f.result()
+    states = {}
     for room in prof["rooms"]:
-        deploy = room_deployment(room, args.work, args.detector_work, args.fps)
-        if not deploy.wander_recording.exists():
-            wander_in_sim(deploy, prof["minutes"])
-        state["wander"][room] = wander_stats(deploy)
-        label_orientation(deploy, deploy.load_config().orient_labels)
-        for data in ("full", "scarce"):
-            for model in prof["models"]:
-                key = f"{data}|{model}|{room}"
-                if key in state["rows"]:
-                    continue
-                base = OrientTrainConfig()
-                cfg = base.model_copy(
-                    update={
-                        "net": OrientNetConfig(**{**base.net.model_dump(), **MODELS[model]}),
-                        "scarce_minutes": 5.0 if data == "scarce" else None,
-                        "epochs": args.epochs or base.epochs,
-                    }
-                )
-                name = (
-                    f"{data}_{model}".replace(" ", "")
-                    .replace("(", "")
-                    .replace(")", "")
-                    .replace(",", "_")
-                )
-                metrics = train_orientation_step(deploy, cfg, name)
-                truth = score_vs_truth(deploy, metrics, cfg)
-                state["rows"][key] = {
-                    "median_deg_labels": metrics["test_vs_labels"]["median_deg"],
-                    "median_deg_true": truth["median_deg"],
-                    "p90_deg_true": truth["p90_deg"],
-                    "flip_rate": truth["flip_rate"],
-                    "train_min": metrics["train_min"],
-                }
-                state_path.parent.mkdir(parents=True, exist_ok=True)
-                state_path.write_text(json.dumps(state, indent=1))
-                write_tables(state["rows"], prof["rooms"], prof["models"], command)
-                print(key, state["rows"][key], flush=True)
-    default = {
-        room: {data: state["rows"][f"{data}|{DEFAULT_MODEL}|{room}"] for data in ("full", "scarce")}
-        for room in prof["rooms"]
-    }
-    worst = {
-        "max_outside_m": max(w["max_outside_m"] for w in state["wander"].values()),
-        "max_blind_s": max(w["max_blind_s"] for w in state["wander"].values()),
-        "minutes": min(w["minutes"] for w in state["wander"].values()),
-    }
-    summary = {
-        "default_model": DEFAULT_MODEL,
-        "profile": args.profile,
-        "rooms": default,
-        "wander": worst,
-    }
-    (RESULTS / "orientation.json").write_text(json.dumps(summary, indent=2) + "\n")
-    write_tables(state["rows"], prof["rooms"], prof["models"], command)
-    print(json.dumps(summary, indent=1))
+        state_path = args.work / args.profile / room / "rows.json"
+        if state_path.exists():
+            states[room] = json.loads(state_path.read_text())
+    suffix = "" if args.profile == "full" else f"_{args.profile}"
+    command = f"python benchmarks/orientation.py --profile {args.profile} --fps {args.fps:g}"
+    write_tables(states, prof, suffix, command)
+    result = summary(states, prof, args.profile) | {"wall_s_this_run": time.monotonic() - t0}
+    (RESULTS / f"orientation{suffix}.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=1))
 
 
 if __name__ == "__main__":

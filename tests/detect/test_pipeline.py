@@ -1,4 +1,7 @@
-"""The whole detector step on tiny data, as a user runs it, with the network cut off."""
+"""The whole detector step on tiny data, as a user runs it, with the network cut off.
+
+A few seconds of wandering on the trained detector end the pipeline.
+"""
 
 import json
 import subprocess
@@ -27,6 +30,7 @@ PIPELINE = textwrap.dedent(
         ["spin", "-d", root],
         ["label", "spins", "-d", root],
         ["train", "detector", "-d", root],
+        ["wander", "-d", root, "--minutes", "0.05"],
     ):
         sys.argv = ["camservo", *args]
         try:
@@ -78,6 +82,8 @@ def test_spin_label_train_export_offline(tiny_deployment):
         "detector/detector.onnx",
         "detector/metrics.json",
         "detector/detector_config.yaml",
+        "detector/detector_window.onnx",
+        "wander/recording",
     ):
         assert (root / path).is_file(), path
     metrics = json.loads((root / "detector/metrics.json").read_text())

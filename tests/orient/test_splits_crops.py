@@ -52,3 +52,13 @@ def test_network_input_is_normalised_rgb_chw():
     x = to_network_input(crops)
     assert x.shape == (2, 3, 8, 8) and x.dtype == np.float32
     assert x[0, 0].mean() == pytest.approx((1 - 0.485) / 0.229, rel=1e-5)
+
+
+def test_small_sets_get_more_epochs_up_to_min_steps():
+    from camservo.orient.config import OrientTrainConfig, epochs_for
+
+    cfg = OrientTrainConfig(epochs=6, min_steps=800)
+    assert epochs_for(cfg, 220) == 6  # the full data: 1320 steps already
+    assert epochs_for(cfg, 28) == 29  # scarce: 29 * 28 = 812 >= 800
+    assert epochs_for(cfg.model_copy(update={"min_steps": 0}), 28) == 6
+    assert epochs_for(cfg, 0) == 800  # never divides by zero

@@ -89,6 +89,7 @@ def test_train_step_writes_model_onnx_and_metrics(tmp_path):
     cfg = OrientTrainConfig(
         net=OrientNetConfig(pretrained=False, crop_px=32),
         epochs=1,
+        min_steps=0,
         batch=32,
         workers=0,
         test_minutes=0.2,

@@ -37,6 +37,7 @@ def trained(tmp_path_factory):
     cfg = OrientTrainConfig(
         net=OrientNetConfig(pretrained=False, crop_px=SIZE, margin=0.0),
         epochs=2,
+        min_steps=0,
         batch=16,
         workers=0,
     )

@@ -30,5 +30,8 @@ class DetectorTrainConfig(BaseModel):
     patience: int = Field(100, ge=1)
     seed: int = 0
     infer_imgsz: int = Field(640, ge=64, le=2048, description="inference on the whole frame")
+    window_px: int = Field(
+        224, ge=64, le=1024, description="while tracking, search this square around the last box"
+    )
     conf: float = Field(0.25, gt=0, lt=1)
     iou: float = Field(0.5, gt=0, lt=1)

@@ -14,10 +14,13 @@ from camservo.config import load_json, write_config
 from camservo.deployment import Deployment
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.dataset import build_dataset
+from camservo.detect.detector import Detector, load_detector
+from camservo.detect.window import WindowedDetector
 from camservo.spin.schema import SpinLabels
 
 WEIGHTS_FILE = "detector.pt"
 ONNX_FILE = "detector.onnx"
+WINDOW_ONNX_FILE = "detector_window.onnx"
 METRICS_FILE = "metrics.json"
 
 
@@ -63,6 +66,7 @@ def train_detector(deploy: Deployment, cfg: DetectorTrainConfig) -> TrainSummary
     weights = out / WEIGHTS_FILE
     shutil.copyfile(best, weights)
     onnx = export_onnx(weights, tuple(labels.image_wh), out / ONNX_FILE)
+    export_onnx(weights, (cfg.window_px, cfg.window_px), out / WINDOW_ONNX_FILE)
     summary = TrainSummary(
         weights=weights,
         onnx=onnx,
@@ -84,3 +88,28 @@ def train_detector(deploy: Deployment, cfg: DetectorTrainConfig) -> TrainSummary
     (out / METRICS_FILE).write_text(json.dumps(record, indent=1) + "\n")
     write_config(cfg, out / "detector_config.yaml")
     return summary
+
+
+def export_window_model(deploy: Deployment) -> Path:
+    """The window model for a deployment trained before there was one."""
+    from camservo.detect.yolo import export_onnx
+
+    cfg = deploy.load_config().detector
+    weights = deploy.require(deploy.detector_dir / WEIGHTS_FILE, "camservo train detector")
+    return export_onnx(weights, (cfg.window_px,) * 2, deploy.detector_dir / WINDOW_ONNX_FILE)
+
+
+def load_deployment_detector(deploy: Deployment) -> Detector:
+    """The trained ONNX detector, searching near the last box when the window model exists."""
+    cfg = deploy.load_config().detector
+    whole = load_detector(
+        deploy.require(deploy.detector_dir / ONNX_FILE, "camservo train detector"),
+        conf=cfg.conf,
+        iou=cfg.iou,
+    )
+    window_path = deploy.detector_dir / WINDOW_ONNX_FILE
+    if not window_path.is_file():
+        return whole
+    return WindowedDetector(
+        whole, load_detector(window_path, conf=cfg.conf, iou=cfg.iou), cfg.window_px
+    )

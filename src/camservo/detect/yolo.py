@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import os
 import shutil
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -125,12 +126,16 @@ def train_yolo(
 def export_onnx(weights: Path, image_wh: tuple[int, int], out: Path) -> Path:
     """Export for whole frames of image_wh (rounded up to the network's stride of 32)."""
     w, h = (-(-x // 32) * 32 for x in image_wh)
-    exported = Path(
-        _yolo()(str(weights)).export(
-            format="onnx", imgsz=(h, w), dynamic=False, simplify=True, opset=17, device="cpu"
+    # Ultralytics writes beside the weights under their stem's name: export from a copy in
+    # a folder of its own, so that one export never overwrites another's file.
+    with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
+        copy = Path(shutil.copy(weights, Path(tmp) / "weights.pt"))
+        exported = Path(
+            _yolo()(str(copy)).export(
+                format="onnx", imgsz=(h, w), dynamic=False, simplify=True, opset=17, device="cpu"
+            )
         )
-    )
-    exported.replace(out)
+        exported.replace(out)
     return out
 
 

@@ -20,7 +20,11 @@ class OrientNetConfig(BaseModel):
     )
     n_bins: int = Field(100, ge=4, le=720)
     hidden: int = Field(256, ge=8, description="width of the hidden layers of the 5-FC head")
-    crop_px: int = Field(128, ge=32, le=512, description="square input; 256 gives 8x8 features")
+    # 96 px: the turtlebot2's box at 640x480 is about 74 px (median longest side), 96 px
+    # with the margin, so this is the camera's own resolution; a 128 px input only
+    # upsamples and costs 2.4 times as much a step on 2 cores. The paper's 8x8 features
+    # need 256 px.
+    crop_px: int = Field(96, ge=32, le=512, description="square input; 256 gives 8x8 features")
     margin: float = Field(0.15, ge=0, le=1, description="box enlarged by this share per side")
 
 
@@ -28,8 +32,13 @@ class OrientTrainConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     net: OrientNetConfig = OrientNetConfig()
     alpha: float = Field(1.0, ge=0, description="weight of the bin cross-entropy L_D")
-    epochs: int = Field(10, ge=1, le=1000)
-    batch: int = Field(64, ge=1, le=1024)
+    # Six epochs of the full 40 minutes at 5 frames a second are ~1300 steps; validation
+    # stopped improving before that in office_1 and workshop.
+    epochs: int = Field(6, ge=1, le=1000)
+    min_steps: int = Field(
+        800, ge=0, description="at least this many batches: small (scarce) data gets more epochs"
+    )
+    batch: int = Field(32, ge=1, le=1024)
     lr: float = Field(1e-3, gt=0)
     weight_decay: float = Field(1e-4, ge=0)
     workers: int = Field(2, ge=0, le=16)
@@ -51,3 +60,8 @@ class OrientLabelConfig(BaseModel):
     turn_pad_s: float = Field(
         0.4, ge=0, le=5, description="after a turn command ends the robot still spins down"
     )
+
+
+def epochs_for(cfg: OrientTrainConfig, batches_per_epoch: int) -> int:
+    """cfg.epochs, or more where that many epochs of a small set fall short of min_steps."""
+    return max(cfg.epochs, -(-cfg.min_steps // max(1, batches_per_epoch)))

@@ -118,7 +118,10 @@ def train_orientation_step(
         def on_epoch(epoch: int, epochs: int, val: dict[str, float]) -> None:
             median = val.get("median_deg", float("nan"))
             progress.update(
-                task, completed=epoch, description=f"Training {name} (val {median:.2f} deg)"
+                task,
+                completed=epoch,
+                total=epochs,
+                description=f"Training {name} (val {median:.2f} deg)",
             )
 
         result = train_orientation(crops, phi, splits.train, splits.val, cfg, out, on_epoch)

@@ -17,7 +17,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 from torchvision.transforms import v2
 
-from camservo.orient.config import OrientTrainConfig
+from camservo.orient.config import OrientTrainConfig, epochs_for
 from camservo.orient.crops import IMAGENET_MEAN_RGB, IMAGENET_STD_RGB
 from camservo.orient.losses import orientation_loss
 from camservo.orient.metrics import error_summary
@@ -109,14 +109,15 @@ def train_orientation(
         drop_last=len(train_set) > cfg.batch,
     )
     val_loader = DataLoader(val_set, batch_size=cfg.batch * 2, num_workers=0)
+    epochs = epochs_for(cfg, len(loader))
     optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     schedule = torch.optim.lr_scheduler.OneCycleLR(
-        optimiser, max_lr=cfg.lr, total_steps=cfg.epochs * max(1, len(loader)), pct_start=0.15
+        optimiser, max_lr=cfg.lr, total_steps=epochs * max(1, len(loader)), pct_start=0.15
     )
     best = (float("inf"), 0, {})
     checkpoint = out_dir / CHECKPOINT_FILE
     t0 = time.monotonic()
-    for epoch in range(1, cfg.epochs + 1):
+    for epoch in range(1, epochs + 1):
         net.train()
         for x, phi in loader:
             loss = orientation_loss(cfg.net.head, net(x), phi, cfg.alpha)
@@ -130,7 +131,7 @@ def train_orientation(
             best = (score, epoch, val)
             torch.save({"config": cfg.net.model_dump(), "state_dict": net.state_dict()}, checkpoint)
         if on_epoch is not None:
-            on_epoch(epoch, cfg.epochs, val)
+            on_epoch(epoch, epochs, val)
     result = TrainResult(checkpoint, best[1], best[2], time.monotonic() - t0)
     (out_dir / "train_metrics.json").write_text(
         json.dumps(

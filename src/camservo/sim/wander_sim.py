@@ -41,5 +41,5 @@ def wander_in_sim(deploy: Deployment, minutes: float) -> WanderSummary:
             controller,
             deploy.wander_recording,
             minutes * 60.0,
-            lambda: camera.last_truth_for_evaluation,
+            record_truth,
         )

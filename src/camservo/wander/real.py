@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from camservo.config import load_json
 from camservo.deployment import Deployment
-from camservo.detect.detector import Detector, load_detector
-from camservo.detect.steps import ONNX_FILE
+from camservo.detect.detector import Detector
+from camservo.detect.steps import load_deployment_detector
 from camservo.io.camera import CameraConfig, OpenCvCamera
 from camservo.io.zenoh_link import ZenohLinkConfig, ZenohRobotLink
 from camservo.spin.schema import RotationCalibration
@@ -16,18 +16,12 @@ from camservo.wander.run import WanderSummary, run_wander
 
 def load_rotation_and_detector(deploy: Deployment) -> tuple[RotationCalibration, Detector]:
     """What wandering needs from the earlier steps: the turn model and the ONNX detector."""
-    cfg = deploy.load_config()
     rotation = load_json(
         deploy.require(deploy.rotation_calibration, "camservo label spins"),
         RotationCalibration,
         "rotation calibration",
     )
-    detector = load_detector(
-        deploy.require(deploy.detector_dir / ONNX_FILE, "camservo train detector"),
-        conf=cfg.detector.conf,
-        iou=cfg.detector.iou,
-    )
-    return rotation, detector
+    return rotation, load_deployment_detector(deploy)
 
 
 def wander_real(
