@@ -57,15 +57,16 @@ MODELS = {
 }
 DEFAULT_MODEL = "Avg Pool - 1 FC"
 ROBOT_SIZE_M = 0.35  # the turtlebot2's Kobuki base
-# Epochs per data set: the full 40 minutes give ~220 steps of 32 an epoch, the scarce
-# 5 minutes ~28, so the scarce runs get more epochs for a comparable number of steps.
+# The full 40 minutes give ~220 batches of 32 an epoch, the scarce 5 minutes ~28: with
+# min_steps the scarce runs get more epochs, for a comparable number of steps.
 PROFILES = {
     "quick": {
         "rooms": ["office_1", "empty_room"],
         "minutes": 8.0,
         "test_minutes": 2.0,
         "scarce_minutes": 3.0,
-        "epochs": {"full": 3, "scarce": 10},
+        "epochs": {"full": 3, "scarce": 3},
+        "min_steps": 150,
         "models": ["Pure Regression", "Avg Pool - 1 FC", "(sin, cos)"],
     },
     "full": {
@@ -73,7 +74,8 @@ PROFILES = {
         "minutes": 45.0,
         "test_minutes": 5.0,
         "scarce_minutes": 5.0,
-        "epochs": {"full": 6, "scarce": 30},
+        "epochs": {"full": 6, "scarce": 6},
+        "min_steps": 800,
         "models": list(MODELS),
     },
 }
@@ -177,6 +179,7 @@ def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrain
             "test_minutes": prof["test_minutes"],
             "scarce_minutes": prof["scarce_minutes"] if data == "scarce" else None,
             "epochs": prof["epochs"][data],
+            "min_steps": prof["min_steps"],
             "workers": workers,
         }
     )
