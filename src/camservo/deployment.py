@@ -17,6 +17,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict
 
 from camservo.config import load_config, write_config
+from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.detect.config import DetectorTrainConfig
 from camservo.errors import CamservoError
 from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
@@ -33,6 +34,8 @@ class DeploymentConfig(BaseModel):
     wander: WanderConfig = WanderConfig()
     orient_labels: OrientLabelConfig = OrientLabelConfig()
     orient: OrientTrainConfig = OrientTrainConfig()
+    follow: FollowerConfig = FollowerConfig()
+    safety: SafetyConfig = SafetyConfig()
 
 
 @dataclass(frozen=True)
@@ -78,6 +81,14 @@ class Deployment:
     @property
     def orient_dir(self) -> Path:
         return self.root / "orient"
+
+    @property
+    def path_file(self) -> Path:
+        return self.root / "follow" / "path.json"
+
+    @property
+    def follow_dir(self) -> Path:
+        return self.root / "follow"
 
     def load_config(self) -> DeploymentConfig:
         """The deployment's config, or the defaults for a new deployment."""

@@ -14,6 +14,25 @@ from camservo.deployment import DeploymentConfig, open_deployment
 console = Console(soft_wrap=True)
 DeployOpt = Annotated[Path, typer.Option("--deployment", "-d", help="the deployment's folder")]
 
+CameraOpt = Annotated[
+    str | None,
+    typer.Option(help="USB index, RTSP/HTTP URL or video file; the simulator if not given"),
+]
+RobotLinkOpt = Annotated[Literal["zenoh"], typer.Option(help="how commands reach the robot")]
+ZenohConnectOpt = Annotated[
+    list[str] | None, typer.Option(help="Zenoh endpoint of the robot (repeatable)")
+]
+KeyOpt = Annotated[str, typer.Option(help="Zenoh key of the commands")]
+
+
+def zenoh_link(connect: list[str] | None, key: str):
+    """The robot link of --zenoh-connect and --key: a client of the given endpoints."""
+    from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig
+
+    zenoh_cfg = ZenohConfig(connect=connect or ["tcp/127.0.0.1:7447"], listen=[])
+    return ZenohLinkConfig(key=key, zenoh=zenoh_cfg)
+
+
 label_app = typer.Typer(help="Make training labels from recordings.", no_args_is_help=True)
 train_app = typer.Typer(help="Train the deployment's networks.", no_args_is_help=True)
 
@@ -111,15 +130,10 @@ def train_detector(
 def wander(
     deployment: DeployOpt,
     minutes: Annotated[float, typer.Option(help="how long to wander")] = 45.0,
-    camera: Annotated[
-        str | None,
-        typer.Option(help="USB index, RTSP/HTTP URL or video file; the simulator if not given"),
-    ] = None,
-    robot: Annotated[Literal["zenoh"], typer.Option(help="how commands reach the robot")] = "zenoh",
-    zenoh_connect: Annotated[
-        list[str] | None, typer.Option(help="Zenoh endpoint of the robot (repeatable)")
-    ] = None,
-    key: Annotated[str, typer.Option(help="Zenoh key of the commands")] = "cmd_vel",
+    camera: CameraOpt = None,
+    robot: RobotLinkOpt = "zenoh",
+    zenoh_connect: ZenohConnectOpt = None,
+    key: KeyOpt = "cmd_vel",
 ) -> None:
     """Wander inside the geofence on the trained detector alone, recording it."""
     deploy = open_deployment(deployment)
@@ -129,12 +143,11 @@ def wander(
         summary = wander_in_sim(deploy, minutes)
     else:
         from camservo.io.camera import CameraConfig
-        from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig
         from camservo.wander.real import wander_real
 
-        zenoh_cfg = ZenohConfig(connect=zenoh_connect or ["tcp/127.0.0.1:7447"], listen=[])
-        link = ZenohLinkConfig(key=key, zenoh=zenoh_cfg)
-        summary = wander_real(deploy, CameraConfig(source=camera), link, minutes)
+        summary = wander_real(
+            deploy, CameraConfig(source=camera), zenoh_link(zenoh_connect, key), minutes
+        )
     state = "interrupted, kept" if summary.interrupted else "recorded"
     console.print(
         f"{state} {summary.seconds / 60:.1f} min of wandering in {deploy.wander_recording}: "

@@ -7,7 +7,7 @@ import sys
 import typer
 from rich.console import Console
 
-from camservo.cli import deploy, robot, sim
+from camservo.cli import deploy, follow, robot, sim
 from camservo.errors import CamservoError
 
 app = typer.Typer(
@@ -19,6 +19,7 @@ app = typer.Typer(
 app.add_typer(sim.app, name="sim")
 app.command()(deploy.spin)
 app.command()(deploy.wander)
+app.command()(follow.follow)
 app.command("robot-agent")(robot.robot_agent)
 app.add_typer(deploy.label_app, name="label")
 app.add_typer(deploy.train_app, name="train")

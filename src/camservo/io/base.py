@@ -8,6 +8,7 @@ and always stops the robot, on an exception and on Ctrl-C too.
 from __future__ import annotations
 
 import abc
+import time
 from collections.abc import Iterator
 from types import TracebackType
 from typing import Self
@@ -39,6 +40,16 @@ class FrameSource(ClosedOnExit, abc.ABC):
     @abc.abstractmethod
     def read(self) -> Frame:
         """Block until the next frame and return it; raise StopIteration when the source ends."""
+
+    def read_within(self, timeout_s: float) -> Frame | None:
+        """The next frame, or None when none comes within timeout_s (a live source that
+        stalls); the control loop stops the robot instead of blocking on a dead stream.
+        Raises StopIteration when the source ends."""
+        return self.read()
+
+    def now_s(self) -> float:
+        """Now, on the clock that stamps this source's frames."""
+        return time.monotonic()
 
     def __iter__(self) -> Iterator[Frame]:
         while True:

@@ -127,20 +127,24 @@ class OpenCvCamera(FrameSource):
 
     def read(self) -> Frame:
         """The newest frame not yet returned; waits for one up to give_up_s."""
+        frame = self.read_within(self.cfg.give_up_s)
+        if frame is None:
+            raise CamservoError(
+                f"camera {self.source!r}: no frame for {self.cfg.give_up_s:g} s (stream stopped)"
+            )
+        return frame
+
+    def read_within(self, timeout_s: float) -> Frame | None:
         with self._cond:
-            ready = self._cond.wait_for(
-                lambda: self._unread or self._ended or self._stop.is_set(),
-                timeout=self.cfg.give_up_s,
+            self._cond.wait_for(
+                lambda: self._unread or self._ended or self._stop.is_set(), timeout=timeout_s
             )
             if self._unread and self._latest is not None:
                 self._unread = False
                 return self._latest
             if self._ended or self._stop.is_set():
                 raise StopIteration
-        assert not ready
-        raise CamservoError(
-            f"camera {self.source!r}: no frame for {self.cfg.give_up_s:g} s (stream stopped)"
-        )
+        return None
 
     def close(self) -> None:
         self._stop.set()

@@ -27,6 +27,9 @@ class SimCamera(FrameSource):
         self.last_truth_for_evaluation = render.truth
         return Frame(render.image_bgr, self.sim.t_s, index)
 
+    def now_s(self) -> float:
+        return self.sim.now_s()
+
 
 class SimRobot(RobotLink):
     """Commands go to the simulated robot; `last_sent` is what it was really given."""

@@ -167,6 +167,12 @@ class Simulation(ClosedOnExit):
         self.t_s = max(self.t_s, t_s)
         self._place_bodies()
 
+    def place_robot(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        """Put the robot down at rest, as a person carrying it to a taped mark would."""
+        self.state = UnicycleState(x_m, y_m, yaw_rad)
+        self.commands = CommandQueue(self.config.motion.latency_s)
+        self._place_bodies()
+
     def _keep_inside_walls(self, state: UnicycleState) -> UnicycleState:
         c = WALL_CLEARANCE_M
         x = min(max(state.x_m, c), self.room.size_x_m - c)

@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import math
 from functools import cached_property
 from typing import Literal
 
@@ -14,6 +13,8 @@ import cv2
 import numpy as np
 from matplotlib.path import Path as MplPath
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from camservo.geometry import check_image_points
 
 
 def self_crossing(points: list[tuple[float, float]]) -> tuple[int, int] | None:
@@ -39,14 +40,7 @@ class Geofence(BaseModel):
     @model_validator(mode="after")
     def _check(self) -> Geofence:
         pts = self.polygon_px
-        if len(pts) < 3:
-            raise ValueError(f"polygon_px needs at least 3 points, got {len(pts)}")
-        if not all(math.isfinite(c) for p in pts for c in p):
-            raise ValueError("polygon_px has a coordinate that is not a finite number")
-        w, h = self.image_wh
-        for k, (u, v) in enumerate(pts):
-            if not (0 <= u <= w and 0 <= v <= h):
-                raise ValueError(f"polygon_px point {k} ({u}, {v}) lies outside the {w}x{h} image")
+        check_image_points("polygon_px", pts, self.image_wh, at_least=3)
         crossing = self_crossing(pts)
         if crossing is not None:
             raise ValueError(f"polygon_px crosses itself (edges {crossing[0]} and {crossing[1]})")

@@ -6,8 +6,9 @@ from camservo.config import load_json
 from camservo.deployment import Deployment
 from camservo.detect.detector import Detector
 from camservo.detect.steps import load_deployment_detector
-from camservo.io.camera import CameraConfig, OpenCvCamera
-from camservo.io.zenoh_link import ZenohLinkConfig, ZenohRobotLink
+from camservo.io.camera import CameraConfig
+from camservo.io.real import open_camera_and_robot
+from camservo.io.zenoh_link import ZenohLinkConfig
 from camservo.spin.schema import RotationCalibration
 from camservo.wander.controller import WanderController
 from camservo.wander.geofence import Geofence
@@ -31,11 +32,6 @@ def wander_real(
     cfg = deploy.load_config()
     rotation, detector = load_rotation_and_detector(deploy)
     fence = load_json(deploy.require(deploy.geofence, "drawing the geofence"), Geofence, "geofence")
-    source = OpenCvCamera(camera)
-    try:
-        robot = ZenohRobotLink(link)
-    except BaseException:
-        source.close()
-        raise
+    source, robot = open_camera_and_robot(camera, link)
     controller = WanderController(fence, rotation, cfg.wander)
     return run_wander(source, robot, detector, controller, deploy.wander_recording, minutes * 60.0)

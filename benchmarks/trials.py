@@ -1,0 +1,175 @@
+"""The paper's autonomy trials (Fig. 6): 8 runs per room along taped corners, plain and
+with the projective compensation, on the learned detector and orientation model.
+
+Per room, a deployment is assembled from benchmarks/orientation.py's work (its detector
+and its default model trained on the full 40 minutes), the simulated operator tapes a
+U-shaped track and reads the robot's box on each corner, and the robot follows the
+image path 8 times from the first corner (seeded start headings 20 to 40 degrees off).
+Cross-track error is measured on the floor against the taped track with ground truth.
+
+    .venv/bin/python benchmarks/trials.py            # office_1 and workshop, 8 runs each
+
+Writes benchmarks/results/trials.json and trials_{room}.png. Runs are cached.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).parent / "results"
+MODES = {"plain": False, "compensated": True}
+MODEL_RUN = "full_AvgPool1FC"  # benchmarks/orientation.py's folder of the default model
+
+
+def trial_deployment(room: str, work: Path, orient_work: Path, fps: float):
+    from camservo.deployment import open_deployment
+
+    source = orient_work / room
+    model = source / "orient" / MODEL_RUN
+    if not (model / "orientation.onnx").exists():
+        raise SystemExit(f"no trained orientation model in {model}: run benchmarks/orientation.py")
+    deploy = open_deployment(work / room, create=True)
+    if not (deploy.orient_dir / "model" / "orientation.onnx").exists():
+        shutil.copytree(source / "spin", deploy.root / "spin", dirs_exist_ok=True)
+        shutil.copytree(source / "detector", deploy.detector_dir, dirs_exist_ok=True)
+        shutil.copytree(model, deploy.orient_dir / "model", dirs_exist_ok=True)
+    cfg = open_deployment(source).load_config()
+    sim = cfg.sim.model_copy(update={"camera": cfg.sim.camera.model_copy(update={"fps": fps})})
+    deploy.save_config(cfg.model_copy(update={"sim": sim}))
+    return deploy
+
+
+def run_room(room: str, args: argparse.Namespace) -> None:
+    import torch
+
+    from camservo.perception.load import load_perception
+    from camservo.sim.follow_sim import ensure_sim_path
+    from camservo.sim.trials import run_trial
+
+    torch.set_num_threads(1)
+    deploy = trial_deployment(room, args.work, args.orient_work, args.fps)
+    cfg = deploy.load_config()
+    path, corners_m = ensure_sim_path(deploy)
+    perception = load_perception(deploy)
+    for mode, compensate in MODES.items():
+        follow_cfg = cfg.follow.model_copy(update={"compensate_projection": compensate})
+        for i in range(args.runs):
+            out = deploy.follow_dir / f"{mode}_{i}.npz"
+            if out.exists():
+                continue
+            rng = np.random.default_rng(i)
+            offset = math.radians(rng.choice([-1, 1]) * rng.uniform(20, 40))
+            t0 = time.monotonic()
+            run = run_trial(
+                cfg.sim.model_copy(update={"seed": 100 + i}),
+                perception,
+                path,
+                path.robot_size_px,
+                corners_m,
+                follow_cfg,
+                cfg.safety,
+                offset,
+            )
+            np.savez(
+                out,
+                t_s=run.t_s,
+                xy_m=run.xy_m,
+                xte_m=run.xte_m,
+                completed=run.summary.completed,
+                end_error_m=run.end_error_m,
+                fault=str(run.summary.fault),
+                wall_s=time.monotonic() - t0,
+            )
+            print(
+                room,
+                mode,
+                i,
+                f"completed={run.summary.completed} max_xte={run.xte_m.max():.3f} m "
+                f"end={run.end_error_m:.3f} m fault={run.summary.fault}",
+                flush=True,
+            )
+
+
+def load_runs(work: Path, room: str, mode: str, runs: int) -> list[dict]:
+    out = []
+    for i in range(runs):
+        f = work / room / "follow" / f"{mode}_{i}.npz"
+        if f.exists():
+            with np.load(f) as d:
+                out.append({k: d[k] for k in d.files})
+    return out
+
+
+def stats(runs: list[dict]) -> dict:
+    xte = np.concatenate([r["xte_m"] for r in runs]) if runs else np.zeros(0)
+    return {
+        "runs": len(runs),
+        "completed": int(sum(bool(r["completed"]) for r in runs)),
+        "max_xte_m": float(xte.max()) if xte.size else math.nan,
+        "mean_xte_m": float(xte.mean()) if xte.size else math.nan,
+        "p95_xte_m": float(np.percentile(xte, 95)) if xte.size else math.nan,
+    }
+
+
+def plot_room(room: str, corners_m: list, by_mode: dict[str, list[dict]]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(by_mode), 2, figsize=(11, 4.2 * len(by_mode)), squeeze=False)
+    track = np.array(corners_m)
+    for row, (mode, runs) in zip(axes, by_mode.items(), strict=True):
+        ax_xy, ax_t = row
+        for i, r in enumerate(runs):
+            ax_xy.plot(r["xy_m"][:, 0], r["xy_m"][:, 1], lw=1, label=f"run {i + 1}")
+            ax_t.plot(r["t_s"] - r["t_s"][0], 100 * r["xte_m"], lw=1)
+        ax_xy.plot(track[:, 0], track[:, 1], "k--", lw=1.5, label="taped track")
+        ax_xy.set(xlabel="x (m)", ylabel="y (m)", title=f"{room}, {mode}: 8 runs", aspect="equal")
+        ax_xy.legend(fontsize=7, loc="best")
+        ax_t.set(xlabel="time (s)", ylabel="cross-track error (cm)", title="cross-track error")
+        ax_t.grid(alpha=0.3)
+    fig.tight_layout()
+    out = RESULTS / f"trials_{room}.png"
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rooms", nargs="+", default=["office_1", "workshop"])
+    parser.add_argument("--runs", type=int, default=8)
+    parser.add_argument("--fps", type=float, default=10.0, help="camera rate in the trials")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--work", type=Path, default=Path("runs/bench_trials"))
+    parser.add_argument("--orient-work", type=Path, default=Path("runs/bench_orient/full"))
+    args = parser.parse_args()
+    with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
+        for f in [pool.submit(run_room, room, args) for room in args.rooms]:
+            f.result()
+    result_path = RESULTS / "trials.json"
+    result = json.loads(result_path.read_text()) if result_path.exists() else {}
+    result.setdefault("rooms", {})
+    for room in args.rooms:
+        corners = json.loads((args.work / room / "follow" / "taped_corners_m.json").read_text())
+        by_mode = {m: load_runs(args.work, room, m, args.runs) for m in MODES}
+        result["rooms"][room] = {m: stats(r) for m, r in by_mode.items()}
+        plot_room(room, corners["corners_m"], by_mode)
+    result.setdefault("demo_wall_s", None)
+    result["command"] = "python benchmarks/trials.py"
+    result_path.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Closed-loop servoing along image-space paths (DESIGN.md section 5) and its safety."""

@@ -1,0 +1,62 @@
+"""Gains, limits and safety bounds of path following (one block of the deployment YAML)."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class FollowerConfig(BaseModel):
+    """The line follower, the corner turn and the switching between them.
+
+    Distances are in robot sizes: a pixel is more metres far from the camera than near
+    it, and the robot's apparent size measures that locally (the projective compensation).
+    With compensate_projection off, one fixed size is used everywhere: the paper's plain
+    image-space controller.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    v_mps: float = Field(0.2, gt=0, le=1.5, description="cruise speed on a segment")
+    k_cross: float = Field(1.2, ge=0, description="rad/s per robot size of cross-track error")
+    k_heading: float = Field(1.5, ge=0, description="rad/s per rad of heading error")
+    k_cross_d: float = Field(0.3, ge=0, description="rad/s per robot size/s (the D term)")
+    slow_heading_rad: float = Field(
+        math.radians(45), gt=0, description="speed falls to zero at this heading error"
+    )
+    max_omega_radps: float = Field(1.2, gt=0, le=6)
+    turn_omega_radps: float = Field(0.8, gt=0, le=6, description="top rate of the corner turn")
+    k_turn: float = Field(2.0, gt=0, description="corner turn: rad/s per rad still to go")
+    min_turn_omega_radps: float = Field(0.15, ge=0, description="so small turns still finish")
+    aligned_rad: float = Field(math.radians(2), gt=0, description="turn done within this")
+    corner_reach_sizes: float = Field(
+        0.0, ge=0, description="switch to the turn this many sizes before the corner"
+    )
+    approach_sizes: float = Field(
+        1.0, gt=0, description="slow down over the last this many sizes before each corner"
+    )
+    compensate_projection: bool = True
+    size_smoothing: float = Field(0.2, gt=0, le=1, description="EMA weight of a new box size")
+    point: Literal["centre", "bottom_centre"] = Field(
+        "centre", description="the point of the box that stands for the robot"
+    )
+
+
+class SafetyConfig(BaseModel):
+    """DESIGN.md section 8: when the loop must send zero velocity."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    frame_timeout_s: float = Field(0.5, gt=0, description="no fresh frame for this long: stop")
+    lost_timeout_s: float = Field(0.5, gt=0, description="robot not seen for this long: stop")
+    min_heading_confidence: float = Field(
+        0.5, ge=0, le=1, description="below this mean resultant length the heading is a guess"
+    )
+    corridor_sizes: float = Field(
+        2.5, gt=0, description="farther than this from the path (robot sizes): stop for good"
+    )
+    give_up_s: float = Field(
+        10.0, gt=0, description="stopped for a fault this long without recovery: end the run"
+    )
+    max_accel_mps2: float = Field(1.0, gt=0, description="limit on every change of speed")
+    max_alpha_radps2: float = Field(4.0, gt=0, description="limit on every change of turn rate")

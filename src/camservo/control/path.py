@@ -1,0 +1,93 @@
+"""An image-space path: a polyline of corners in pixels, and the geometry of following it.
+
+{"schema": "camservo.path", "version": 1, "image_wh": [640, 480],
+ "corners_px": [[120, 400], [500, 390], [430, 180]]}
+
+Straight lines on the ground project to straight lines in the picture (up to mild lens
+distortion), so following these segments in the image follows the ground track whose
+corners they are.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from camservo.angles import image_heading
+from camservo.geometry import check_image_points
+
+MIN_SEGMENT_PX = 2.0
+
+
+class ImagePath(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+    schema_name: Literal["camservo.path"] = Field("camservo.path", alias="schema")
+    version: Literal[1] = 1
+    image_wh: tuple[int, int]
+    corners_px: list[tuple[float, float]]
+    robot_size_px: float | None = Field(
+        None, gt=0, description="mean box size at the corners, where the robot was put on them"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> ImagePath:
+        pts = self.corners_px
+        check_image_points("corners_px", pts, self.image_wh, at_least=2)
+        for k in range(len(pts) - 1):
+            if math.dist(pts[k], pts[k + 1]) < MIN_SEGMENT_PX:
+                raise ValueError(f"corners_px points {k} and {k + 1} are the same point")
+        return self
+
+    @property
+    def segments(self) -> list[Segment]:
+        return [Segment(a, b) for a, b in itertools.pairwise(self.corners_px)]
+
+
+@dataclass(frozen=True)
+class Segment:
+    """From corner a to corner b, in image pixels (v down)."""
+
+    a_px: tuple[float, float]
+    b_px: tuple[float, float]
+
+    @property
+    def length_px(self) -> float:
+        return math.dist(self.a_px, self.b_px)
+
+    @property
+    def heading_rad(self) -> float:
+        """The image heading of travel from a to b (DESIGN.md section 2)."""
+        return image_heading(*self.a_px, *self.b_px)
+
+    def _unit(self) -> tuple[float, float]:
+        du, dv = self.b_px[0] - self.a_px[0], self.b_px[1] - self.a_px[1]
+        n = math.hypot(du, dv)
+        return du / n, dv / n
+
+    def cross_track_px(self, u: float, v: float) -> float:
+        """Signed distance from the segment's line: positive on the left of the direction of
+        travel as seen on the screen (the counter-clockwise side), negative on the right."""
+        eu, ev = self._unit()
+        pu, pv = u - self.a_px[0], v - self.a_px[1]
+        # On screen, left of (eu, ev) is (ev, -eu) because v points down.
+        return pu * ev - pv * eu
+
+    def along_px(self, u: float, v: float) -> float:
+        """How far along the segment the point's projection lies, from a (negative before a)."""
+        eu, ev = self._unit()
+        return (u - self.a_px[0]) * eu + (v - self.a_px[1]) * ev
+
+
+def distance_to_path_px(path: ImagePath, u: float, v: float) -> float:
+    """Euclidean distance from a point to the nearest point of the polyline."""
+    best = math.inf
+    for seg in path.segments:
+        s = float(np.clip(seg.along_px(u, v), 0.0, seg.length_px))
+        eu, ev = seg._unit()
+        best = min(best, math.hypot(u - (seg.a_px[0] + s * eu), v - (seg.a_px[1] + s * ev)))
+    return best

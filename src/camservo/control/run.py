@@ -1,0 +1,134 @@
+"""The follow loop: camera -> perception -> safety -> follower -> limits -> robot.
+
+Works on any FrameSource and RobotLink, the simulator's or a real camera's and robot's.
+Every way out (the last corner, a fault, a stop request, Ctrl-C, an exception) leaves the
+robot stopped: zero is sent at once on each safety stop and again on the way out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from camservo.control.config import SafetyConfig
+from camservo.control.follower import PathFollower
+from camservo.control.safety import CommandLimiter, SafetyMonitor
+from camservo.errors import CamservoError
+from camservo.interrupt import StopRequest, stop_on_signals
+from camservo.io.base import FrameSource, RobotLink
+from camservo.io.recording import Recorder
+from camservo.perception.pose import Perception
+from camservo.types import STOP, RobotPose, Twist
+
+
+@dataclass
+class FollowSummary:
+    completed: bool = False
+    frames: int = 0
+    seconds: float = 0.0
+    fault: str | None = None
+    interrupted: bool = False
+    stops: dict[str, int] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LoopStep:
+    """What one pass of the loop saw and did, for recorders, GUIs and tests."""
+
+    t_s: float
+    pose: RobotPose | None
+    command: Twist
+    reason: str | None
+    mode: str
+
+
+def run_follow(
+    camera: FrameSource,
+    robot: RobotLink,
+    perception: Perception,
+    follower: PathFollower,
+    safety_cfg: SafetyConfig,
+    out: Path | None = None,
+    max_duration_s: float = 600.0,
+    on_step: Callable[[LoopStep], None] | None = None,
+    also_record: Callable[[Recorder], None] | None = None,
+    stop_request: StopRequest | None = None,
+) -> FollowSummary:
+    """Follow the path until the last corner; stop the robot on every way out."""
+    cfg = follower.cfg
+    safety = SafetyMonitor(safety_cfg, follower.path, cfg.point)
+    limiter = CommandLimiter(safety_cfg, cfg.v_mps, max(cfg.max_omega_radps, cfg.turn_omega_radps))
+    summary = FollowSummary()
+    recorder = Recorder(out) if out is not None else None
+    t0 = last_frame_t = faulted_since = None
+    try:
+        with stop_on_signals() as signals, robot, camera:
+            requests = [r for r in (signals, stop_request) if r is not None]
+
+            def stop_requested() -> bool:
+                return any(r.requested for r in requests)
+
+            while not stop_requested():
+                frame = camera.read_within(safety_cfg.frame_timeout_s)
+                now = camera.now_s()
+                t0 = now if t0 is None else t0
+                pose = None
+                if frame is not None and frame.t_s != last_frame_t:
+                    last_frame_t = frame.t_s
+                    pose = perception.observe(frame)
+                reason = safety.check(now, last_frame_t, pose)
+                if reason is not None:
+                    command = limiter.limit(now, STOP)
+                    faulted_since = now if faulted_since is None else faulted_since
+                elif pose is not None:
+                    command = limiter.limit(now, follower.step(pose))
+                    faulted_since = None
+                else:
+                    command = limiter.last  # a short miss: the last command stands
+                try:
+                    sent = robot.send(command)
+                except (CamservoError, OSError) as err:
+                    summary.fault = f"robot link failed: {err}"
+                    break
+                summary.frames += frame is not None
+                if recorder is not None and frame is not None:
+                    recorder.write_frame(frame)
+                    recorder.write_detection(
+                        frame.t_s, pose.box if pose else None, pose.detection_score if pose else 0
+                    )
+                    recorder.write_command(frame.t_s, sent)
+                    if also_record is not None:
+                        also_record(recorder)
+                if on_step is not None:
+                    on_step(LoopStep(now, pose, sent, reason, follower.mode))
+                summary.seconds = now - t0
+                if follower.done:
+                    summary.completed = True
+                    break
+                if safety.latched is not None:
+                    summary.fault = safety.latched
+                    break
+                if faulted_since is not None and now - faulted_since > safety_cfg.give_up_s:
+                    summary.fault = f"gave up after {safety_cfg.give_up_s:g} s stopped: {reason}"
+                    break
+                if summary.seconds > max_duration_s:
+                    summary.fault = f"did not reach the last corner in {max_duration_s:g} s"
+                    break
+            summary.interrupted = stop_requested()
+            _stop_quietly(robot, recorder, camera)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    summary.stops = dict(safety.stops)
+    return summary
+
+
+def _stop_quietly(robot: RobotLink, recorder: Recorder | None, camera: FrameSource) -> None:
+    """Zero now, before the context managers close the link (which sends zero again)."""
+    try:
+        sent = robot.stop()
+    except (CamservoError, OSError):
+        return
+    if recorder is not None:
+        recorder.write_command(camera.now_s(), sent)

@@ -1,0 +1,77 @@
+"""DESIGN.md section 8 in the control loop: the reasons to send zero, and the limits.
+
+Each check names its reason, so a stop is never silent. Leaving the corridor around the
+path latches (the robot is somewhere nobody drew); the others clear when the fault
+does (a fresh frame, the robot seen again, a confident heading).
+"""
+
+from __future__ import annotations
+
+import math
+
+from camservo.control.config import SafetyConfig
+from camservo.control.follower import box_size_px, robot_point_px
+from camservo.control.path import ImagePath, distance_to_path_px
+from camservo.types import STOP, RobotPose, Twist
+
+
+class SafetyMonitor:
+    def __init__(self, cfg: SafetyConfig, path: ImagePath, point: str = "centre") -> None:
+        self.cfg, self.path, self.point = cfg, path, point
+        self.latched: str | None = None
+        self.last_seen_s: float | None = None
+        self.stops: dict[str, int] = {}
+
+    def check(self, now_s: float, frame_t_s: float | None, pose: RobotPose | None) -> str | None:
+        """Why the robot must stand still now, or None when it may move."""
+        reason = self.latched or self._reason(now_s, frame_t_s, pose)
+        if reason is not None:
+            key = reason.split(":")[0]
+            self.stops[key] = self.stops.get(key, 0) + 1
+        return reason
+
+    def _reason(self, now_s: float, frame_t_s: float | None, pose: RobotPose | None) -> str | None:
+        c = self.cfg
+        if frame_t_s is None or now_s - frame_t_s > c.frame_timeout_s:
+            return f"stale frame: no frame for more than {c.frame_timeout_s:g} s"
+        if pose is None:
+            if self.last_seen_s is None or now_s - self.last_seen_s > c.lost_timeout_s:
+                return f"robot lost: not detected for more than {c.lost_timeout_s:g} s"
+            return None  # a short miss: the last command stands
+        self.last_seen_s = pose.t_s
+        if pose.heading_confidence < c.min_heading_confidence:
+            return f"low heading confidence: {pose.heading_confidence:.2f}"
+        u, v = robot_point_px(pose.box, self.point)
+        off = distance_to_path_px(self.path, u, v) / box_size_px(pose.box)
+        if off > c.corridor_sizes:
+            self.latched = f"left the corridor: {off:.1f} robot sizes from the path"
+            return self.latched
+        return None
+
+
+class CommandLimiter:
+    """Speed and acceleration limits on every command; a stop is never slowed down."""
+
+    def __init__(self, cfg: SafetyConfig, max_v_mps: float, max_omega_radps: float) -> None:
+        self.cfg, self.max_v, self.max_omega = cfg, max_v_mps, max_omega_radps
+        self.last = STOP
+        self.last_t_s: float | None = None
+
+    def limit(self, t_s: float, twist: Twist) -> Twist:
+        twist = twist.clipped(self.max_v, self.max_omega)
+        if twist.is_zero:
+            out = STOP
+        else:
+            dt = 0.0 if self.last_t_s is None else max(0.0, t_s - self.last_t_s)
+            out = Twist(
+                _towards(self.last.v_mps, twist.v_mps, self.cfg.max_accel_mps2 * dt),
+                _towards(self.last.omega_radps, twist.omega_radps, self.cfg.max_alpha_radps2 * dt),
+            )
+        self.last, self.last_t_s = out, t_s
+        return out
+
+
+def _towards(current: float, target: float, step: float) -> float:
+    if math.isclose(current, target) or abs(target - current) <= step:
+        return target
+    return current + math.copysign(step, target - current)

@@ -1,0 +1,1 @@
+"""Detector and orientation estimator together: one RobotPose per frame."""

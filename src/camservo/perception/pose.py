@@ -1,0 +1,41 @@
+"""Perception: the detector's box of the robot and the estimator's heading, per frame.
+
+The tracker keeps the robot's identity when other robot-like things are detected (people,
+another robot): the box nearest the last one wins, not the most confident one.
+"""
+
+from __future__ import annotations
+
+from camservo.detect.detector import Detector, RobotTracker
+from camservo.orient.estimator import OrientationEstimator
+from camservo.types import Frame, RobotPose
+
+
+class Perception:
+    def __init__(
+        self,
+        detector: Detector,
+        estimator: OrientationEstimator,
+        tracker: RobotTracker | None = None,
+        point: str = "centre",
+    ) -> None:
+        self.detector, self.estimator = detector, estimator
+        self.tracker = tracker or RobotTracker()
+        self.point = point
+
+    def observe(self, frame: Frame) -> RobotPose | None:
+        """The robot's pose in this frame, or None when it is not seen."""
+        chosen = self.tracker.choose(self.detector.detect(frame))
+        if chosen is None:
+            return None
+        phi, confidence = self.estimator.estimate(frame, chosen.box)
+        u, v = chosen.box.centre_px if self.point == "centre" else chosen.box.bottom_centre_px
+        return RobotPose(
+            u_px=u,
+            v_px=v,
+            phi_rad=phi,
+            box=chosen.box,
+            t_s=frame.t_s,
+            detection_score=chosen.score,
+            heading_confidence=confidence,
+        )

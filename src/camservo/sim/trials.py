@@ -1,0 +1,131 @@
+"""The paper's autonomy trials in the simulator (section V-B): taped corners, 8 runs.
+
+A person tapes the track's corners on the floor, carries the robot to each, and reads
+its detected box: those image points are the path. Then the robot follows the path on
+the learned detector and orientation estimator alone; ground truth measures the
+cross-track error in metres against the taped track, for evaluation only.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from camservo.control.config import FollowerConfig, SafetyConfig
+from camservo.control.follower import PathFollower, box_size_px, robot_point_px
+from camservo.control.path import ImagePath
+from camservo.control.run import FollowSummary, LoopStep, run_follow
+from camservo.detect.detector import Detector, RobotTracker
+from camservo.errors import CamservoError
+from camservo.perception.pose import Perception
+from camservo.sim.config import SimConfig
+from camservo.sim.devices import SimCamera, SimRobot
+from camservo.sim.world import Simulation
+from camservo.types import Frame
+
+Point = tuple[float, float]
+
+
+def taped_track(drive_area: tuple[float, float, float, float], inset: float = 0.15) -> list[Point]:
+    """A U of three straight segments inside the drive area: the trials' ground corners."""
+    x_lo, y_lo, x_hi, y_hi = drive_area
+    mx, my = inset * (x_hi - x_lo), inset * (y_hi - y_lo)
+    return [
+        (x_lo + mx, y_lo + my),
+        (x_hi - mx, y_lo + my),
+        (x_hi - mx, y_hi - my),
+        (x_lo + mx, y_hi - my),
+    ]
+
+
+def _yaw_towards(a: Point, b: Point) -> float:
+    return math.atan2(b[1] - a[1], b[0] - a[0])
+
+
+def path_from_taped_corners(
+    sim: Simulation, detector: Detector, corners_m: list[Point], point: str
+) -> tuple[ImagePath, float]:
+    """The robot put on each corner, facing along the track; its detected box gives the
+    image corner. Returns the path and the mean box size there (the plain controller's
+    one scale)."""
+    camera = SimCamera(sim)
+    image_px, sizes = [], []
+    for k, corner in enumerate(corners_m):
+        nxt = corners_m[k + 1] if k + 1 < len(corners_m) else corners_m[k]
+        prev = corners_m[k - 1] if k > 0 else corners_m[k]
+        yaw = _yaw_towards(corner, nxt) if k + 1 < len(corners_m) else _yaw_towards(prev, corner)
+        sim.place_robot(corner[0], corner[1], yaw)
+        frame: Frame = camera.read()
+        chosen = RobotTracker().choose(detector.detect(frame))
+        if chosen is None:
+            raise CamservoError(f"the detector does not see the robot on taped corner {k} {corner}")
+        image_px.append(robot_point_px(chosen.box, point))
+        sizes.append(box_size_px(chosen.box))
+    w, h = sim.camera.width_px, sim.camera.height_px
+    path = ImagePath(image_wh=(w, h), corners_px=image_px, robot_size_px=float(np.mean(sizes)))
+    return path, float(np.mean(sizes))
+
+
+def ground_cross_track_m(x_m: float, y_m: float, corners_m: list[Point]) -> float:
+    """Distance on the floor from the robot to the nearest point of the taped track."""
+    best = math.inf
+    p = np.array([x_m, y_m])
+    for a, b in itertools.pairwise(corners_m):
+        a, b = np.asarray(a), np.asarray(b)
+        d = b - a
+        s = float(np.clip(np.dot(p - a, d) / np.dot(d, d), 0.0, 1.0))
+        best = min(best, float(np.linalg.norm(p - (a + s * d))))
+    return best
+
+
+@dataclass(frozen=True)
+class TrialRun:
+    summary: FollowSummary
+    t_s: np.ndarray  # per frame
+    xy_m: np.ndarray  # (N, 2) the robot's true ground position, for evaluation
+    xte_m: np.ndarray  # per frame, against the taped track
+    end_error_m: float  # from the last taped corner, where it stopped
+
+
+def run_trial(
+    sim_cfg: SimConfig,
+    perception: Perception,
+    path: ImagePath,
+    reference_size_px: float | None,
+    corners_m: list[Point],
+    follow_cfg: FollowerConfig,
+    safety_cfg: SafetyConfig,
+    start_yaw_offset_rad: float,
+    max_duration_s: float = 300.0,
+) -> TrialRun:
+    """One autonomous run from the first taped corner; truth only scores it."""
+    times, xy = [], []
+    with Simulation(sim_cfg) as sim:
+        yaw = _yaw_towards(corners_m[0], corners_m[1]) + start_yaw_offset_rad
+        sim.place_robot(corners_m[0][0], corners_m[0][1], yaw)
+        camera = SimCamera(sim)
+
+        def record_truth(step: LoopStep) -> None:
+            truth = camera.last_truth_for_evaluation
+            if truth is not None:
+                times.append(step.t_s)
+                xy.append((truth.x_m, truth.y_m))
+
+        follower = PathFollower(path, follow_cfg, reference_size_px)
+        perception.tracker = RobotTracker()
+        summary = run_follow(
+            camera,
+            SimRobot(sim),
+            perception,
+            follower,
+            safety_cfg,
+            max_duration_s=max_duration_s,
+            on_step=record_truth,
+        )
+        end = (sim.state.x_m, sim.state.y_m)
+    xy_m = np.array(xy).reshape(-1, 2)
+    xte = np.array([ground_cross_track_m(x, y, corners_m) for x, y in xy_m])
+    return TrialRun(summary, np.array(times), xy_m, xte, math.dist(end, corners_m[-1]))

@@ -1,0 +1,109 @@
+"""The follow loop end to end on a top-down world, and every safety fault stopping it."""
+
+import os
+import signal
+
+from camservo.control.config import FollowerConfig, SafetyConfig
+from camservo.control.follower import PathFollower
+from camservo.control.path import ImagePath, distance_to_path_px
+from camservo.control.run import run_follow
+from camservo.interrupt import StopRequest
+from control.fakes import TopDownWorld, WorldCamera, WorldPerception, WorldRobot
+
+PATH = ImagePath(image_wh=(400, 400), corners_px=[(50, 200), (300, 200), (300, 60)])
+SAFETY = SafetyConfig()
+
+
+def follow(world=None, camera=None, robot=None, perception=None, safety=SAFETY, **kw):
+    world = world or TopDownWorld()
+    camera = camera or WorldCamera(world)
+    robot = robot or WorldRobot(world)
+    perception = perception or WorldPerception(world)
+    follower = PathFollower(PATH, FollowerConfig(), reference_size_px=30.0)
+    steps = []
+    summary = run_follow(camera, robot, perception, follower, safety, on_step=steps.append, **kw)
+    return summary, world, steps, robot
+
+
+def test_follows_the_path_to_the_last_corner_and_stops():
+    summary, world, steps, robot = follow()
+    assert summary.completed and summary.fault is None
+    assert abs(world.u - 300) < 8 and abs(world.v - 60) < 8
+    assert max(distance_to_path_px(PATH, s.pose.u_px, s.pose.v_px) for s in steps if s.pose) < 12
+    assert world.sent[-1][1].is_zero and robot.closed
+
+
+def test_missed_detections_stop_the_robot_within_the_lost_timeout():
+    world = TopDownWorld()
+    summary, world, steps, _ = follow(world, perception=WorldPerception(world, blind=(3.0, 5.0)))
+    during = [s.command for s in steps if 3.0 + SAFETY.lost_timeout_s + 0.1 <= s.t_s < 5.0]
+    assert during and all(c.is_zero for c in during)
+    assert summary.completed and summary.stops["robot lost"] > 0  # and it carried on after
+
+
+def test_stale_frames_stop_the_robot_and_it_resumes_when_they_return():
+    world = TopDownWorld()
+    camera = WorldCamera(world, freeze=(3.0, 4.0))
+    summary, world, steps, _ = follow(world, camera=camera)
+    during = [s.command for s in steps if 3.0 + SAFETY.frame_timeout_s + 0.1 <= s.t_s < 4.0]
+    assert during and all(c.is_zero for c in during)
+    assert summary.completed and summary.stops["stale frame"] > 0
+
+
+def test_stream_gone_for_good_gives_up_after_the_bound():
+    world = TopDownWorld()
+    camera = WorldCamera(world, freeze=(3.0, 1e9))
+    summary, world, _, _ = follow(world, camera=camera, safety=SafetyConfig(give_up_s=2.0))
+    assert not summary.completed and "gave up" in summary.fault
+    assert world.t < 3.0 + 2.0 + 1.0 and world.sent[-1][1].is_zero
+
+
+def test_low_heading_confidence_stops_the_robot():
+    world = TopDownWorld()
+    perception = WorldPerception(world, unsure=(3.0, 4.0))
+    summary, _, steps, _ = follow(world, perception=perception)
+    during = [s.command for s in steps if 3.05 <= s.t_s < 4.0]
+    assert during and all(c.is_zero for c in during)
+    assert summary.stops["low heading confidence"] > 0
+
+
+def test_leaving_the_corridor_stops_for_good():
+    world = TopDownWorld(u=50, v=320)  # four robot sizes below the path
+    summary, world, steps, _ = follow(world)
+    assert "left the corridor" in summary.fault and not summary.completed
+    assert all(s.command.is_zero for s in steps) and world.sent[-1][1].is_zero
+
+
+def test_link_failure_ends_the_run_with_the_reason():
+    world = TopDownWorld()
+    summary, world, _, robot = follow(world, robot=WorldRobot(world, fail_from_s=2.0))
+    assert "robot link failed" in summary.fault and robot.closed
+    assert world.cmd.is_zero  # closing the link stopped the robot
+
+
+def follow_until(world, t_s, act, **kw):
+    """Follow in world; at t_s, act() once (a stop request, a signal)."""
+    acted = []
+
+    def on_step(step):
+        if step.t_s >= t_s and not acted:
+            acted.append(step.t_s)
+            act()
+
+    follower = PathFollower(PATH, FollowerConfig(), reference_size_px=30.0)
+    camera, robot, perception = WorldCamera(world), WorldRobot(world), WorldPerception(world)
+    return run_follow(camera, robot, perception, follower, SAFETY, on_step=on_step, **kw)
+
+
+def test_stop_request_stops_within_one_frame():
+    world, request = TopDownWorld(), StopRequest()
+    summary = follow_until(world, 2.0, request.request, stop_request=request)
+    assert summary.interrupted and not summary.completed
+    assert world.t <= 2.0 + world.dt + 1e-9 and world.sent[-1][1].is_zero
+
+
+def test_ctrl_c_stops_the_robot():
+    world = TopDownWorld()
+    summary = follow_until(world, 1.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    assert summary.interrupted and world.sent[-1][1].is_zero
+    assert world.t <= 1.5 + 2 * world.dt
