@@ -121,28 +121,13 @@ def stats(runs: list[dict]) -> dict:
 
 
 def plot_room(room: str, corners_m: list, by_mode: dict[str, list[dict]]) -> Path:
-    import matplotlib
+    from camservo.sim.plots import plot_runs
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(by_mode), 2, figsize=(11, 4.2 * len(by_mode)), squeeze=False)
-    track = np.array(corners_m)
-    for row, (mode, runs) in zip(axes, by_mode.items(), strict=True):
-        ax_xy, ax_t = row
-        for i, r in enumerate(runs):
-            ax_xy.plot(r["xy_m"][:, 0], r["xy_m"][:, 1], lw=1, label=f"run {i + 1}")
-            ax_t.plot(r["t_s"] - r["t_s"][0], 100 * r["xte_m"], lw=1)
-        ax_xy.plot(track[:, 0], track[:, 1], "k--", lw=1.5, label="taped track")
-        ax_xy.set(xlabel="x (m)", ylabel="y (m)", title=f"{room}, {mode}: 8 runs", aspect="equal")
-        ax_xy.legend(fontsize=7, loc="best")
-        ax_t.set(xlabel="time (s)", ylabel="cross-track error (cm)", title="cross-track error")
-        ax_t.grid(alpha=0.3)
-    fig.tight_layout()
-    out = RESULTS / f"trials_{room}.png"
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    rows = {
+        f"{room}, {mode}: {len(runs)} runs": [(r["t_s"], r["xy_m"], r["xte_m"]) for r in runs]
+        for mode, runs in by_mode.items()
+    }
+    return plot_runs(corners_m, rows, RESULTS / f"trials_{room}.png")
 
 
 def main() -> None:

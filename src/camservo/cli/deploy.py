@@ -49,24 +49,18 @@ def spin(
     ] = True,
 ) -> None:
     """Spin the robot on the spot at several places and record it (simulator: scripted)."""
-    from camservo.config import write_json
-    from camservo.sim.spin_operator import record_spins, simulated_operator_boxes
+    from camservo.sim.spin_operator import spin_in_sim
 
     deploy = open_deployment(deployment, create=True)
     current = deploy.load_config()
     # The deployment's own simulator settings, with the command line's on top.
     sim_cfg = resolve_config(config, room, robot, seed, base=current.sim)
-    cfg = current.model_copy(update={"sim": sim_cfg})
-    session = record_spins(cfg.sim, cfg.spin, deploy.spin_recording)
-    deploy.save_config(cfg)
+    deploy.save_config(current.model_copy(update={"sim": sim_cfg}))
+    session = spin_in_sim(deploy, simulated_operator)
     console.print(f"recorded {len(session.spins)} spins in {deploy.spin_recording}")
     if simulated_operator:
-        boxes = simulated_operator_boxes(
-            deploy.spin_recording, session, cfg.spin.operator_noise_px, cfg.sim.seed
-        )
-        write_json(boxes, deploy.spin_annotations)
         console.print(
-            f"simulated operator drew {2 * len(boxes.spins)} boxes: {deploy.spin_annotations}"
+            f"simulated operator drew {2 * len(session.spins)} boxes: {deploy.spin_annotations}"
         )
 
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from camservo.angles import wrap_pi
 from camservo.config import write_config, write_json
+from camservo.deployment import Deployment
 from camservo.errors import CamservoError
 from camservo.io.recording import Recording
 from camservo.sim.config import SimConfig
@@ -173,3 +174,15 @@ def simulated_operator_boxes(
             )
         )
     return SpinAnnotations(image_wh=session.image_wh, spins=spins)
+
+
+def spin_in_sim(deploy: Deployment, simulated_operator: bool = True) -> SpinSession:
+    """`camservo spin` in the simulator: record the spins and, if asked, draw the boxes."""
+    cfg = deploy.load_config()
+    session = record_spins(cfg.sim, cfg.spin, deploy.spin_recording)
+    if simulated_operator:
+        boxes = simulated_operator_boxes(
+            deploy.spin_recording, session, cfg.spin.operator_noise_px, cfg.sim.seed
+        )
+        write_json(boxes, deploy.spin_annotations)
+    return session

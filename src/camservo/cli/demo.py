@@ -1,0 +1,37 @@
+"""`camservo demo`: the whole deployment in the simulator, end to end, with no human."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+import typer
+from rich.table import Table
+
+from camservo.cli.deploy import console
+
+
+def demo(
+    out: Annotated[Path, typer.Option("--out", "-o", help="a new folder for the run")] = Path(
+        "runs/demo"
+    ),
+    room: Annotated[str, typer.Option(help="simulated room")] = "office_1",
+    robot: Annotated[str, typer.Option(help="built-in robot name or URDF path")] = "turtlebot2",
+    profile: Annotated[Literal["default"], typer.Option(help="default: about 20 min")] = "default",
+    seed: Annotated[int, typer.Option(help="the simulator's seed")] = 0,
+) -> None:
+    """Spin, label, train the detector, wander, label, train orientation, follow, report."""
+    from camservo.sim.demo import run_demo
+
+    def on_step(name: str, seconds: float) -> None:
+        console.print(f"[bold]{name}[/bold] done in {seconds:.0f} s")
+
+    report = run_demo(out, room, robot, profile, seed, on_step)
+    table = Table(title=f"camservo demo: {room}, {robot}, {profile}")
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    for k, v in report.figures.items():
+        table.add_row(k, f"{v:.3f}" if isinstance(v, float) else str(v))
+    table.add_row("total time (s)", f"{report.total_s:.0f}")
+    console.print(table)
+    console.print(f"report: {report.root / 'report.md'}")
