@@ -62,9 +62,19 @@ def test_low_heading_confidence_stops_the_robot():
     world = TopDownWorld()
     perception = WorldPerception(world, unsure=(3.0, 4.0))
     summary, _, steps, _ = follow(world, perception=perception)
-    during = [s.command for s in steps if 3.05 <= s.t_s < 4.0]
+    during = [s.command for s in steps if 3.0 + SAFETY.unsure_timeout_s + 0.1 <= s.t_s < 4.0]
     assert during and all(c.is_zero for c in during)
-    assert summary.stops["low heading confidence"] > 0
+    assert summary.stops["low heading confidence"] > 0 and summary.completed
+
+
+def test_one_unsure_frame_holds_the_command_instead_of_stopping():
+    world = TopDownWorld()
+    perception = WorldPerception(world, unsure=(3.0, 3.15))
+    summary, _, steps, _ = follow(world, perception=perception)
+    held = [s for s in steps if 3.0 <= s.t_s < 3.15]
+    before = [s for s in steps if s.t_s < 3.0][-1]
+    assert held and all(s.command == before.command and not s.command.is_zero for s in held)
+    assert "low heading confidence" not in summary.stops
 
 
 def test_leaving_the_corridor_stops_for_good():

@@ -81,11 +81,11 @@ def run_follow(
                 if reason is not None:
                     command = limiter.limit(now, STOP)
                     faulted_since = now if faulted_since is None else faulted_since
-                elif pose is not None:
+                elif safety.usable(pose):
                     command = limiter.limit(now, follower.step(pose))
                     faulted_since = None
                 else:
-                    command = limiter.last  # a short miss: the last command stands
+                    command = limiter.last  # a short miss or doubt: the last command stands
                 try:
                     sent = robot.send(command)
                 except (CamservoError, OSError) as err:

@@ -20,6 +20,7 @@ class SafetyMonitor:
         self.cfg, self.path, self.point = cfg, path, point
         self.latched: str | None = None
         self.last_seen_s: float | None = None
+        self.last_confident_s: float | None = None
         self.stops: dict[str, int] = {}
 
     def check(self, now_s: float, frame_t_s: float | None, pose: RobotPose | None) -> str | None:
@@ -30,6 +31,10 @@ class SafetyMonitor:
             self.stops[key] = self.stops.get(key, 0) + 1
         return reason
 
+    def usable(self, pose: RobotPose | None) -> bool:
+        """Whether the follower may act on this pose (seen, with a confident heading)."""
+        return pose is not None and pose.heading_confidence >= self.cfg.min_heading_confidence
+
     def _reason(self, now_s: float, frame_t_s: float | None, pose: RobotPose | None) -> str | None:
         c = self.cfg
         if frame_t_s is None or now_s - frame_t_s > c.frame_timeout_s:
@@ -39,13 +44,17 @@ class SafetyMonitor:
                 return f"robot lost: not detected for more than {c.lost_timeout_s:g} s"
             return None  # a short miss: the last command stands
         self.last_seen_s = pose.t_s
-        if pose.heading_confidence < c.min_heading_confidence:
-            return f"low heading confidence: {pose.heading_confidence:.2f}"
         u, v = robot_point_px(pose.box, self.point)
         off = distance_to_path_px(self.path, u, v) / box_size_px(pose.box)
         if off > c.corridor_sizes:
             self.latched = f"left the corridor: {off:.1f} robot sizes from the path"
             return self.latched
+        if pose.heading_confidence >= c.min_heading_confidence:
+            self.last_confident_s = pose.t_s
+            return None
+        # One unsure frame is like a short miss; an unsure heading that lasts stops.
+        if self.last_confident_s is None or now_s - self.last_confident_s > c.unsure_timeout_s:
+            return f"low heading confidence: {pose.heading_confidence:.2f}"
         return None
 
 

@@ -1,0 +1,216 @@
+"""Latency through the real path: MJPEG over HTTP in, ROS 2 cmd_vel over Zenoh out.
+
+A recorded 640x480 wander (benchmarks/orientation.py's office_1) is replayed at 30 frames
+a second by an MJPEG server in its own process, as an IP camera would send it; each
+frame carries its number in a strip of black and white cells in its top-left corner.
+The control loop (`camservo.control.run.run_follow`: OpenCV camera reader, windowed
+YOLO and the orientation network on ONNX Runtime, safety, follower, limiter) connects to
+it and to a Zenoh subscriber in a third process that stamps each TwistStamped's arrival.
+Latency of a command = its arrival - the send time of the frame it answers; the loop
+rate = answered frames per second. The replayed robot does not obey the commands, so
+the safety corridor and confidence checks are relaxed here: this measures time only.
+
+    .venv/bin/python benchmarks/latency.py          # 30 s, writes results/latency.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import time
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).parent / "results"
+CELL_PX, BITS = 8, 16
+
+
+def stamp_number(image: np.ndarray, k: int) -> np.ndarray:
+    out = image.copy()
+    for b in range(BITS):
+        out[:CELL_PX, b * CELL_PX : (b + 1) * CELL_PX] = 255 if (k >> b) & 1 else 0
+    return out
+
+
+def read_number(image: np.ndarray) -> int:
+    cells = image[2 : CELL_PX - 2, : BITS * CELL_PX].reshape(CELL_PX - 4, BITS, CELL_PX, 3)
+    bits = cells[:, :, 2:-2].mean(axis=(0, 2, 3)) > 127
+    return int(sum(1 << b for b in range(BITS) if bits[b]))
+
+
+def serve(recording: str, frames: int, fps: float, seconds: float, port_q, out: str) -> None:
+    """The IP camera: publish frame k at k / fps and note when."""
+    from camservo.io.mjpeg import MjpegServer
+    from camservo.io.recording import Recording
+    from camservo.io.recording_format import encode_jpeg
+
+    with Recording(Path(recording)) as rec:
+        images = [rec.frame(i).image_bgr for i in range(frames)]
+    server = MjpegServer()
+    port_q.put(server.port)
+    sent = []
+    t0 = time.monotonic() + 1.0
+    k = 0
+    while time.monotonic() < t0 + seconds:
+        jpeg = encode_jpeg(stamp_number(images[k % frames], k), 85).tobytes()
+        delay = t0 + k / fps - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        server.publish_jpeg(jpeg)
+        sent.append(time.monotonic())
+        k += 1
+    time.sleep(1.0)
+    server.close()
+    np.save(out, np.array(sent))
+
+
+def subscribe(port: int, seconds: float, ready, out: str) -> None:
+    """The robot: note when each TwistStamped arrives, and the wall time it carries."""
+    from camservo.io.recording_format import camservo_typestore
+    from camservo.io.ros2 import MSGTYPES
+    from camservo.io.zenoh_link import ZenohConfig, open_session
+
+    store = camservo_typestore()
+    got = []
+
+    def on_sample(sample) -> None:
+        arrival = time.monotonic()
+        msg = store.deserialize_cdr(bytes(sample.payload.to_bytes()), MSGTYPES["TwistStamped"])
+        got.append((arrival, msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec))
+
+    session = open_session(ZenohConfig(listen=[f"tcp/127.0.0.1:{port}"]))
+    sub = session.declare_subscriber("cmd_vel", on_sample)
+    ready.set()
+    time.sleep(seconds)
+    sub.undeclare()
+    session.close()
+    np.save(out, np.array(got))
+
+
+class NumberedPerception:
+    """Reads each frame's number before the real perception sees the frame."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.current, self.tracker = inner, None, inner.tracker
+
+    def observe(self, frame):
+        self.current = read_number(frame.image_bgr)
+        return self.inner.observe(frame)
+
+
+class TimedLink:
+    """Notes the wall-clock window of each send that answers a new frame."""
+
+    def __init__(self, inner, perception: NumberedPerception) -> None:
+        self.inner, self.perception, self.sends = inner, perception, []
+
+    def send(self, twist):
+        k, self.perception.current = self.perception.current, None
+        before = time.time()
+        sent = self.inner.send(twist)
+        if k is not None:
+            self.sends.append((k, before, time.time()))
+        return sent
+
+    def stop(self):
+        return self.inner.stop()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.inner.close()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--deployment", type=Path, default=Path("runs/bench_orient/full/office_1"))
+    parser.add_argument("--model", default="full_AvgPool1FC")
+    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--fps", type=float, default=30.0)
+    parser.add_argument("--frames", type=int, default=300, help="recorded frames replayed")
+    parser.add_argument("--zenoh-port", type=int, default=17447)
+    args = parser.parse_args()
+
+    from camservo.control.config import SafetyConfig
+    from camservo.control.follower import PathFollower
+    from camservo.control.path import ImagePath
+    from camservo.control.run import run_follow
+    from camservo.deployment import open_deployment
+    from camservo.io.camera import CameraConfig, OpenCvCamera
+    from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink
+    from camservo.perception.load import load_perception
+
+    deploy = open_deployment(args.deployment)
+    perception = NumberedPerception(load_perception(deploy, args.model))
+    ctx = mp.get_context("spawn")
+    work = Path("runs/bench_latency")
+    work.mkdir(parents=True, exist_ok=True)
+    port_q, ready = ctx.Queue(), ctx.Event()
+    total = args.seconds + 4.0
+    server = ctx.Process(
+        target=serve,
+        args=(
+            str(deploy.wander_recording),
+            args.frames,
+            args.fps,
+            total,
+            port_q,
+            str(work / "sent.npy"),
+        ),
+    )
+    robot = ctx.Process(
+        target=subscribe, args=(args.zenoh_port, total + 3.0, ready, str(work / "got.npy"))
+    )
+    server.start()
+    robot.start()
+    try:
+        port = port_q.get(timeout=120)
+        ready.wait(timeout=60)
+        camera = OpenCvCamera(CameraConfig(source=f"http://127.0.0.1:{port}/stream.mjpg"))
+        zenoh = ZenohConfig(connect=[f"tcp/127.0.0.1:{args.zenoh_port}"], listen=[])
+        link_cfg = ZenohLinkConfig(msg_type="TwistStamped", zenoh=zenoh, repeat_hz=10.0)
+        link = TimedLink(ZenohRobotLink(link_cfg), perception)
+        cfg = deploy.load_config()
+        # One segment along the bottom edge: the replayed robot never reaches its end.
+        path = ImagePath(image_wh=(640, 480), corners_px=[(10, 470), (630, 470)])
+        relaxed = SafetyConfig(corridor_sizes=1e6, min_heading_confidence=0.0, give_up_s=1e6)
+        follower = PathFollower(path, cfg.follow, 60.0)
+        time.sleep(1.0)  # the first frames: the reader connects
+        summary = run_follow(
+            camera, link, perception, follower, relaxed, max_duration_s=args.seconds
+        )
+    finally:
+        server.join(timeout=total + 30)
+        robot.join(timeout=total + 30)
+    sent = np.load(work / "sent.npy")
+    got = np.load(work / "got.npy")
+    latencies = []
+    for k, before, after in link.sends:
+        # The message published inside this send carries a stamp within [before, after].
+        match = np.flatnonzero((got[:, 1] >= before - 1e-6) & (got[:, 1] <= after + 1e-6))
+        if match.size and k < len(sent):
+            latencies.append(got[match[0], 0] - sent[k])
+    lat_ms = 1000.0 * np.array(latencies)
+    span_s = summary.seconds
+    result = {
+        "command": "python benchmarks/latency.py",
+        "frames_sent_hz": args.fps,
+        "loop_hz": len(link.sends) / span_s if span_s > 0 else 0.0,
+        "answered_frames": len(link.sends),
+        "matched_commands": int(lat_ms.size),
+        "frames_served": len(sent),
+        "p50_ms": float(np.percentile(lat_ms, 50)),
+        "p99_ms": float(np.percentile(lat_ms, 99)),
+        "max_ms": float(lat_ms.max()),
+        "camera_dropped": camera.dropped,
+        "seconds": span_s,
+    }
+    (RESULTS / "latency.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
