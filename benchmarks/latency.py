@@ -18,6 +18,8 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
+import os
+import platform
 import time
 from pathlib import Path
 
@@ -197,7 +199,10 @@ def main() -> None:
     span_s = summary.seconds
     result = {
         "command": "python benchmarks/latency.py",
-        "frames_sent_hz": args.fps,
+        "resolution": "640x480",
+        "fps": args.fps,
+        "machine": f"{os.cpu_count()} CPU cores ({platform.machine()}), no GPU, Python "
+        f"{platform.python_version()}",
         "loop_hz": len(link.sends) / span_s if span_s > 0 else 0.0,
         "answered_frames": len(link.sends),
         "matched_commands": int(lat_ms.size),

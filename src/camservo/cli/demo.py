@@ -17,7 +17,10 @@ def demo(
     ),
     room: Annotated[str, typer.Option(help="simulated room")] = "office_1",
     robot: Annotated[str, typer.Option(help="built-in robot name or URDF path")] = "turtlebot2",
-    profile: Annotated[Literal["default"], typer.Option(help="default: about 20 min")] = "default",
+    profile: Annotated[
+        Literal["default", "small"],
+        typer.Option(help="default: 640x480, about 20 min; small: 320x240, about 10 min"),
+    ] = "default",
     seed: Annotated[int, typer.Option(help="the simulator's seed")] = 0,
 ) -> None:
     """Spin, label, train the detector, wander, label, train orientation, follow, report."""

@@ -18,17 +18,30 @@ from typing import Literal
 from camservo.deployment import Deployment, DeploymentConfig, open_deployment
 from camservo.errors import CamservoError
 
-Profile = Literal["default"]
+Profile = Literal["default", "small"]
 
 # default: 640x480 as in the benchmarks, sized to finish in about 20 minutes on 2 cores.
-# (A smaller profile would need a detector that learns from fewer, smaller frames: the
-# YOLO trained on 160x120 spins in a minute finds nothing, so none is offered.)
+# small: 320x240 and a 3-minute wander, about 10 minutes; the end-to-end test runs it.
+# (Smaller still does not work: a YOLO trained on 160x120 spins in a minute finds nothing.)
 PROFILES: dict[str, dict] = {
     "default": {
         "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
         "wander_minutes": 6.0,
         "wander_fps": 5,
         "orient": {"epochs": 6, "min_steps": 450, "test_minutes": 1.0},
+    },
+    "small": {
+        "sim": {"camera": {"width_px": 320, "height_px": 240, "fps": 10}},
+        "detector": {"window_px": 128},
+        "wander_minutes": 3.0,
+        "wander_fps": 10,
+        "orient_labels": {"min_move_px": 4.0},
+        "orient": {
+            "epochs": 6,
+            "min_steps": 300,
+            "test_minutes": 0.5,
+            "net": {"crop_px": 48},
+        },
     },
 }
 
@@ -54,7 +67,7 @@ def _merge(base: dict, over: dict) -> dict:
 def demo_config(room: str, robot: str, profile: Profile, seed: int) -> DeploymentConfig:
     prof = PROFILES[profile]
     base = DeploymentConfig().model_dump()
-    over = {k: prof[k] for k in ("sim", "spin", "detector") if k in prof}
+    over = {k: prof[k] for k in ("sim", "spin", "detector", "orient_labels") if k in prof}
     over["sim"] = _merge(over.get("sim", {}), {"room": room, "robot": robot, "seed": seed})
     over["orient"] = prof["orient"]
     return DeploymentConfig.model_validate(_merge(base, over))
