@@ -1,8 +1,10 @@
-"""Checks shared by everything drawn on the camera picture (geofences, paths)."""
+"""Image geometry shared by the stages: checks of drawn points, the robot's point and size."""
 
 from __future__ import annotations
 
 import math
+
+from camservo.types import Box
 
 
 def check_image_points(
@@ -17,3 +19,13 @@ def check_image_points(
     for k, (u, v) in enumerate(points):
         if not (0 <= u <= w and 0 <= v <= h):
             raise ValueError(f"{name} point {k} ({u}, {v}) lies outside the {w}x{h} image")
+
+
+def robot_point_px(box: Box, point: str) -> tuple[float, float]:
+    """The point of the box that stands for the robot (centre or bottom centre)."""
+    return box.centre_px if point == "centre" else box.bottom_centre_px
+
+
+def box_size_px(box: Box) -> float:
+    """The robot's apparent size: the geometric mean of the box's sides."""
+    return math.sqrt(box.width_px * box.height_px)

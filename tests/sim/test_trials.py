@@ -47,8 +47,9 @@ class TruthDetector(Detector):
 class TruthPerception:
     def __init__(self):
         self.camera = None
-        self.tracker = None
-        self.detector = None
+
+    def reset(self):
+        pass
 
     def observe(self, frame):
         truth = self.camera.last_truth_for_evaluation

@@ -16,19 +16,10 @@ import numpy as np
 from camservo.angles import wrap_pi
 from camservo.control.config import FollowerConfig
 from camservo.control.path import ImagePath, Segment
+from camservo.geometry import box_size_px, robot_point_px
 from camservo.types import STOP, RobotPose, Twist
 
 Mode = Literal["align", "follow", "done"]
-
-
-def robot_point_px(pose_box, point: str) -> tuple[float, float]:
-    """The point of the box that stands for the robot (centre or bottom centre)."""
-    return pose_box.centre_px if point == "centre" else pose_box.bottom_centre_px
-
-
-def box_size_px(box) -> float:
-    """The robot's apparent size: the geometric mean of the box's sides."""
-    return math.sqrt(box.width_px * box.height_px)
 
 
 class PathFollower:

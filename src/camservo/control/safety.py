@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 
 from camservo.control.config import SafetyConfig
-from camservo.control.follower import box_size_px, robot_point_px
 from camservo.control.path import ImagePath, distance_to_path_px
+from camservo.geometry import box_size_px, robot_point_px
 from camservo.types import STOP, RobotPose, Twist
 
 

@@ -27,6 +27,9 @@ class Detector(abc.ABC):
     def detect(self, frame: Frame) -> list[Detection]:
         """All robot detections in a frame, best first not guaranteed."""
 
+    def reset(self) -> None:  # noqa: B027 - optional: only stateful detectors have memory
+        """Forget what earlier frames showed (a new run, another camera)."""
+
 
 def letterbox(
     image: np.ndarray, size_hw: tuple[int, int]

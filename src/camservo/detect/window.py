@@ -23,6 +23,9 @@ class WindowedDetector(Detector):
         self.last: Box | None = None
         self.window_hits = self.whole_frame_runs = 0
 
+    def reset(self) -> None:
+        self.last = None
+
     def _window_origin(self, frame: Frame, centre_px: tuple[float, float]) -> tuple[int, int]:
         w, h = frame.size_wh
         size = self.window_px

@@ -7,6 +7,7 @@ another robot): the box nearest the last one wins, not the most confident one.
 from __future__ import annotations
 
 from camservo.detect.detector import Detector, RobotTracker
+from camservo.geometry import robot_point_px
 from camservo.orient.estimator import OrientationEstimator
 from camservo.types import Frame, RobotPose
 
@@ -23,13 +24,18 @@ class Perception:
         self.tracker = tracker or RobotTracker()
         self.point = point
 
+    def reset(self) -> None:
+        """A new run: no memory of where the robot was."""
+        self.tracker = RobotTracker()
+        self.detector.reset()
+
     def observe(self, frame: Frame) -> RobotPose | None:
         """The robot's pose in this frame, or None when it is not seen."""
         chosen = self.tracker.choose(self.detector.detect(frame))
         if chosen is None:
             return None
         phi, confidence = self.estimator.estimate(frame, chosen.box)
-        u, v = chosen.box.centre_px if self.point == "centre" else chosen.box.bottom_centre_px
+        u, v = robot_point_px(chosen.box, self.point)
         return RobotPose(
             u_px=u,
             v_px=v,

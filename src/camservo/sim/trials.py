@@ -15,11 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from camservo.control.config import FollowerConfig, SafetyConfig
-from camservo.control.follower import PathFollower, box_size_px, robot_point_px
+from camservo.control.follower import PathFollower
 from camservo.control.path import ImagePath
 from camservo.control.run import FollowSummary, LoopStep, run_follow
 from camservo.detect.detector import Detector, RobotTracker
 from camservo.errors import CamservoError
+from camservo.geometry import box_size_px, robot_point_px
 from camservo.perception.pose import Perception
 from camservo.sim.config import SimConfig
 from camservo.sim.devices import SimCamera, SimRobot
@@ -115,7 +116,7 @@ def run_trial(
                 xy.append((truth.x_m, truth.y_m))
 
         follower = PathFollower(path, follow_cfg, reference_size_px)
-        perception.tracker = RobotTracker()
+        perception.reset()
         summary = run_follow(
             camera,
             SimRobot(sim),
