@@ -21,7 +21,10 @@ from camservo.errors import CamservoError
 Profile = Literal["default", "small"]
 
 # default: 640x480 as in the benchmarks, sized to finish in about 20 minutes on 2 cores.
-# small: 320x240 and a 3-minute wander, about 10 minutes; the end-to-end test runs it.
+# small: 320x240 and a 3-minute wander, about 10 minutes: a smoke test of every step, run
+# by the end-to-end test. Its detector works (mAP50 0.995) but its heading network does
+# not (median 22 degrees at 48 px from 3 minutes; 64 px from 5 minutes was no better),
+# so its path-following run stops for low heading confidence.
 # (Smaller still does not work: a YOLO trained on 160x120 spins in a minute finds nothing.)
 PROFILES: dict[str, dict] = {
     "default": {
