@@ -67,6 +67,18 @@ def test_low_heading_confidence_stops_the_robot():
     assert summary.stops["low heading confidence"] > 0 and summary.completed
 
 
+def test_a_lasting_doubt_turns_slowly_on_the_spot_then_gives_up():
+    world = TopDownWorld()
+    perception = WorldPerception(world, unsure=(3.0, 1e9))
+    safety = SafetyConfig(give_up_s=4.0)
+    summary, world, steps, _ = follow(world, perception=perception, safety=safety)
+    stopped = [s.command for s in steps if 3.0 + 0.4 <= s.t_s < 3.0 + 0.3 + 1.0]
+    turning = [s.command for s in steps if s.t_s >= 3.0 + 0.3 + 1.5]
+    assert stopped and all(c.is_zero for c in stopped)
+    assert turning and all(c.v_mps == 0 and c.omega_radps > 0 for c in turning[:-1])
+    assert "gave up" in summary.fault and world.sent[-1][1].is_zero
+
+
 def test_one_unsure_frame_holds_the_command_instead_of_stopping():
     world = TopDownWorld()
     perception = WorldPerception(world, unsure=(3.0, 3.15))

@@ -57,6 +57,11 @@ class SafetyConfig(BaseModel):
     unsure_timeout_s: float = Field(
         0.3, ge=0, description="unsure headings for this long: stop (shorter: hold the command)"
     )
+    # A robot stopped because its heading is unclear sees the same view until it moves:
+    # after a standstill, turning slowly on the spot (no travel) gives the network other
+    # views; 0 keeps it standing until give_up_s.
+    unsure_turn_after_s: float = Field(1.0, ge=0, description="standstill before the turn")
+    unsure_turn_omega_radps: float = Field(0.3, ge=0, le=1.0)
     corridor_sizes: float = Field(
         2.5, gt=0, description="farther than this from the path (robot sizes): stop for good"
     )

@@ -79,8 +79,10 @@ def run_follow(
                     pose = perception.observe(frame)
                 reason = safety.check(now, last_frame_t, pose)
                 if reason is not None:
-                    command = limiter.limit(now, STOP)
                     faulted_since = now if faulted_since is None else faulted_since
+                    command = limiter.limit(
+                        now, _standstill(reason, now - faulted_since, safety_cfg)
+                    )
                 elif safety.usable(pose):
                     command = limiter.limit(now, follower.step(pose))
                     faulted_since = None
@@ -122,6 +124,14 @@ def run_follow(
             recorder.close()
     summary.stops = dict(safety.stops)
     return summary
+
+
+def _standstill(reason: str, stopped_s: float, cfg: SafetyConfig) -> Twist:
+    """Zero, except a slow turn on the spot once a stop for an unclear heading has lasted."""
+    unsure = reason.startswith("low heading confidence")
+    if unsure and cfg.unsure_turn_omega_radps > 0 and stopped_s >= cfg.unsure_turn_after_s:
+        return Twist(0.0, cfg.unsure_turn_omega_radps)
+    return STOP
 
 
 def _stop_quietly(robot: RobotLink, recorder: Recorder | None, camera: FrameSource) -> None:
