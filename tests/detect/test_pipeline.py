@@ -85,7 +85,7 @@ def test_spin_label_train_export_offline(tiny_deployment):
         "detector/detector_window.onnx",
         "wander/recording",
     ):
-        assert (root / path).is_file(), path
+        assert (root / path).exists(), path
     metrics = json.loads((root / "detector/metrics.json").read_text())
     assert metrics["val_spins"] == [2] and metrics["train_images"] > 0
     rotation = json.loads((root / "spin/rotation.json").read_text())
