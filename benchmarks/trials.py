@@ -73,7 +73,6 @@ def run_room(room: str, args: argparse.Namespace) -> None:
                 cfg.sim.model_copy(update={"seed": 100 + i}),
                 perception,
                 path,
-                path.robot_size_px,
                 corners_m,
                 follow_cfg,
                 cfg.safety,

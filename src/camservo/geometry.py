@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
 import math
+
+import numpy as np
 
 from camservo.types import Box
 
@@ -29,3 +32,14 @@ def robot_point_px(box: Box, point: str) -> tuple[float, float]:
 def box_size_px(box: Box) -> float:
     """The robot's apparent size: the geometric mean of the box's sides."""
     return math.sqrt(box.width_px * box.height_px)
+
+
+def distance_to_polyline(p: tuple[float, float], corners: list[tuple[float, float]]) -> float:
+    """Euclidean distance from a point to the nearest point of a polyline (any one unit)."""
+    q = np.asarray(p, dtype=float)
+    best = math.inf
+    for a, b in itertools.pairwise(np.asarray(corners, dtype=float)):
+        d = b - a
+        s = float(np.clip(np.dot(q - a, d) / np.dot(d, d), 0.0, 1.0))
+        best = min(best, float(np.linalg.norm(q - (a + s * d))))
+    return best

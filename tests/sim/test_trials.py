@@ -69,7 +69,7 @@ def test_following_a_taped_track_on_a_perfect_eye(monkeypatch, compensate):
     )
     corners = taped_track(get_room("office_1").drive_area)
     with Simulation(cfg) as sim:
-        path, size = path_from_taped_corners(sim, TruthDetector(sim), corners, "centre")
+        path = path_from_taped_corners(sim, TruthDetector(sim), corners, "centre")
     perception = TruthPerception()
     real_camera = trials.SimCamera
 
@@ -82,7 +82,6 @@ def test_following_a_taped_track_on_a_perfect_eye(monkeypatch, compensate):
         cfg,
         perception,
         path,
-        size,
         corners,
         FollowerConfig(compensate_projection=compensate),
         SafetyConfig(),

@@ -16,7 +16,7 @@ import numpy as np
 from camservo.angles import wrap_pi
 from camservo.control.config import FollowerConfig
 from camservo.control.path import ImagePath, Segment
-from camservo.geometry import box_size_px, robot_point_px
+from camservo.geometry import box_size_px
 from camservo.types import STOP, RobotPose, Twist
 
 Mode = Literal["align", "follow", "done"]
@@ -55,7 +55,7 @@ class PathFollower:
     def errors(self, pose: RobotPose) -> tuple[float, float, float]:
         """(cross-track in robot sizes, heading error in rad, remaining along in sizes)."""
         scale = self._scale_px(pose)
-        u, v = robot_point_px(pose.box, self.cfg.point)
+        u, v = pose.u_px, pose.v_px
         seg = self.segment
         e = seg.cross_track_px(u, v) / scale
         remaining = (seg.length_px - seg.along_px(u, v)) / scale

@@ -15,11 +15,10 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from camservo.angles import image_heading
-from camservo.geometry import check_image_points
+from camservo.geometry import check_image_points, distance_to_polyline
 
 MIN_SEGMENT_PX = 2.0
 
@@ -85,9 +84,4 @@ class Segment:
 
 def distance_to_path_px(path: ImagePath, u: float, v: float) -> float:
     """Euclidean distance from a point to the nearest point of the polyline."""
-    best = math.inf
-    for seg in path.segments:
-        s = float(np.clip(seg.along_px(u, v), 0.0, seg.length_px))
-        eu, ev = seg._unit()
-        best = min(best, math.hypot(u - (seg.a_px[0] + s * eu), v - (seg.a_px[1] + s * ev)))
-    return best
+    return distance_to_polyline((u, v), path.corners_px)

@@ -57,7 +57,7 @@ def run_follow(
 ) -> FollowSummary:
     """Follow the path until the last corner; stop the robot on every way out."""
     cfg = follower.cfg
-    safety = SafetyMonitor(safety_cfg, follower.path, cfg.point)
+    safety = SafetyMonitor(safety_cfg, follower.path)
     limiter = CommandLimiter(safety_cfg, cfg.v_mps, max(cfg.max_omega_radps, cfg.turn_omega_radps))
     summary = FollowSummary()
     recorder = Recorder(out) if out is not None else None

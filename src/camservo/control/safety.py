@@ -11,13 +11,13 @@ import math
 
 from camservo.control.config import SafetyConfig
 from camservo.control.path import ImagePath, distance_to_path_px
-from camservo.geometry import box_size_px, robot_point_px
+from camservo.geometry import box_size_px
 from camservo.types import STOP, RobotPose, Twist
 
 
 class SafetyMonitor:
-    def __init__(self, cfg: SafetyConfig, path: ImagePath, point: str = "centre") -> None:
-        self.cfg, self.path, self.point = cfg, path, point
+    def __init__(self, cfg: SafetyConfig, path: ImagePath) -> None:
+        self.cfg, self.path = cfg, path
         self.latched: str | None = None
         self.last_seen_s: float | None = None
         self.last_confident_s: float | None = None
@@ -44,8 +44,7 @@ class SafetyMonitor:
                 return f"robot lost: not detected for more than {c.lost_timeout_s:g} s"
             return None  # a short miss: the last command stands
         self.last_seen_s = pose.t_s
-        u, v = robot_point_px(pose.box, self.point)
-        off = distance_to_path_px(self.path, u, v) / box_size_px(pose.box)
+        off = distance_to_path_px(self.path, pose.u_px, pose.v_px) / box_size_px(pose.box)
         if off > c.corridor_sizes:
             self.latched = f"left the corridor: {off:.1f} robot sizes from the path"
             return self.latched

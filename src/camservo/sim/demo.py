@@ -13,10 +13,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from camservo.deployment import Deployment, DeploymentConfig, open_deployment
 from camservo.errors import CamservoError
+
+if TYPE_CHECKING:
+    from camservo.sim.trials import TrialRun
 
 Profile = Literal["default", "small"]
 
@@ -146,11 +149,11 @@ def run_demo(
         "follow_mean_xte_m": follow.mean_xte_m,
         "follow_end_error_m": follow.end_error_m,
     }
-    write_report(report, follow.run, deploy)
+    write_report(report, follow, deploy)
     return report
 
 
-def write_report(report: DemoReport, run, deploy: Deployment) -> Path:
+def write_report(report: DemoReport, run: TrialRun, deploy: Deployment) -> Path:
     """report.md, summary.json and the run's plot in the demo folder."""
     from camservo.sim.follow_sim import TAPED_CORNERS_FILE
     from camservo.sim.plots import plot_runs

@@ -9,11 +9,9 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
 
 from camservo.config import load_json, write_json
 from camservo.control.path import ImagePath
-from camservo.control.run import FollowSummary
 from camservo.deployment import Deployment
 from camservo.perception.load import load_perception
 from camservo.sim.trials import TrialRun, path_from_taped_corners, run_trial, taped_track
@@ -30,7 +28,7 @@ def ensure_sim_path(deploy: Deployment) -> tuple[ImagePath, list[tuple[float, fl
         perception = load_perception(deploy)
         with Simulation(cfg.sim) as sim:
             corners_m = taped_track(sim.room.drive_area)
-            path, _ = path_from_taped_corners(sim, perception.detector, corners_m, cfg.follow.point)
+            path = path_from_taped_corners(sim, perception.detector, corners_m, cfg.follow.point)
         write_json(path, deploy.path_file)
         taped.write_text(json.dumps({"corners_m": corners_m}, indent=1) + "\n")
     path = load_json(deploy.path_file, ImagePath, "path")
@@ -38,36 +36,20 @@ def ensure_sim_path(deploy: Deployment) -> tuple[ImagePath, list[tuple[float, fl
     return path, corners_m
 
 
-@dataclass(frozen=True)
-class SimFollowResult:
-    summary: FollowSummary
-    max_xte_m: float
-    mean_xte_m: float
-    end_error_m: float
-    run: TrialRun
-
-
-def follow_in_sim(deploy: Deployment, seed: int = 0, start_yaw_offset_deg: float = 20.0):
+def follow_in_sim(
+    deploy: Deployment, seed: int = 0, start_yaw_offset_deg: float = 20.0
+) -> TrialRun:
     """One autonomous run along the deployment's path, scored on the taped track."""
     cfg = deploy.load_config()
     path, corners_m = ensure_sim_path(deploy)
     perception = load_perception(deploy)
     sim_cfg = cfg.sim.model_copy(update={"seed": seed})
-    run = run_trial(
+    return run_trial(
         sim_cfg,
         perception,
         path,
-        path.robot_size_px,
         corners_m,
         cfg.follow,
         cfg.safety,
         math.radians(start_yaw_offset_deg),
-    )
-    xte = run.xte_m
-    return SimFollowResult(
-        run.summary,
-        float(xte.max()) if xte.size else math.nan,
-        float(xte.mean()) if xte.size else math.nan,
-        run.end_error_m,
-        run,
     )

@@ -8,7 +8,6 @@ cross-track error in metres against the taped track, for evaluation only.
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -20,7 +19,7 @@ from camservo.control.path import ImagePath
 from camservo.control.run import FollowSummary, LoopStep, run_follow
 from camservo.detect.detector import Detector, RobotTracker
 from camservo.errors import CamservoError
-from camservo.geometry import box_size_px, robot_point_px
+from camservo.geometry import box_size_px, distance_to_polyline, robot_point_px
 from camservo.perception.pose import Perception
 from camservo.sim.config import SimConfig
 from camservo.sim.devices import SimCamera, SimRobot
@@ -48,10 +47,10 @@ def _yaw_towards(a: Point, b: Point) -> float:
 
 def path_from_taped_corners(
     sim: Simulation, detector: Detector, corners_m: list[Point], point: str
-) -> tuple[ImagePath, float]:
+) -> ImagePath:
     """The robot put on each corner, facing along the track; its detected box gives the
-    image corner. Returns the path and the mean box size there (the plain controller's
-    one scale)."""
+    image corner. The path keeps the mean box size there (the plain controller's one
+    scale) as robot_size_px."""
     camera = SimCamera(sim)
     image_px, sizes = [], []
     for k, corner in enumerate(corners_m):
@@ -66,20 +65,12 @@ def path_from_taped_corners(
         image_px.append(robot_point_px(chosen.box, point))
         sizes.append(box_size_px(chosen.box))
     w, h = sim.camera.width_px, sim.camera.height_px
-    path = ImagePath(image_wh=(w, h), corners_px=image_px, robot_size_px=float(np.mean(sizes)))
-    return path, float(np.mean(sizes))
+    return ImagePath(image_wh=(w, h), corners_px=image_px, robot_size_px=float(np.mean(sizes)))
 
 
 def ground_cross_track_m(x_m: float, y_m: float, corners_m: list[Point]) -> float:
     """Distance on the floor from the robot to the nearest point of the taped track."""
-    best = math.inf
-    p = np.array([x_m, y_m])
-    for a, b in itertools.pairwise(corners_m):
-        a, b = np.asarray(a), np.asarray(b)
-        d = b - a
-        s = float(np.clip(np.dot(p - a, d) / np.dot(d, d), 0.0, 1.0))
-        best = min(best, float(np.linalg.norm(p - (a + s * d))))
-    return best
+    return distance_to_polyline((x_m, y_m), corners_m)
 
 
 @dataclass(frozen=True)
@@ -90,12 +81,19 @@ class TrialRun:
     xte_m: np.ndarray  # per frame, against the taped track
     end_error_m: float  # from the last taped corner, where it stopped
 
+    @property
+    def max_xte_m(self) -> float:
+        return float(self.xte_m.max()) if self.xte_m.size else math.nan
+
+    @property
+    def mean_xte_m(self) -> float:
+        return float(self.xte_m.mean()) if self.xte_m.size else math.nan
+
 
 def run_trial(
     sim_cfg: SimConfig,
     perception: Perception,
     path: ImagePath,
-    reference_size_px: float | None,
     corners_m: list[Point],
     follow_cfg: FollowerConfig,
     safety_cfg: SafetyConfig,
@@ -115,7 +113,7 @@ def run_trial(
                 times.append(step.t_s)
                 xy.append((truth.x_m, truth.y_m))
 
-        follower = PathFollower(path, follow_cfg, reference_size_px)
+        follower = PathFollower(path, follow_cfg, path.robot_size_px)
         perception.reset()
         summary = run_follow(
             camera,
