@@ -22,8 +22,8 @@ class OrientNetConfig(BaseModel):
     hidden: int = Field(256, ge=8, description="width of the hidden layers of the 5-FC head")
     # 96 px: the turtlebot2's box at 640x480 is about 74 px (median longest side), 96 px
     # with the margin, so this is the camera's own resolution; a 128 px input only
-    # upsamples and costs 2.4 times as much a step on 2 cores. The paper's 8x8 features
-    # need 256 px.
+    # upsamples and costs 1.5 times as much a step (benchmarks/orient_step_cost.py).
+    # The paper's 8x8 features need 256 px.
     crop_px: int = Field(96, ge=32, le=512, description="square input; 256 gives 8x8 features")
     margin: float = Field(0.15, ge=0, le=1, description="box enlarged by this share per side")
 
