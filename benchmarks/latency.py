@@ -96,10 +96,15 @@ class NumberedPerception:
 
     def __init__(self, inner) -> None:
         self.inner, self.current, self.tracker = inner, None, inner.tracker
+        self.searched_whole: set[int] = set()  # frames the window detector searched whole
 
     def observe(self, frame):
         self.current = read_number(frame.image_bgr)
-        return self.inner.observe(frame)
+        before = getattr(self.inner.detector, "whole_frame_runs", 0)
+        pose = self.inner.observe(frame)
+        if getattr(self.inner.detector, "whole_frame_runs", 0) > before:
+            self.searched_whole.add(self.current)
+        return pose
 
 
 class TimedLink:
@@ -189,13 +194,14 @@ def main() -> None:
         robot.join(timeout=total + 30)
     sent = np.load(work / "sent.npy")
     got = np.load(work / "got.npy")
-    latencies = []
+    latencies, whole = [], []
     for k, before, after in link.sends:
         # The message published inside this send carries a stamp within [before, after].
         match = np.flatnonzero((got[:, 1] >= before - 1e-6) & (got[:, 1] <= after + 1e-6))
         if match.size and k < len(sent):
             latencies.append(got[match[0], 0] - sent[k])
-    lat_ms = 1000.0 * np.array(latencies)
+            whole.append(k in perception.searched_whole)
+    lat_ms, whole = 1000.0 * np.array(latencies), np.array(whole, dtype=bool)
     span_s = summary.seconds
     result = {
         "command": "python benchmarks/latency.py",
@@ -211,6 +217,9 @@ def main() -> None:
         "p99_ms": float(np.percentile(lat_ms, 99)),
         "max_ms": float(lat_ms.max()),
         "camera_dropped": camera.dropped,
+        "whole_frame_searches": int(whole.sum()),
+        "p50_ms_whole_frame_search": float(np.median(lat_ms[whole])) if whole.any() else None,
+        "p99_ms_window_only": float(np.percentile(lat_ms[~whole], 99)) if (~whole).any() else None,
         "seconds": span_s,
     }
     (RESULTS / "latency.json").write_text(json.dumps(result, indent=2) + "\n")

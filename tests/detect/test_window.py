@@ -64,3 +64,33 @@ def test_nothing_in_the_window_falls_back_to_the_whole_frame():
     assert found[0].box.xyxy_px == (250, 200, 270, 220) and len(whole.calls) == 2
     det.detect(Frame(np.zeros((240, 320, 3), np.uint8), 1.0, 1))
     assert det.last is None  # lost: the next frame is searched whole again
+
+
+class Scripted(Detector):
+    """Returns the same detections, in its own image's pixels, for any image."""
+
+    def __init__(self, detections):
+        self.detections, self.calls = detections, 0
+
+    def detect(self, frame):
+        self.calls += 1
+        return self.detections
+
+
+def test_something_else_cut_by_the_window_edge_is_dropped_not_searched_whole():
+    whole = WhitePixels()
+    window = Scripted([Detection(Box(22, 22, 42, 42), 0.95), Detection(Box(0, 5, 10, 25), 0.3)])
+    det = WindowedDetector(whole, window, window_px=64)
+    det.detect(frame_with_square(100, 80))  # window origin: (78, 58)
+    found = det.detect(frame_with_square(100, 80))
+    assert [d.box.xyxy_px for d in found] == [(100, 80, 120, 100)]
+    assert len(whole.calls) == 1 and det.window_hits == 1
+
+
+def test_a_cut_box_nearer_the_last_one_than_any_whole_box_is_searched_whole():
+    whole = WhitePixels()
+    window = Scripted([Detection(Box(44, 22, 64, 42), 0.95), Detection(Box(4, 4, 14, 14), 0.3)])
+    det = WindowedDetector(whole, window, window_px=64)
+    det.detect(frame_with_square(100, 80))
+    det.detect(frame_with_square(100, 80))
+    assert len(whole.calls) == 2

@@ -34,28 +34,40 @@ class WindowedDetector(Detector):
         return u0, v0
 
     def _in_window(self, frame: Frame) -> list[Detection] | None:
-        """Detections in the window around the last box, or None when they cannot be trusted."""
+        """Detections in the window around the last box, or None when they cannot be trusted.
+
+        Only the robot's own box decides: a faint box of something else cut by the window's
+        edge is dropped (it is outside the robot's neighbourhood anyway), since searching the
+        whole frame for it costs five windows.
+        """
         assert self.last is not None
         u0, v0 = self._window_origin(frame, self.last.centre_px)
         size = self.window_px
         sub = frame.image_bgr[v0 : v0 + size, u0 : u0 + size]
         found = self.window.detect(Frame(image_bgr=sub, t_s=frame.t_s, index=frame.index))
-        if not found:
-            return None
         w, h = frame.size_wh
-        out = []
+        whole, cut = [], []
         for d in found:
             u1, v1, u2, v2 = d.box.xyxy_px
-            cut = (
+            at_edge = (
                 (u1 < EDGE_PX and u0 > 0)
                 or (v1 < EDGE_PX and v0 > 0)
                 or (u2 > sub.shape[1] - EDGE_PX and u0 + sub.shape[1] < w)
                 or (v2 > sub.shape[0] - EDGE_PX and v0 + sub.shape[0] < h)
             )
-            if cut:
-                return None
-            out.append(Detection(Box(u1 + u0, v1 + v0, u2 + u0, v2 + v0), d.score))
-        return out
+            shifted = Detection(Box(u1 + u0, v1 + v0, u2 + u0, v2 + v0), d.score)
+            (cut if at_edge else whole).append(shifted)
+        if not whole:
+            return None
+        nearest_whole = min(whole, key=self._distance_to_last_px)
+        if any(self._distance_to_last_px(d) < self._distance_to_last_px(nearest_whole) for d in cut):
+            return None  # the box nearest the robot's last one is cut off: it may be the robot
+        return whole
+
+    def _distance_to_last_px(self, d: Detection) -> float:
+        assert self.last is not None
+        (u, v), (lu, lv) = d.box.centre_px, self.last.centre_px
+        return float(np.hypot(u - lu, v - lv))
 
     def detect(self, frame: Frame) -> list[Detection]:
         found = self._in_window(frame) if self.last is not None else None
