@@ -4,13 +4,15 @@
 labels and trains the orientation network, and runs the path follower: about 10 minutes
 on 2 cores. Then the same deployment drives `camservo sim serve` in another process,
 through its MJPEG stream and Zenoh cmd_vel over loopback, as it would a real robot:
-`camservo wander` (detector and turn model only) and `camservo follow`.
+`camservo spin` (timed spins), `camservo wander` (detector and turn model only) and
+`camservo follow`.
 
 The small profile's heading network is too weak to finish a path (README): the tests
 check that every step runs and that commands flow both ways across processes, and the
 follow test relaxes the heading-confidence stop so that the loop acts.
 """
 
+import itertools
 import json
 import math
 import shutil
@@ -171,4 +173,19 @@ def test_follow_drives_the_served_simulator_over_loopback(demo, served, tmp_path
     assert moved > 0.05 or turned > 0.2  # its commands reached the robot
     with Recording(root / "follow" / "recording") as rec:
         assert len(rec) > 20 and rec.commands()[-1][1].is_zero
+    assert_stopped_after(served, t_end)
+
+
+def test_spin_drives_the_served_simulator_over_loopback(served, tmp_path):
+    root = tmp_path / "spin"
+    root.mkdir()
+    (root / "deployment.yaml").write_text("spin: {places: 2, turns: 1, settle_s: 0.3}\n")
+    out = served.run("spin", "-d", str(root), "--spin-seconds", "4.2")
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    t_end = time.monotonic()
+    session = json.loads((root / "spin" / "recording" / "spins.json").read_text())
+    assert len(session["spins"]) == 2 and session["image_wh"] == [320, 240]
+    yaws = [p[2] for p in served.poses()]
+    turned = sum(abs(math.remainder(b - a, math.tau)) for a, b in itertools.pairwise(yaws))
+    assert turned > 1.5 * math.pi  # two spins of about a turn each reached the robot
     assert_stopped_after(served, t_end)

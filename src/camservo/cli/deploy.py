@@ -47,11 +47,38 @@ def spin(
         bool,
         typer.Option(help="in the simulator, also draw the operator's boxes (true box + noise)"),
     ] = True,
+    camera: CameraOpt = None,
+    zenoh_connect: ZenohConnectOpt = None,
+    key: KeyOpt = "cmd_vel",
+    spin_seconds: Annotated[
+        float | None,
+        typer.Option(
+            help="real robot: end each spin after this long instead of on Enter "
+            "(a robot whose turn rate is known)"
+        ),
+    ] = None,
 ) -> None:
-    """Spin the robot on the spot at several places and record it (simulator: scripted)."""
+    """Spin the robot on the spot at several places and record it.
+
+    In the simulator the procedure is scripted; with --camera the operator places the
+    robot and says at the console when each spin is complete.
+    """
+    deploy = open_deployment(deployment, create=True)
+    if camera is not None:
+        from camservo.io.camera import CameraConfig
+        from camservo.spin.real import spin_real
+
+        session, interrupted = spin_real(
+            deploy, CameraConfig(source=camera), zenoh_link(zenoh_connect, key), spin_seconds
+        )
+        state = "interrupted, kept" if interrupted else "recorded"
+        console.print(
+            f"{state} {len(session.spins)} spins in {deploy.spin_recording}; next, draw a box "
+            f"on each spin's first and last frame into {deploy.spin_annotations}"
+        )
+        return
     from camservo.sim.spin_operator import spin_in_sim
 
-    deploy = open_deployment(deployment, create=True)
     current = deploy.load_config()
     # The deployment's own simulator settings, with the command line's on top.
     sim_cfg = resolve_config(config, room, robot, seed, base=current.sim)

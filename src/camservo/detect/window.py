@@ -59,8 +59,8 @@ class WindowedDetector(Detector):
             (cut if at_edge else whole).append(shifted)
         if not whole:
             return None
-        nearest_whole = min(whole, key=self._distance_to_last_px)
-        if any(self._distance_to_last_px(d) < self._distance_to_last_px(nearest_whole) for d in cut):
+        nearest_px = min(self._distance_to_last_px(d) for d in whole)
+        if any(self._distance_to_last_px(d) < nearest_px for d in cut):
             return None  # the box nearest the robot's last one is cut off: it may be the robot
         return whole
 

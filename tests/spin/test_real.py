@@ -1,0 +1,84 @@
+"""The spin procedure on any camera and robot: spans, stops, and what survives a fault."""
+
+import math
+
+import pytest
+
+from camservo.config import load_json
+from camservo.errors import CamservoError
+from camservo.io.recording import Recording
+from camservo.spin.config import SpinConfig
+from camservo.spin.real import TimedOperator, record_spins_real
+from camservo.spin.schema import SPINS_FILE, SpinSession
+from control.fakes import TopDownWorld, WorldCamera, WorldRobot
+
+CFG = SpinConfig(places=2, turns=1, omega_radps=1.5, settle_s=0.3)
+ONE_TURN_S = 2 * math.pi / 1.5
+
+
+class ScriptedOperator(TimedOperator):
+    """Timed spins, but only `places` places before saying it is done."""
+
+    def __init__(self, spin_s, places):
+        super().__init__(spin_s)
+        self.places = places
+
+    def robot_placed(self, place, places):
+        return place < self.places
+
+
+def test_each_spin_is_one_span_of_turning_between_still_moments(tmp_path):
+    world = TopDownWorld()
+    out = tmp_path / "spins"
+    session, interrupted = record_spins_real(
+        WorldCamera(world), WorldRobot(world), CFG, out, TimedOperator(ONE_TURN_S)
+    )
+    assert not interrupted and len(session.spins) == 2
+    with Recording(out) as rec:
+        commands = [twist for _, twist in rec.commands()]
+        assert len(rec) >= 2 * (ONE_TURN_S + 2 * CFG.settle_s) / world.dt
+    for span in session.spins:
+        turning = commands[span.first_frame : span.last_frame]
+        assert all(t.omega_radps == CFG.omega_radps for t in turning)
+        assert commands[span.first_frame - 1].is_zero and commands[span.last_frame + 1].is_zero
+        assert span.t_last_s - span.t_first_s == pytest.approx(ONE_TURN_S, abs=world.dt)
+    assert commands[-1].is_zero and world.cmd.is_zero
+    assert load_json(out / SPINS_FILE, SpinSession, "spins") == session
+
+
+def test_the_operator_can_finish_early(tmp_path):
+    world = TopDownWorld()
+    session, _ = record_spins_real(
+        WorldCamera(world), WorldRobot(world), CFG, tmp_path / "s", ScriptedOperator(1.0, 1)
+    )
+    assert len(session.spins) == 1
+
+
+def test_a_camera_stall_stops_the_robot_and_keeps_the_finished_spins(tmp_path):
+    world = TopDownWorld()
+    stall_from_s = ONE_TURN_S + 2 * CFG.settle_s + 1.5  # in the second spin
+    camera = WorldCamera(world, freeze=(stall_from_s, 1e9))
+    out = tmp_path / "s"
+    with pytest.raises(CamservoError, match="camera: no frame"):
+        record_spins_real(camera, WorldRobot(world), CFG, out, TimedOperator(ONE_TURN_S))
+    assert world.cmd.is_zero
+    kept = load_json(out / SPINS_FILE, SpinSession, "spins")
+    assert len(kept.spins) == 1
+
+
+def test_a_spin_that_never_ends_is_a_fault_that_stops_the_robot(tmp_path):
+    world = TopDownWorld()
+    never = TimedOperator(1e9)
+    with pytest.raises(CamservoError, match="still turning"):
+        record_spins_real(WorldCamera(world), WorldRobot(world), CFG, tmp_path / "s", never)
+    assert world.cmd.is_zero
+    assert world.t < 3.5 * ONE_TURN_S + 1.0
+
+
+def test_an_existing_recording_is_never_overwritten(tmp_path):
+    (tmp_path / "s").mkdir()
+    world = TopDownWorld()
+    with pytest.raises(CamservoError, match="already exists"):
+        record_spins_real(
+            WorldCamera(world), WorldRobot(world), CFG, tmp_path / "s", TimedOperator(1.0)
+        )
