@@ -41,9 +41,32 @@ def test_distance_to_the_polyline_uses_the_nearest_segment():
         ([(1, 1)], "at least 2"),
         ([(1, 1), (float("nan"), 2)], "finite"),
         ([(1, 1), (500, 2)], "outside"),
-        ([(1, 1), (1, 1.5)], "same point"),
+        ([(1, 1), (1, 1.5)], "starts where it ends"),
     ],
 )
 def test_bad_paths_are_refused_with_a_reason(corners, message):
     with pytest.raises(ValidationError, match=message):
         ImagePath(image_wh=(200, 200), corners_px=corners)
+
+
+def test_leaving_points_start_the_segments_after_each_inner_corner():
+    path = ImagePath(
+        image_wh=(200, 200),
+        corners_px=[(0, 100), (100, 100), (100, 0)],
+        leaving_px=[(104, 97)],  # where the robot's point is once it faces up the screen
+    )
+    first, second = path.segments
+    assert (first.a_px, first.b_px) == ((0, 100), (100, 100))
+    assert (second.a_px, second.b_px) == ((104, 97), (100, 0))
+    assert distance_to_path_px(path, 104, 50) == pytest.approx(abs(second.cross_track_px(104, 50)))
+
+
+@pytest.mark.parametrize(
+    ("leaving", "message"),
+    [([], "1 inner corners"), ([(1, 1), (2, 2)], "1 inner corners"), ([(300, 1)], "outside")],
+)
+def test_bad_leaving_points_are_refused(leaving, message):
+    with pytest.raises(ValidationError, match=message):
+        ImagePath(
+            image_wh=(200, 200), corners_px=[(0, 100), (100, 100), (100, 0)], leaving_px=leaving
+        )

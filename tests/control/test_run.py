@@ -1,5 +1,6 @@
 """The follow loop end to end on a top-down world, and every safety fault stopping it."""
 
+import dataclasses
 import os
 import signal
 
@@ -77,6 +78,43 @@ def test_a_lasting_doubt_turns_slowly_on_the_spot_then_gives_up():
     assert stopped and all(c.is_zero for c in stopped)
     assert turning and all(c.v_mps == 0 and c.omega_radps > 0 for c in turning[:-1])
     assert "gave up" in summary.fault and world.sent[-1][1].is_zero
+
+
+class FlickeringPerception(WorldPerception):
+    """From 3 s on, the heading is confident for one frame in every eight."""
+
+    def observe(self, frame):
+        pose = super().observe(frame)
+        unsure = self.world.t >= 3.0 and round(self.world.t / self.world.dt) % 8 != 0
+        return dataclasses.replace(pose, heading_confidence=0.1) if unsure else pose
+
+
+def test_a_flickering_doubt_is_no_recovery_and_still_gives_up():
+    world = TopDownWorld()
+    safety = SafetyConfig(give_up_s=4.0)
+    summary, _, steps, _ = follow(world, perception=FlickeringPerception(world), safety=safety)
+    assert "gave up" in summary.fault and not summary.completed
+    # Half of each 0.8 s cycle is a fault (the rest: the confident frame and the 0.3 s an
+    # unsure heading is held), so 4 s of faults take 8 s; a reset on every confident frame
+    # would have run to the 600 s limit.
+    assert steps[-1].t_s < 3.0 + 2 * 4.0 + 0.5
+
+
+class TwoDoubts(WorldPerception):
+    """Unsure headings from 3.0 to 5.0 s and again from 8.0 to 10.0 s."""
+
+    def observe(self, frame):
+        pose = super().observe(frame)
+        unsure = 3.0 <= self.world.t < 5.0 or 8.0 <= self.world.t < 10.0
+        return dataclasses.replace(pose, heading_confidence=0.1) if unsure else pose
+
+
+def test_a_recovery_that_lasts_resets_the_give_up_count():
+    world = TopDownWorld()
+    safety = SafetyConfig(give_up_s=3.0, unsure_turn_omega_radps=0.0)
+    summary, _, steps, _ = follow(world, perception=TwoDoubts(world), safety=safety)
+    assert summary.completed, summary.fault  # 2 + 2 s of doubt, but 3 s of motion between
+    assert any(s.reason for s in steps if s.t_s > 8.5)
 
 
 def test_one_unsure_frame_holds_the_command_instead_of_stopping():

@@ -68,5 +68,10 @@ class SafetyConfig(BaseModel):
     give_up_s: float = Field(
         10.0, gt=0, description="stopped for a fault this long without recovery: end the run"
     )
+    # A robot that flickers between fault and motion (a heading confident for a frame,
+    # then not) has not recovered: only this long without a fault ends the give-up count.
+    recovered_after_s: float = Field(
+        2.0, ge=0, description="fault-free this long: a later fault starts a new give-up count"
+    )
     max_accel_mps2: float = Field(1.0, gt=0, description="limit on every change of speed")
     max_alpha_radps2: float = Field(4.0, gt=0, description="limit on every change of turn rate")

@@ -6,11 +6,17 @@
 Straight lines on the ground project to straight lines in the picture (up to mild lens
 distortion), so following these segments in the image follows the ground track whose
 corners they are.
+
+The point that stands for the robot moves a little in the picture when the robot turns
+on the spot (the box of a body seen from above at an angle is not centred on its
+wheels). A path read by placing the robot on taped corners can therefore say, for each
+inner corner, where that point is once the robot faces the next segment
+(`leaving_px`): segment k then runs from there to the next corner as read when
+arriving, which is where the point really is on each straight run.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -32,19 +38,31 @@ class ImagePath(BaseModel):
     robot_size_px: float | None = Field(
         None, gt=0, description="mean box size at the corners, where the robot was put on them"
     )
+    leaving_px: list[tuple[float, float]] | None = Field(
+        None, description="per inner corner: the robot's point once it faces the next segment"
+    )
 
     @model_validator(mode="after")
     def _check(self) -> ImagePath:
         pts = self.corners_px
         check_image_points("corners_px", pts, self.image_wh, at_least=2)
-        for k in range(len(pts) - 1):
-            if math.dist(pts[k], pts[k + 1]) < MIN_SEGMENT_PX:
-                raise ValueError(f"corners_px points {k} and {k + 1} are the same point")
+        if self.leaving_px is not None:
+            if len(self.leaving_px) != len(pts) - 2:
+                raise ValueError(
+                    f"leaving_px has {len(self.leaving_px)} points; the path has "
+                    f"{len(pts) - 2} inner corners"
+                )
+            if self.leaving_px:
+                check_image_points("leaving_px", self.leaving_px, self.image_wh, at_least=1)
+        for k, seg in enumerate(self.segments):
+            if seg.length_px < MIN_SEGMENT_PX:
+                raise ValueError(f"segment {k} of the path starts where it ends")
         return self
 
     @property
     def segments(self) -> list[Segment]:
-        return [Segment(a, b) for a, b in itertools.pairwise(self.corners_px)]
+        starts = [self.corners_px[0], *(self.leaving_px or self.corners_px[1:-1])]
+        return [Segment(a, b) for a, b in zip(starts, self.corners_px[1:], strict=True)]
 
 
 @dataclass(frozen=True)
@@ -83,5 +101,5 @@ class Segment:
 
 
 def distance_to_path_px(path: ImagePath, u: float, v: float) -> float:
-    """Euclidean distance from a point to the nearest point of the polyline."""
-    return distance_to_polyline((u, v), path.corners_px)
+    """Euclidean distance from a point to the nearest point of the path's segments."""
+    return min(distance_to_polyline((u, v), [s.a_px, s.b_px]) for s in path.segments)

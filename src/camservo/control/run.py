@@ -61,7 +61,8 @@ def run_follow(
     limiter = CommandLimiter(safety_cfg, cfg.v_mps, max(cfg.max_omega_radps, cfg.turn_omega_radps))
     summary = FollowSummary()
     recorder = Recorder(out) if out is not None else None
-    t0 = last_frame_t = faulted_since = None
+    t0 = last_frame_t = faulted_since = clean_since = None
+    fault_s, last_now = 0.0, None  # time in faults since the last real recovery
     try:
         with stop_on_signals() as signals, robot, camera:
             requests = [r for r in (signals, stop_request) if r is not None]
@@ -80,12 +81,17 @@ def run_follow(
                 reason = safety.check(now, last_frame_t, pose)
                 if reason is not None:
                     faulted_since = now if faulted_since is None else faulted_since
+                    fault_s += 0.0 if last_now is None else now - last_now
+                    clean_since = None
                     command = limiter.limit(
                         now, _standstill(reason, now - faulted_since, safety_cfg)
                     )
                 elif safety.usable(pose):
                     command = limiter.limit(now, follower.step(pose))
                     faulted_since = None
+                    clean_since = now if clean_since is None else clean_since
+                    if now - clean_since >= safety_cfg.recovered_after_s:
+                        fault_s = 0.0
                 else:
                     command = limiter.last  # a short miss or doubt: the last command stands
                 try:
@@ -111,8 +117,12 @@ def run_follow(
                 if safety.latched is not None:
                     summary.fault = safety.latched
                     break
-                if faulted_since is not None and now - faulted_since > safety_cfg.give_up_s:
-                    summary.fault = f"gave up after {safety_cfg.give_up_s:g} s stopped: {reason}"
+                last_now = now
+                if reason is not None and fault_s > safety_cfg.give_up_s:
+                    summary.fault = (
+                        f"gave up after {safety_cfg.give_up_s:g} s stopped without recovering: "
+                        f"{reason}"
+                    )
                     break
                 if summary.seconds > max_duration_s:
                     summary.fault = f"did not reach the last corner in {max_duration_s:g} s"

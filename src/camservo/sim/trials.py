@@ -48,24 +48,34 @@ def _yaw_towards(a: Point, b: Point) -> float:
 def path_from_taped_corners(
     sim: Simulation, detector: Detector, corners_m: list[Point], point: str
 ) -> ImagePath:
-    """The robot put on each corner, facing along the track; its detected box gives the
-    image corner. The path keeps the mean box size there (the plain controller's one
-    scale) as robot_size_px."""
+    """The robot put on each corner and its detected box read: facing along the segment
+    it arrives by, and at the inner corners also facing the one it leaves by (the box
+    moves when the robot turns on the spot; ImagePath.leaving_px). The path keeps the
+    mean box size of these readings (the plain controller's one scale) as robot_size_px."""
     camera = SimCamera(sim)
-    image_px, sizes = [], []
-    for k, corner in enumerate(corners_m):
-        nxt = corners_m[k + 1] if k + 1 < len(corners_m) else corners_m[k]
-        prev = corners_m[k - 1] if k > 0 else corners_m[k]
-        yaw = _yaw_towards(corner, nxt) if k + 1 < len(corners_m) else _yaw_towards(prev, corner)
-        sim.place_robot(corner[0], corner[1], yaw)
+    sizes: list[float] = []
+
+    def read(k: int, towards: Point, away_from: Point) -> tuple[float, float]:
+        corner = corners_m[k]
+        sim.place_robot(corner[0], corner[1], _yaw_towards(away_from, towards))
         frame: Frame = camera.read()
         chosen = RobotTracker().choose(detector.detect(frame))
         if chosen is None:
             raise CamservoError(f"the detector does not see the robot on taped corner {k} {corner}")
-        image_px.append(robot_point_px(chosen.box, point))
         sizes.append(box_size_px(chosen.box))
+        return robot_point_px(chosen.box, point)
+
+    n = len(corners_m)
+    arriving = [read(0, corners_m[1], corners_m[0])]
+    arriving += [read(k, corners_m[k], corners_m[k - 1]) for k in range(1, n)]
+    leaving = [read(k, corners_m[k + 1], corners_m[k]) for k in range(1, n - 1)]
     w, h = sim.camera.width_px, sim.camera.height_px
-    return ImagePath(image_wh=(w, h), corners_px=image_px, robot_size_px=float(np.mean(sizes)))
+    return ImagePath(
+        image_wh=(w, h),
+        corners_px=arriving,
+        leaving_px=leaving,
+        robot_size_px=float(np.mean(sizes)),
+    )
 
 
 def ground_cross_track_m(x_m: float, y_m: float, corners_m: list[Point]) -> float:
