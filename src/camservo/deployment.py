@@ -20,6 +20,7 @@ from camservo.config import load_config, write_config
 from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.detect.config import DetectorTrainConfig
 from camservo.errors import CamservoError
+from camservo.gui.config import GuiConfig
 from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
 from camservo.sim.config import SimConfig
 from camservo.spin.config import SpinConfig
@@ -36,6 +37,7 @@ class DeploymentConfig(BaseModel):
     orient: OrientTrainConfig = OrientTrainConfig()
     follow: FollowerConfig = FollowerConfig()
     safety: SafetyConfig = SafetyConfig()
+    gui: GuiConfig = GuiConfig()
 
 
 @dataclass(frozen=True)

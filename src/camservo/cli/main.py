@@ -7,7 +7,7 @@ import sys
 import typer
 from rich.console import Console
 
-from camservo.cli import demo, deploy, follow, robot, sim
+from camservo.cli import demo, deploy, follow, gui, robot, sim
 from camservo.errors import CamservoError
 
 app = typer.Typer(
@@ -22,6 +22,7 @@ app.command()(deploy.wander)
 app.command()(follow.follow)
 app.command()(demo.demo)
 app.command("robot-agent")(robot.robot_agent)
+app.command()(gui.gui)
 app.add_typer(deploy.label_app, name="label")
 app.add_typer(deploy.train_app, name="train")
 

@@ -1,0 +1,39 @@
+"""`camservo gui`: the operator's web page for one deployment."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from camservo.cli.deploy import CameraOpt, DeployOpt, KeyOpt, ZenohConnectOpt, console
+
+
+def gui(
+    deployment: DeployOpt,
+    host: Annotated[
+        str, typer.Option(help="address to bind; any but loopback needs a token")
+    ] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="port of the page")] = 8000,
+    camera: CameraOpt = None,
+    zenoh_connect: ZenohConnectOpt = None,
+    key: KeyOpt = "cmd_vel",
+    token: Annotated[
+        str | None,
+        typer.Option(help="token every request must carry; made and printed once if needed"),
+    ] = None,
+    perception: Annotated[
+        str | None,
+        typer.Option(help="'module:function' giving the follow step's perception (tests)"),
+    ] = None,
+) -> None:
+    """Serve the deployment to a browser: live view, teleop, spins, drawing, steps, stop.
+
+    Without --camera it starts the simulator as a service for the deployment's room.
+    """
+    from camservo.gui.server import run_gui
+
+    def say(line: str) -> None:
+        console.print(line, highlight=False)
+
+    run_gui(deployment, host, port, camera, zenoh_connect, key, token, perception, say)
