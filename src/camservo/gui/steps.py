@@ -424,7 +424,7 @@ class _WanderWatch:
         view = None
         u = v = math.nan
         if self.box is not None:
-            view = {"box_xyxy_px": list(self.box.xyxy_px), "t_s": self.frame_t_s}
+            view = {"box_xyxy_px": [float(x) for x in self.box.xyxy_px], "t_s": self.frame_t_s}
             u, v = self.box.centre_px
         self.hub.note_loop(view, command, self.controller.mode, None, None, self.frame_t_s)
         self.run.phase = f"wandering: {self.controller.mode}"
@@ -433,14 +433,15 @@ class _WanderWatch:
 
 
 def _pose_view(pose) -> dict[str, object]:
+    # Estimators give numpy scalars; the page gets plain floats.
     return {
-        "box_xyxy_px": list(pose.box.xyxy_px),
-        "u_px": pose.u_px,
-        "v_px": pose.v_px,
-        "phi_rad": pose.phi_rad,
-        "heading_confidence": pose.heading_confidence,
-        "detection_score": pose.detection_score,
-        "t_s": pose.t_s,
+        "box_xyxy_px": [float(x) for x in pose.box.xyxy_px],
+        "u_px": float(pose.u_px),
+        "v_px": float(pose.v_px),
+        "phi_rad": float(pose.phi_rad),
+        "heading_confidence": float(pose.heading_confidence),
+        "detection_score": float(pose.detection_score),
+        "t_s": float(pose.t_s),
     }
 
 

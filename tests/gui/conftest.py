@@ -1,0 +1,79 @@
+"""Fixtures of the GUI tests: a tiny deployment, a session on fake devices, a browser.
+
+The browser is Debian's chromium driven by Playwright (its own browser download does
+not work here); `make setup` installs it. Screenshots go to test-artifacts/gui/.
+"""
+
+import pytest
+from fastapi.testclient import TestClient
+
+from camservo.gui.server import ServerThread, open_session
+from gui.kit import CHROMIUM, CHROMIUM_ARGS, FakeCamera, FakeRobot, StillPerception, wait_for
+
+
+@pytest.fixture
+def deployment(tmp_path):
+    root = tmp_path / "deploy"
+    root.mkdir()
+    (root / "deployment.yaml").write_text("gui: {deadman_s: 0.3, control_idle_s: 30}\n")
+    return root
+
+
+@pytest.fixture
+def fake_session(deployment):
+    """A session on fake devices; yields (session, camera, robot); closed afterwards."""
+    camera, robot = FakeCamera(), FakeRobot()
+    holder = {"perception": StillPerception()}
+    session = open_session(
+        deployment, devices=(camera, robot), perception=lambda d: holder["perception"]
+    )
+    session.holder = holder
+    try:
+        wait_for(lambda: session.hub.image_wh is not None, 5.0)
+        yield session, camera, robot
+    finally:
+        session.close()
+
+
+@pytest.fixture
+def client(fake_session):
+    with TestClient(fake_session[0].app) as c:
+        yield c
+
+
+@pytest.fixture(scope="session")
+def chromium():
+    if not CHROMIUM.exists():
+        pytest.fail(f"{CHROMIUM} is missing: `make setup` installs Debian's chromium")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            yield browser
+        finally:
+            browser.close()
+
+
+@pytest.fixture
+def page(chromium):
+    """A fresh browser context (its own profile, cookies and storage) and page."""
+    context = chromium.new_context(viewport={"width": 1280, "height": 760})
+    try:
+        pg = context.new_page()
+        pg.errors = []
+        pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+        yield pg
+    finally:
+        context.close()
+
+
+@pytest.fixture
+def served(fake_session):
+    """The fake session's app on a real port; yields (base URL, session, robot)."""
+    session, _, robot = fake_session
+    server = ServerThread(session.app)
+    try:
+        yield server.url, session, robot
+    finally:
+        server.close()

@@ -1,0 +1,123 @@
+"""Helpers of the GUI tests: fake devices, a spin recording, waiting, screenshots."""
+
+import math
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from camservo.config import write_json
+from camservo.io.base import FrameSource, RobotLink
+from camservo.io.recording import Recorder
+from camservo.spin.schema import SPINS_FILE, SpinSession, SpinSpan
+from camservo.types import Box, Frame, RobotPose
+
+W, H = 160, 120
+CHROMIUM = Path("/usr/bin/chromium")
+ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts" / "gui"
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+SPIN = (5, 20)  # first and last frame of the fixture's one spin
+
+
+class FakeCamera(FrameSource):
+    """Frames at fps, stamped on the monotonic clock as a real camera's are."""
+
+    def __init__(self, fps=20.0, wh=(W, H)):
+        self.period_s, self.wh = 1.0 / fps, wh
+        self.index, self.next_s = 0, time.monotonic()
+        self.closed = False
+
+    def read_within(self, timeout_s):
+        if self.closed:
+            raise StopIteration
+        wait_s = self.next_s - time.monotonic()
+        if wait_s > timeout_s:
+            time.sleep(timeout_s)
+            return None
+        time.sleep(max(0.0, wait_s))
+        self.next_s = max(self.next_s + self.period_s, time.monotonic())
+        image = np.full((self.wh[1], self.wh[0], 3), 90, np.uint8)
+        image[:, (self.index * 2) % self.wh[0]] = 255  # a moving line: each frame differs
+        self.index += 1
+        return Frame(image, time.monotonic(), self.index - 1)
+
+    def read(self):
+        return self.read_within(1.0)
+
+    def close(self):
+        self.closed = True
+
+
+class FakeRobot(RobotLink):
+    def __init__(self):
+        self.sent, self.lock = [], threading.Lock()
+        self.closed = False
+
+    def send(self, twist):
+        with self.lock:
+            self.sent.append((time.monotonic(), twist))
+        return twist
+
+    def close(self):
+        self.stop()
+        self.closed = True
+
+    def last(self):
+        with self.lock:
+            return self.sent[-1][1] if self.sent else None
+
+
+class StillPerception:
+    """Sees the robot standing at the path's first corner, facing along it (for the
+    follow step without a trained model): the follower drives forward."""
+
+    def __init__(self, u=30.0, v=60.0, phi=0.0):
+        self.u, self.v, self.phi = u, v, phi
+
+    def observe(self, frame):
+        box = Box(self.u - 6, self.v - 6, self.u + 6, self.v + 6)
+        return RobotPose(self.u, self.v, self.phi, box, frame.t_s, 0.9, 0.95)
+
+
+def write_spin_recording(root: Path) -> None:
+    """A spin recording of 26 frames, one spin from frame 5 to 20, with its spins.json."""
+    rec_dir = root / "spin" / "recording"
+    rec_dir.parent.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(0)
+    with Recorder(rec_dir) as rec:
+        for i in range(26):
+            image = rng.integers(60, 120, (H, W, 3), dtype=np.uint8)
+            cu = 80 + 20 * math.cos(i / 3)
+            image[50:70, int(cu) - 8 : int(cu) + 8] = 20
+            rec.write_frame(Frame(image, 0.1 * i, i))
+    session = SpinSession(
+        image_wh=(W, H),
+        commanded_omega_radps=1.5,
+        turns=1,
+        spins=[SpinSpan(first_frame=SPIN[0], last_frame=SPIN[1], t_first_s=0.5, t_last_s=2.0)],
+    )
+    write_json(session, rec_dir / SPINS_FILE)
+
+
+def wait_for(condition, timeout_s, every_s=0.02):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(every_s)
+    return condition()
+
+
+def screenshot(page, name):
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
