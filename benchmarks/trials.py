@@ -78,6 +78,8 @@ def run_room(room: str, args: argparse.Namespace) -> None:
                 cfg.safety,
                 offset,
             )
+            if run.summary.interrupted:
+                raise SystemExit(f"{room} {mode} run {i} interrupted; not cached")
             np.savez(
                 out,
                 t_s=run.t_s,

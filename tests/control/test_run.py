@@ -1,6 +1,7 @@
 """The follow loop end to end on a top-down world, and every safety fault stopping it."""
 
 import dataclasses
+import math
 import os
 import signal
 
@@ -15,12 +16,18 @@ PATH = ImagePath(image_wh=(400, 400), corners_px=[(50, 200), (300, 200), (300, 6
 SAFETY = SafetyConfig()
 
 
-def follow(world=None, camera=None, robot=None, perception=None, safety=SAFETY, **kw):
+# The safety tests see the network's own confidence: no heading filter in between.
+NO_FILTER = FollowerConfig(heading_filter={"enabled": False})
+
+
+def follow(
+    world=None, camera=None, robot=None, perception=None, safety=SAFETY, cfg=NO_FILTER, **kw
+):
     world = world or TopDownWorld()
     camera = camera or WorldCamera(world)
     robot = robot or WorldRobot(world)
     perception = perception or WorldPerception(world)
-    follower = PathFollower(PATH, FollowerConfig(), reference_size_px=30.0)
+    follower = PathFollower(PATH, cfg, reference_size_px=30.0)
     steps = []
     summary = run_follow(camera, robot, perception, follower, safety, on_step=steps.append, **kw)
     return summary, world, steps, robot
@@ -167,3 +174,35 @@ def test_ctrl_c_stops_the_robot():
     summary = follow_until(world, 1.5, lambda: os.kill(os.getpid(), signal.SIGINT))
     assert summary.interrupted and world.sent[-1][1].is_zero
     assert world.t <= 1.5 + 2 * world.dt
+
+
+class BiasedHeading(WorldPerception):
+    """The heading estimate reads 8 degrees clockwise of the truth, as the network did on
+    office_1's segment away from the camera."""
+
+    def observe(self, frame):
+        pose = super().observe(frame)
+        return dataclasses.replace(pose, phi_rad=pose.phi_rad - math.radians(8))
+
+
+def offset_at_end_of_first_segment_px(cfg):
+    world = TopDownWorld(u=50.0, v=200.0)
+    follower = PathFollower(PATH, cfg, reference_size_px=30.0)
+    steps = []
+    run_follow(
+        WorldCamera(world),
+        WorldRobot(world),
+        BiasedHeading(world),
+        follower,
+        SAFETY,
+        on_step=steps.append,
+    )
+    late = [s.pose for s in steps if s.pose and s.mode == "follow" and 230 < s.pose.u_px < 290]
+    return max(abs(p.v_px - 200.0) for p in late)
+
+
+def test_the_integral_term_removes_the_offset_a_biased_heading_leaves():
+    pd_only = offset_at_end_of_first_segment_px(NO_FILTER.model_copy(update={"k_cross_i": 0.0}))
+    pid = offset_at_end_of_first_segment_px(NO_FILTER)
+    # PD alone settles k_heading / k_cross x 8 degrees = 0.1 sizes = 3 px off the line.
+    assert pd_only > 2.5 and pid < 0.5 * pd_only

@@ -7,6 +7,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from camservo.control.heading_filter import HeadingFilterConfig
+
 
 class FollowerConfig(BaseModel):
     """The line follower, the corner turn and the switching between them.
@@ -19,9 +21,19 @@ class FollowerConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
     v_mps: float = Field(0.2, gt=0, le=1.5, description="cruise speed on a segment")
-    k_cross: float = Field(1.2, ge=0, description="rad/s per robot size of cross-track error")
+    k_cross: float = Field(2.0, ge=0, description="rad/s per robot size of cross-track error")
     k_heading: float = Field(1.5, ge=0, description="rad/s per rad of heading error")
     k_cross_d: float = Field(0.3, ge=0, description="rad/s per robot size/s (the D term)")
+    # A PD law holds the robot off the line by k_heading / k_cross times any bias of the
+    # heading estimate (measured: 8 to 10 degrees on office_1's segment away from the
+    # camera, 8 cm on the floor). The integral term removes that steady offset; with
+    # these gains the slowest closed-loop pole is about 2 s at 0.2 m/s (README).
+    k_cross_i: float = Field(
+        0.6, ge=0, description="rad/s per robot size x second of cross-track error (I term)"
+    )
+    max_i_omega_radps: float = Field(
+        0.4, ge=0, description="the I term's share of omega is clamped here (anti-windup)"
+    )
     slow_heading_rad: float = Field(
         math.radians(45), gt=0, description="speed falls to zero at this heading error"
     )
@@ -41,6 +53,7 @@ class FollowerConfig(BaseModel):
     point: Literal["centre", "bottom_centre"] = Field(
         "centre", description="the point of the box that stands for the robot"
     )
+    heading_filter: HeadingFilterConfig = HeadingFilterConfig()
 
 
 class SafetyConfig(BaseModel):

@@ -1,4 +1,4 @@
-"""The path follower: a PD line follower, a turn on the spot at corners, and the switch.
+"""The path follower: a PID line follower, a turn on the spot at corners, and the switch.
 
 All of it works on the robot's pose in the image. Cross-track error is measured in robot
 sizes: with compensate_projection the size is the robot's apparent size where it is now,
@@ -35,6 +35,7 @@ class PathFollower:
         self.k = 0
         self._size_px: float | None = None
         self._last_e: tuple[float, float] | None = None  # (t_s, cross-track in sizes)
+        self._integral = 0.0  # of the cross-track error on this segment, sizes x s
 
     @property
     def segment(self) -> Segment:
@@ -67,7 +68,7 @@ class PathFollower:
         e, e_phi, remaining = self.errors(pose)
         if self.mode == "align":
             if abs(e_phi) <= self.cfg.aligned_rad:
-                self.mode, self._last_e = "follow", None
+                self.mode, self._last_e, self._integral = "follow", None, 0.0
             else:
                 return self._turn(e_phi)
         if remaining <= self.cfg.corner_reach_sizes:
@@ -90,10 +91,17 @@ class PathFollower:
         c = self.cfg
         de = 0.0
         if self._last_e is not None and t_s > self._last_e[0]:
-            de = (e - self._last_e[1]) / (t_s - self._last_e[0])
+            dt = t_s - self._last_e[0]
+            de = (e - self._last_e[1]) / dt
+            self._integral += e * dt
+            if c.k_cross_i > 0:
+                bound = c.max_i_omega_radps / c.k_cross_i
+                self._integral = float(np.clip(self._integral, -bound, bound))
         self._last_e = (t_s, e)
         # Left of the path (e > 0) or pointing left of it (e_phi > 0): turn clockwise.
-        omega = -(c.k_cross * e + c.k_heading * e_phi + c.k_cross_d * de)
+        omega = -(
+            c.k_cross * e + c.k_heading * e_phi + c.k_cross_d * de + c.k_cross_i * self._integral
+        )
         speed = c.v_mps * float(np.clip(1.0 - abs(e_phi) / c.slow_heading_rad, 0.0, 1.0))
         # Every corner is a stop to turn on the spot: arrive slowly, so as not to overshoot.
         speed *= float(np.clip(remaining / c.approach_sizes, 0.3, 1.0))

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from camservo.control.config import SafetyConfig
 from camservo.control.follower import PathFollower
+from camservo.control.heading_filter import HeadingFilter
 from camservo.control.safety import CommandLimiter, SafetyMonitor
 from camservo.errors import CamservoError
 from camservo.interrupt import StopRequest, stop_on_signals
@@ -59,6 +60,7 @@ def run_follow(
     cfg = follower.cfg
     safety = SafetyMonitor(safety_cfg, follower.path)
     limiter = CommandLimiter(safety_cfg, cfg.v_mps, max(cfg.max_omega_radps, cfg.turn_omega_radps))
+    heading = HeadingFilter(cfg.heading_filter)
     summary = FollowSummary()
     recorder = Recorder(out) if out is not None else None
     t0 = last_frame_t = faulted_since = clean_since = None
@@ -77,7 +79,7 @@ def run_follow(
                 pose = None
                 if frame is not None and frame.t_s != last_frame_t:
                     last_frame_t = frame.t_s
-                    pose = perception.observe(frame)
+                    pose = heading.observe(perception.observe(frame), frame.t_s)
                 reason = safety.check(now, last_frame_t, pose)
                 if reason is not None:
                     faulted_since = now if faulted_since is None else faulted_since
@@ -99,6 +101,7 @@ def run_follow(
                 except (CamservoError, OSError) as err:
                     summary.fault = f"robot link failed: {err}"
                     break
+                heading.commanded(sent)
                 summary.frames += frame is not None
                 if recorder is not None and frame is not None:
                     recorder.write_frame(frame)
