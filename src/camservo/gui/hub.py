@@ -182,8 +182,8 @@ class Hub:
             self._teleop_last_s = None
         return link
 
-    def step_camera(self, link: HubRobot) -> HubCamera:
-        return HubCamera(self, link)
+    def step_camera(self, link: HubRobot, end_on_halt: bool = True) -> HubCamera:
+        return HubCamera(self, link, end_on_halt)
 
     def release_step(self, link: HubRobot) -> None:
         with self.robot_lock:
@@ -357,18 +357,22 @@ class HubRobot(RobotLink):
 
 
 class HubCamera(FrameSource):
-    """A step's camera: the hub's newest frames; it ends when its step is halted."""
+    """A step's camera: the hub's newest frames. When its step is halted it ends (a loop
+    with no stop request of its own ends with the stream), or, with end_on_halt off,
+    gives no frame (a loop that checks its stop request ends at its next pass)."""
 
-    def __init__(self, hub: Hub, link: HubRobot) -> None:
-        self.hub, self.link = hub, link
+    def __init__(self, hub: Hub, link: HubRobot, end_on_halt: bool = True) -> None:
+        self.hub, self.link, self.end_on_halt = hub, link, end_on_halt
         self._seq = hub._seq  # only frames that arrive from now on
         self.last_frame_t_s: float | None = None
 
     def read_within(self, timeout_s: float) -> Frame | None:
         deadline = time.monotonic() + timeout_s
         while True:
-            if self.link.halted.is_set() or self.hub.closed:
+            if self.hub.closed or (self.link.halted.is_set() and self.end_on_halt):
                 raise StopIteration
+            if self.link.halted.is_set():
+                return None
             wait_s = min(0.1, deadline - time.monotonic())
             if wait_s <= 0:
                 return None

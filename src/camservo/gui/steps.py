@@ -194,7 +194,8 @@ class StepRunner:
 
     def _robot_step(self, run: StepRun, options: StepOptions) -> None:
         assert run.link is not None
-        camera = self.hub.step_camera(run.link)
+        # follow has a stop request of its own: it ends cleanly, with its results.
+        camera = self.hub.step_camera(run.link, end_on_halt=run.name != "follow")
         state, message = "done", ""
         try:
             {"spin": self._spin, "wander": self._wander, "follow": self._follow}[run.name](

@@ -65,7 +65,7 @@
     const run = status.current;
     current.innerHTML = run && run.state === "running" ? progressHtml(run) : run ? progressHtml(run) : "no step has run yet";
     for (const [name, done] of Object.entries(status.finished)) {
-      const key = `${done.state}-${done.elapsed_s.toFixed(1)}`;
+      const key = `${done.state}-${done.elapsed_s.toFixed(1)}-${(done.plots || []).length}`;
       if (shown[name] === key) continue;
       shown[name] = key;
       let box = document.getElementById("result-" + name);
@@ -79,8 +79,9 @@
       box.innerHTML = `<b>${esc(LABELS[name])}</b>: ${esc(done.state)} after ${done.elapsed_s.toFixed(0)} s. ${esc(done.message)}` +
         (rows ? `<table>${rows}</table>` : "");
       for (const rel of done.plots || []) {
-        const url = await plotImage(rel, Date.now());
+        const url = await plotImage(rel, Date.now()).catch(() => null);
         if (url) { const img = document.createElement("img"); img.src = url; img.alt = rel; box.appendChild(img); }
+        else shown[name] = null; // try again at the next poll
       }
     }
   }
