@@ -7,8 +7,9 @@ not work here); `make setup` installs it. Screenshots go to test-artifacts/gui/.
 import pytest
 from fastapi.testclient import TestClient
 
+from camservo.gui.browser import CHROMIUM, launch_chromium
 from camservo.gui.server import ServerThread, open_session
-from gui.kit import CHROMIUM, CHROMIUM_ARGS, FakeCamera, FakeRobot, StillPerception, wait_for
+from gui.kit import FakeCamera, FakeRobot, StillPerception, wait_for
 
 
 @pytest.fixture
@@ -48,7 +49,7 @@ def chromium():
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        browser = launch_chromium(p)
         try:
             yield browser
         finally:

@@ -14,18 +14,7 @@ from camservo.spin.schema import SPINS_FILE, SpinSession, SpinSpan
 from camservo.types import Box, Frame, RobotPose
 
 W, H = 160, 120
-CHROMIUM = Path("/usr/bin/chromium")
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts" / "gui"
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 SPIN = (5, 20)  # first and last frame of the fixture's one spin
 
 
