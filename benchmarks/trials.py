@@ -8,6 +8,7 @@ image path 8 times from the first corner (seeded start headings 20 to 40 degrees
 Cross-track error is measured on the floor against the taped track with ground truth.
 
     .venv/bin/python benchmarks/trials.py            # office_1 and workshop, 8 runs each
+    .venv/bin/python benchmarks/trials.py --modes compensated_no_filter   # the filter off
 
 Writes benchmarks/results/trials.json and trials_{room}.png. Runs are cached.
 """
@@ -26,7 +27,14 @@ from pathlib import Path
 import numpy as np
 
 RESULTS = Path(__file__).parent / "results"
-MODES = {"plain": False, "compensated": True}
+# The trial modes as follow-config changes; the first two are the Fig. 6 comparison, the
+# third measures the heading filter (run it with --modes compensated_no_filter).
+MODES: dict[str, dict] = {
+    "plain": {"compensate_projection": False},
+    "compensated": {"compensate_projection": True},
+    "compensated_no_filter": {"compensate_projection": True, "heading_filter": {"enabled": False}},
+}
+FIG6_MODES = ("plain", "compensated")
 MODEL_RUN = "full_AvgPool1FC"  # benchmarks/orientation.py's folder of the default model
 
 
@@ -60,8 +68,8 @@ def run_room(room: str, args: argparse.Namespace) -> None:
     cfg = deploy.load_config()
     path, corners_m = ensure_sim_path(deploy)
     perception = load_perception(deploy)
-    for mode, compensate in MODES.items():
-        follow_cfg = cfg.follow.model_copy(update={"compensate_projection": compensate})
+    for mode in args.modes:
+        follow_cfg = type(cfg.follow).model_validate(cfg.follow.model_dump() | MODES[mode])
         for i in range(args.runs):
             out = deploy.follow_dir / f"{mode}_{i}.npz"
             if out.exists():
@@ -135,6 +143,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rooms", nargs="+", default=["office_1", "workshop"])
     parser.add_argument("--runs", type=int, default=8)
+    parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(FIG6_MODES))
     parser.add_argument("--fps", type=float, default=10.0, help="camera rate in the trials")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--work", type=Path, default=Path("runs/bench_trials"))
@@ -149,8 +158,8 @@ def main() -> None:
     for room in args.rooms:
         corners = json.loads((args.work / room / "follow" / "taped_corners_m.json").read_text())
         by_mode = {m: load_runs(args.work, room, m, args.runs) for m in MODES}
-        result["rooms"][room] = {m: stats(r) for m, r in by_mode.items()}
-        plot_room(room, corners["corners_m"], by_mode)
+        result["rooms"][room] = {m: stats(r) for m, r in by_mode.items() if r}
+        plot_room(room, corners["corners_m"], {m: by_mode[m] for m in FIG6_MODES})
     result.setdefault("demo_wall_s", None)
     result["command"] = "python benchmarks/trials.py"
     result_path.write_text(json.dumps(result, indent=2) + "\n")

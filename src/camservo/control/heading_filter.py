@@ -47,6 +47,9 @@ class HeadingFilterConfig(BaseModel):
     )
     drift_deg_per_sqrt_s: float = Field(3.0, ge=0, description="growth of doubt, standing")
     bias_sigma_deg: float = Field(10.0, ge=0, description="the network's bias, before any track")
+    max_bias_deg: float = Field(
+        25.0, gt=0, description="a larger disagreement is the network's error, not its bias"
+    )
     bias_drift_deg_per_sqrt_s: float = Field(
         3.0, ge=0, description="how fast the network's bias changes as the robot moves on"
     )
@@ -62,7 +65,9 @@ class HeadingFilterConfig(BaseModel):
         0.15, gt=0, description="a track reading needs this much travel, in robot sizes"
     )
     track_max_turn_radps: float = Field(0.4, gt=0, description="only nearly straight driving")
-    track_jitter_px: float = Field(1.0, gt=0, description="noise of the robot's point")
+    track_jitter_px: float = Field(
+        0.5, gt=0, description="noise of the robot's point (measured: within 0.5 px)"
+    )
     sigma_ok_deg: float = Field(15.0, gt=0, description="confidence 1 up to this doubt")
 
 
@@ -129,6 +134,8 @@ class HeadingFilter:
         gain = self.p @ h / s
         self.x = self.x + gain * innovation
         self.p = self.p - np.outer(gain, h @ self.p)
+        limit = math.radians(self.cfg.max_bias_deg)
+        self.x[1] = float(np.clip(self.x[1], -limit, limit))
 
     def _start(self, phi_rad: float, var_rad2: float) -> None:
         self.x = np.array([phi_rad, 0.0])
