@@ -8,7 +8,7 @@ image path 8 times from the first corner (seeded start headings 20 to 40 degrees
 Cross-track error is measured on the floor against the taped track with ground truth.
 
     .venv/bin/python benchmarks/trials.py            # office_1 and workshop, 8 runs each
-    .venv/bin/python benchmarks/trials.py --modes compensated_no_filter   # the filter off
+    .venv/bin/python benchmarks/trials.py --modes compensated_with_filter   # the filter on
 
 Writes benchmarks/results/trials.json and trials_{room}.png. Runs are cached.
 """
@@ -28,17 +28,18 @@ import numpy as np
 
 RESULTS = Path(__file__).parent / "results"
 # The trial modes as follow-config changes; the first two are the Fig. 6 comparison, the
-# third measures the heading filter (run it with --modes compensated_no_filter).
+# third measures the heading filter (run it with --modes compensated_with_filter).
 MODES: dict[str, dict] = {
     "plain": {"compensate_projection": False},
     "compensated": {"compensate_projection": True},
-    "compensated_no_filter": {"compensate_projection": True, "heading_filter": {"enabled": False}},
+    "compensated_with_filter": {"compensate_projection": True, "heading_filter": {"enabled": True}},
 }
 FIG6_MODES = ("plain", "compensated")
 MODEL_RUN = "full_AvgPool1FC"  # benchmarks/orientation.py's folder of the default model
 
 
 def trial_deployment(room: str, work: Path, orient_work: Path, fps: float):
+    from camservo.control.config import FollowerConfig, SafetyConfig
     from camservo.deployment import open_deployment
 
     source = orient_work / room
@@ -52,7 +53,10 @@ def trial_deployment(room: str, work: Path, orient_work: Path, fps: float):
         shutil.copytree(model, deploy.orient_dir / "model", dirs_exist_ok=True)
     cfg = open_deployment(source).load_config()
     sim = cfg.sim.model_copy(update={"camera": cfg.sim.camera.model_copy(update={"fps": fps})})
-    deploy.save_config(cfg.model_copy(update={"sim": sim}))
+    # The source's room and camera, but the controller and safety as shipped now: its
+    # deployment.yaml holds the defaults of the day it was made.
+    fresh = {"sim": sim, "follow": FollowerConfig(), "safety": SafetyConfig()}
+    deploy.save_config(cfg.model_copy(update=fresh))
     return deploy
 
 

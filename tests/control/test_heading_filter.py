@@ -33,10 +33,10 @@ class Network(WorldPerception):
         return dataclasses.replace(pose, phi_rad=phi)
 
 
-DEFAULTS = FollowerConfig()
+WITH_FILTER = FollowerConfig(heading_filter={"enabled": True})
 
 
-def run(network_factory, cfg=DEFAULTS):
+def run(network_factory, cfg=WITH_FILTER):
     world = TopDownWorld(u=50.0, v=200.0)
     steps = []
     summary = run_follow(
@@ -89,7 +89,7 @@ def pose(phi_deg, t_s, u_px=100.0, confidence=0.9):
 
 
 def test_a_commanded_turn_predicts_the_heading_and_widens_the_doubt():
-    f = HeadingFilter(HeadingFilterConfig())
+    f = HeadingFilter(HeadingFilterConfig(enabled=True))
     f.observe(pose(0.0, 0.0), 0.0)
     sigma0 = f.sigma_deg
     f.commanded(Twist(0.0, 0.5))
@@ -99,7 +99,7 @@ def test_a_commanded_turn_predicts_the_heading_and_widens_the_doubt():
 
 
 def test_doubt_grows_until_the_filter_itself_is_unsure():
-    f = HeadingFilter(HeadingFilterConfig())
+    f = HeadingFilter(HeadingFilterConfig(enabled=True))
     f.observe(pose(0.0, 0.0), 0.0)
     f.commanded(Twist(0.0, 0.8))
     confidences = [

@@ -204,5 +204,5 @@ def offset_at_end_of_first_segment_px(cfg):
 def test_the_integral_term_removes_the_offset_a_biased_heading_leaves():
     pd_only = offset_at_end_of_first_segment_px(NO_FILTER.model_copy(update={"k_cross_i": 0.0}))
     pid = offset_at_end_of_first_segment_px(NO_FILTER)
-    # PD alone settles k_heading / k_cross x 8 degrees = 0.1 sizes = 3 px off the line.
-    assert pd_only > 2.5 and pid < 0.5 * pd_only
+    # PD alone settles k_heading / k_cross x 8 degrees = 0.05 sizes = 1.6 px off the line.
+    assert pd_only > 1.2 and pid < 0.2 * pd_only

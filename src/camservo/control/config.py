@@ -21,15 +21,19 @@ class FollowerConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
     v_mps: float = Field(0.2, gt=0, le=1.5, description="cruise speed on a segment")
-    k_cross: float = Field(2.0, ge=0, description="rad/s per robot size of cross-track error")
+    # A cross-track error in the camera's depth direction looks up to about 3 times
+    # smaller in the picture than one across it (the robot's size does not show that
+    # foreshortening), so the gain is sized for the foreshortened case: on office_1's far
+    # segment k_cross 2.0 left a slow, lightly damped swing of 11 cm.
+    k_cross: float = Field(4.0, ge=0, description="rad/s per robot size of cross-track error")
     k_heading: float = Field(1.5, ge=0, description="rad/s per rad of heading error")
     k_cross_d: float = Field(0.3, ge=0, description="rad/s per robot size/s (the D term)")
     # A PD law holds the robot off the line by k_heading / k_cross times any bias of the
     # heading estimate (measured: 8 to 10 degrees on office_1's segment away from the
     # camera, 8 cm on the floor). The integral term removes that steady offset; with
-    # these gains the slowest closed-loop pole is about 2 s at 0.2 m/s (README).
+    # these gains the linearised loop's slowest pole is about 3 s at 0.2 m/s (README).
     k_cross_i: float = Field(
-        0.6, ge=0, description="rad/s per robot size x second of cross-track error (I term)"
+        1.0, ge=0, description="rad/s per robot size x second of cross-track error (I term)"
     )
     max_i_omega_radps: float = Field(
         0.4, ge=0, description="the I term's share of omega is clamped here (anti-windup)"

@@ -37,7 +37,10 @@ from camservo.types import RobotPose, Twist
 
 class HeadingFilterConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
-    enabled: bool = True
+    # Off by default: on office_1's trials it made the far segment swing by 8 cm where the
+    # network alone gave 3 (README, "Trial figures"); kept, measured, for cameras where
+    # the network's doubt is the limit.
+    enabled: bool = False
     network_sigma_deg: float = Field(
         4.0, gt=0, description="one confident network reading, its bias apart"
     )
