@@ -1,12 +1,13 @@
 # Two commands for a fresh machine; each does its own set-up first.
-#   make demo   renders every room with both robots into runs/rooms/ (contact_sheet.png)
+#   make demo   the whole deployment in the simulator, end to end, with a report (runs/demo-<time>)
 #   make test   lint, format check and the whole test suite
+#   make rooms  renders every room with both robots into runs/rooms/ (contact_sheet.png)
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.camservo-installed
 
-.PHONY: demo test bench bench-detector setup clean
+.PHONY: demo rooms test bench bench-detector setup clean
 
 setup: $(STAMP)
 
@@ -22,6 +23,9 @@ $(STAMP): pyproject.toml Makefile
 	touch $(STAMP)
 
 demo: $(STAMP)
+	$(BIN)/camservo demo --out runs/demo-$$(date +%Y%m%d-%H%M%S)
+
+rooms: $(STAMP)
 	$(BIN)/camservo sim snapshot --all --out runs/rooms
 
 test: $(STAMP)

@@ -35,6 +35,10 @@ MODES: dict[str, dict] = {
     "compensated_with_filter": {"compensate_projection": True, "heading_filter": {"enabled": True}},
 }
 FIG6_MODES = ("plain", "compensated")
+# The U's depth as a share of the drive area's (inset) depth. The workshop's full-depth U
+# reaches 10 m from the camera, where the heading network, seeing the robot from behind
+# at about 20 px, is unsure or confidently flipped: every run gave up there (README).
+TRACK_DEPTH = {"office_1": 1.0, "workshop": 0.5}
 MODEL_RUN = "full_AvgPool1FC"  # benchmarks/orientation.py's folder of the default model
 
 
@@ -70,7 +74,7 @@ def run_room(room: str, args: argparse.Namespace) -> None:
     torch.set_num_threads(1)
     deploy = trial_deployment(room, args.work, args.orient_work, args.fps)
     cfg = deploy.load_config()
-    path, corners_m = ensure_sim_path(deploy)
+    path, corners_m = ensure_sim_path(deploy, TRACK_DEPTH.get(room, 1.0))
     perception = load_perception(deploy)
     for mode in args.modes:
         follow_cfg = type(cfg.follow).model_validate(cfg.follow.model_dump() | MODES[mode])

@@ -20,14 +20,17 @@ from camservo.sim.world import Simulation
 TAPED_CORNERS_FILE = "taped_corners_m.json"
 
 
-def ensure_sim_path(deploy: Deployment) -> tuple[ImagePath, list[tuple[float, float]]]:
-    """The deployment's path, made by taping corners in the simulator when there is none."""
+def ensure_sim_path(
+    deploy: Deployment, track_depth: float = 1.0
+) -> tuple[ImagePath, list[tuple[float, float]]]:
+    """The deployment's path, made by taping corners in the simulator when there is none
+    (a U over the drive area; `taped_track` says what track_depth does)."""
     cfg = deploy.load_config()
     taped = deploy.follow_dir / TAPED_CORNERS_FILE
     if not deploy.path_file.exists() or not taped.exists():
         perception = load_perception(deploy)
         with Simulation(cfg.sim) as sim:
-            corners_m = taped_track(sim.room.drive_area)
+            corners_m = taped_track(sim.room.drive_area, depth=track_depth)
             path = path_from_taped_corners(sim, perception.detector, corners_m, cfg.follow.point)
         write_json(path, deploy.path_file)
         taped.write_text(json.dumps({"corners_m": corners_m}, indent=1) + "\n")

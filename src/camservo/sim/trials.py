@@ -29,16 +29,19 @@ from camservo.types import Frame
 Point = tuple[float, float]
 
 
-def taped_track(drive_area: tuple[float, float, float, float], inset: float = 0.15) -> list[Point]:
-    """A U of three straight segments inside the drive area: the trials' ground corners."""
+def taped_track(
+    drive_area: tuple[float, float, float, float], inset: float = 0.15, depth: float = 1.0
+) -> list[Point]:
+    """A U of three straight segments inside the drive area: the trials' ground corners.
+
+    depth < 1 keeps the U's far side that share of the way from its near side to the
+    inset far edge (the camera looks along +y), for rooms whose far field the heading
+    network does not know well enough."""
     x_lo, y_lo, x_hi, y_hi = drive_area
     mx, my = inset * (x_hi - x_lo), inset * (y_hi - y_lo)
-    return [
-        (x_lo + mx, y_lo + my),
-        (x_hi - mx, y_lo + my),
-        (x_hi - mx, y_hi - my),
-        (x_lo + mx, y_hi - my),
-    ]
+    near, far = y_lo + my, y_hi - my
+    far = near + depth * (far - near)
+    return [(x_lo + mx, near), (x_hi - mx, near), (x_hi - mx, far), (x_lo + mx, far)]
 
 
 def _yaw_towards(a: Point, b: Point) -> float:
