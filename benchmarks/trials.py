@@ -154,12 +154,16 @@ def main() -> None:
     parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(FIG6_MODES))
     parser.add_argument("--fps", type=float, default=10.0, help="camera rate in the trials")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument(
+        "--report-only", action="store_true", help="only tabulate and plot the cached runs"
+    )
     parser.add_argument("--work", type=Path, default=Path("runs/bench_trials"))
     parser.add_argument("--orient-work", type=Path, default=Path("runs/bench_orient/full"))
     args = parser.parse_args()
-    with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
-        for f in [pool.submit(run_room, room, args) for room in args.rooms]:
-            f.result()
+    if not args.report_only:
+        with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
+            for f in [pool.submit(run_room, room, args) for room in args.rooms]:
+                f.result()
     result_path = RESULTS / "trials.json"
     result = json.loads(result_path.read_text()) if result_path.exists() else {}
     result.setdefault("rooms", {})
@@ -167,6 +171,8 @@ def main() -> None:
         corners = json.loads((args.work / room / "follow" / "taped_corners_m.json").read_text())
         by_mode = {m: load_runs(args.work, room, m, args.runs) for m in MODES}
         result["rooms"][room] = {m: stats(r) for m, r in by_mode.items() if r}
+        result["rooms"][room]["track_corners_m"] = corners["corners_m"]
+        result["rooms"][room]["track_depth"] = TRACK_DEPTH.get(room, 1.0)
         plot_room(room, corners["corners_m"], {m: by_mode[m] for m in FIG6_MODES})
     result.setdefault("demo_wall_s", None)
     result["command"] = "python benchmarks/trials.py"

@@ -125,12 +125,14 @@ def test_stop_ends_a_running_follow_and_zero_goes_out_at_once(client, fake_sessi
     r = client.post("/api/teleop", json={"v_mps": 0.1, "omega_radps": 0}, headers=A)
     assert r.status_code == 409 and "step is driving" in r.json()["error"]
     assert client.get("/api/state").json()["mode"] in ("align", "follow")
-    t_stop = time.monotonic()
     client.post("/api/stop")
-    assert robot.last() == STOP  # before the answer came back
+    # The loop may send once more while the request is on its way; once it has been
+    # answered, zero has gone out and nothing else may.
+    t_answered = time.monotonic()
+    assert robot.last() == STOP
     assert wait_for(lambda: session.runner.current.state != "running", 3.0)
     with robot.lock:
-        after = [t for t, tw in robot.sent if t > t_stop and not tw.is_zero]
+        after = [t for t, tw in robot.sent if t > t_answered and not tw.is_zero]
     assert after == []
     status = client.get("/api/steps").json()["finished"]["follow"]
     assert status["state"] == "stopped" and status["result"]["frames"] > 3
