@@ -143,8 +143,7 @@ def main() -> None:
         "command": "python benchmarks/gui_viewer.py",
         "machine": f"{os.cpu_count()} CPU cores ({platform.machine()}), no GPU, Python "
         f"{platform.python_version()}",
-        "note": "shared machine: another engineer's CPU benchmarks ran on the same 2 cores "
-        "during this measurement, so both loop rates are lower than on an idle machine",
+        "load_1min_at_end": os.getloadavg()[0],  # other work on the cores shows here
         "resolution": "640x480",
         "camera_fps": args.fps,
         "seconds_each": args.seconds,

@@ -174,7 +174,9 @@ def main() -> None:
         result["rooms"][room]["track_corners_m"] = corners["corners_m"]
         result["rooms"][room]["track_depth"] = TRACK_DEPTH.get(room, 1.0)
         plot_room(room, corners["corners_m"], {m: by_mode[m] for m in FIG6_MODES})
-    result.setdefault("demo_wall_s", None)
+    # The committed example of `make demo` (camservo demo, default profile, fresh clone).
+    demo = Path(__file__).parent.parent / "docs" / "demo_example" / "summary.json"
+    result["demo_wall_s"] = json.loads(demo.read_text())["total_s"] if demo.exists() else None
     result["command"] = "python benchmarks/trials.py"
     result_path.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
