@@ -7,14 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from camservo.plotting import pyplot, save_figure
 
 
 def plot_loop_run(
@@ -30,7 +23,7 @@ def plot_loop_run(
 
     trace: (N, 6) of t_s, u_px, v_px (NaN when not seen), v_mps, omega_radps, confidence.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, (ax_im, ax_t) = plt.subplots(1, 2, figsize=(10, 3.8))
     w, h = image_wh
     if fence_px:
@@ -52,7 +45,7 @@ def plot_loop_run(
     ax_t.set(xlabel="time (s)", title="commands")
     ax_t.grid(alpha=0.3)
     ax_t.legend(fontsize=7, loc="best")
-    return _save(fig, plt, out_png)
+    return save_figure(fig, out_png, dpi=80)
 
 
 def plot_detector_training(results_csv: Path, out_png: Path) -> Path | None:
@@ -63,7 +56,7 @@ def plot_detector_training(results_csv: Path, out_png: Path) -> Path | None:
         rows = [{k.strip(): v for k, v in r.items()} for r in csv.DictReader(f)]
     if not rows:
         return None
-    plt = _pyplot()
+    plt = pyplot()
     epoch = [float(r["epoch"]) for r in rows]
     fig, ax = plt.subplots(figsize=(6, 3.4))
     ax.plot(epoch, [float(r["metrics/mAP50(B)"]) for r in rows], label="val mAP50")
@@ -73,13 +66,4 @@ def plot_detector_training(results_csv: Path, out_png: Path) -> Path | None:
     ax2.set_ylabel("train box loss")
     ax.grid(alpha=0.3)
     fig.legend(fontsize=7, loc="lower right")
-    return _save(fig, plt, out_png)
-
-
-def _save(fig, plt, out_png: Path) -> Path:
-    fig.tight_layout()
-    out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=80)
-    plt.close(fig)
-    return out_png
+    return save_figure(fig, out_png, dpi=80)

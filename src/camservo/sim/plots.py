@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from camservo.plotting import pyplot, save_figure
+
 
 def plot_runs(
     corners_m: list[tuple[float, float]],
@@ -14,11 +16,7 @@ def plot_runs(
 ) -> Path:
     """One row per title: the runs' ground tracks over the taped track (left), and their
     cross-track error against time (right). Each run is (t_s, xy_m (N, 2), xte_m)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(len(rows), 2, figsize=(11, 4.2 * len(rows)), squeeze=False)
     track = np.asarray(corners_m)
     for (ax_xy, ax_t), (title, runs) in zip(axes, rows.items(), strict=True):
@@ -30,9 +28,4 @@ def plot_runs(
         ax_xy.legend(fontsize=7, loc="best")
         ax_t.set(xlabel="time (s)", ylabel="cross-track error (cm)", title="cross-track error")
         ax_t.grid(alpha=0.3)
-    fig.tight_layout()
-    out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=90)
-    plt.close(fig)
-    return out_png
+    return save_figure(fig, out_png, dpi=90)
