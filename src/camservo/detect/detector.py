@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 
 from camservo.errors import CamservoError
+from camservo.onnx import cpu_session
 from camservo.types import Box, Frame
 
 LETTERBOX_FILL = 114  # Ultralytics pads with this grey; the ONNX path must match it
@@ -59,19 +60,7 @@ class OnnxDetector(Detector):
     """The exported YOLO model on ONNX Runtime: same boxes as the PyTorch path, less overhead."""
 
     def __init__(self, path: Path, conf: float = 0.25, iou: float = 0.5, threads: int = 0):
-        import onnxruntime as ort
-
-        path = Path(path)
-        if not path.is_file():
-            raise CamservoError(f"detector model {str(path)!r} does not exist")
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        try:
-            self.session = ort.InferenceSession(
-                str(path), options, providers=["CPUExecutionProvider"]
-            )
-        except Exception as err:
-            raise CamservoError(f"detector model {str(path)!r} is not a usable ONNX model") from err
+        self.session = cpu_session(path, "detector model", threads)
         inp = self.session.get_inputs()[0]
         self.input_name = inp.name
         self.size_hw = (int(inp.shape[2]), int(inp.shape[3]))

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from camservo.errors import CamservoError
+from camservo.onnx import cpu_session
 from camservo.orient.config import OrientNetConfig
 from camservo.orient.crops import square_crop, to_network_input
 from camservo.types import Box, Frame
@@ -108,15 +109,11 @@ def export_onnx(checkpoint: Path, out: Path) -> Path:
 
 class OnnxOrientationEstimator(OrientationEstimator):
     def __init__(self, path: Path, threads: int = 0) -> None:
-        import onnxruntime as ort
-
         path = Path(path)
         meta = path.with_suffix(".json")
-        if not path.is_file() or not meta.is_file():
-            raise CamservoError(f"orientation model {str(path)!r} (and its .json) does not exist")
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        if not meta.is_file():
+            raise CamservoError(f"orientation model {str(path)!r} has no .json beside it")
+        self.session = cpu_session(path, "orientation model", threads)
         super().__init__(OrientNetConfig.model_validate_json(meta.read_text()))
 
     def _phi_conf(self, batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
