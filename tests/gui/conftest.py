@@ -10,6 +10,7 @@ from fastapi.testclient import TestClient
 from camservo.gui.browser import CHROMIUM, launch_chromium
 from camservo.gui.server import ServerThread, open_session
 from gui.kit import FakeCamera, FakeRobot, StillPerception, wait_for
+from gui.truth import SimTruth, TruthPerception
 
 
 @pytest.fixture
@@ -78,3 +79,24 @@ def served(fake_session):
         yield server.url, session, robot
     finally:
         server.close()
+
+
+@pytest.fixture
+def sim_session(deployment):
+    """The GUI in sim mode: it starts `camservo sim serve` itself; truth for the test."""
+    (deployment / "deployment.yaml").write_text(
+        "sim: {room: empty_room, actors: false, lighting_drift: false, seed: 3,\n"
+        "      camera: {width_px: 320, height_px: 240, fps: 10}}\n"
+    )
+    holder = {}
+    session = open_session(deployment, perception=lambda d: TruthPerception(holder["truth"]))
+    truth = holder["truth"] = SimTruth(session.sim.zenoh_endpoint)
+    server = ServerThread(session.app)
+    try:
+        assert wait_for(lambda: truth.latest() is not None and session.hub.image_wh, 60)
+        yield server.url, session, truth
+    finally:
+        server.close()
+        truth.close()
+        session.close()
+    assert session.sim.proc.poll() is not None  # the simulator ended with the session

@@ -110,3 +110,23 @@ def wait_for(condition, timeout_s, every_s=0.02):
 def screenshot(page, name):
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
+
+
+# --- the page, driven with the mouse (Playwright) ---
+
+
+def to_screen(page, selector, u, v, wh):
+    bb = page.locator(selector).bounding_box()
+    return bb["x"] + u * bb["width"] / wh[0], bb["y"] + v * bb["height"] / wh[1]
+
+
+def click_at(page, selector, wh, points):
+    for u, v in points:
+        page.mouse.click(*to_screen(page, selector, u, v, wh))
+
+
+def drag(page, selector, wh, a, b):
+    page.mouse.move(*to_screen(page, selector, *a, wh))
+    page.mouse.down()
+    page.mouse.move(*to_screen(page, selector, *b, wh), steps=6)
+    page.mouse.up()

@@ -12,28 +12,10 @@ import time
 import pytest
 
 from camservo.gui.app import create_app
-from camservo.gui.server import ServerThread, open_session
-from gui.kit import SPIN, H, W, screenshot, wait_for, write_spin_recording
-from gui.truth import SimTruth, TruthPerception
+from camservo.gui.server import ServerThread
+from gui.kit import SPIN, H, W, click_at, drag, screenshot, write_spin_recording
 
 SAVED = "#message.ok"
-
-
-def to_screen(page, selector, u, v, wh):
-    bb = page.locator(selector).bounding_box()
-    return bb["x"] + u * bb["width"] / wh[0], bb["y"] + v * bb["height"] / wh[1]
-
-
-def click_at(page, selector, wh, points):
-    for u, v in points:
-        page.mouse.click(*to_screen(page, selector, u, v, wh))
-
-
-def drag(page, selector, wh, a, b):
-    page.mouse.move(*to_screen(page, selector, *a, wh))
-    page.mouse.down()
-    page.mouse.move(*to_screen(page, selector, *b, wh), steps=6)
-    page.mouse.up()
 
 
 def test_token_rule_in_the_browser(fake_session, page):
@@ -132,27 +114,6 @@ def test_annotating_a_spin_writes_the_annotations_file(served, page, deployment)
     )
     screenshot(page, "spin_annotation")
     assert page.errors == []
-
-
-@pytest.fixture
-def sim_session(deployment):
-    """The GUI in sim mode: it starts `camservo sim serve` itself; truth for the test."""
-    (deployment / "deployment.yaml").write_text(
-        "sim: {room: empty_room, actors: false, lighting_drift: false, seed: 3,\n"
-        "      camera: {width_px: 320, height_px: 240, fps: 10}}\n"
-    )
-    holder = {}
-    session = open_session(deployment, perception=lambda d: TruthPerception(holder["truth"]))
-    truth = holder["truth"] = SimTruth(session.sim.zenoh_endpoint)
-    server = ServerThread(session.app)
-    try:
-        assert wait_for(lambda: truth.latest() is not None and session.hub.image_wh, 60)
-        yield server.url, session, truth
-    finally:
-        server.close()
-        truth.close()
-        session.close()
-    assert session.sim.proc.poll() is not None  # the simulator ended with the session
 
 
 def _path_from(d, wh, length_px=70.0, margin_px=20.0):

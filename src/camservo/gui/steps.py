@@ -232,7 +232,7 @@ class StepRunner:
     def _wander(self, run: StepRun, camera: HubCamera, link: HubRobot, options: StepOptions):
         from camservo.wander.controller import WanderController
         from camservo.wander.geofence import Geofence
-        from camservo.wander.real import load_rotation_and_detector
+        from camservo.wander.real import load_rotation, load_rotation_and_detector
         from camservo.wander.run import run_wander
 
         deploy, cfg = self.deploy, self.deploy.load_config()
@@ -240,7 +240,11 @@ class StepRunner:
             deploy.require(deploy.geofence, "drawing the geofence"), Geofence, "geofence"
         )
         _same_size("geofence", fence.image_wh, self.hub.require_image_wh())
-        rotation, detector = load_rotation_and_detector(deploy)
+        if self.perception_factory is not None:
+            rotation = load_rotation(deploy)
+            detector = PerceptionDetector(self.perception_factory(deploy))
+        else:
+            rotation, detector = load_rotation_and_detector(deploy)
         controller = WanderController(fence, rotation, cfg.wander)
         watch = _WanderWatch(detector, controller, self.hub, run)
         link.on_sent = watch.sent
@@ -397,6 +401,24 @@ class _ButtonOperator:
             self.run.waiting_for = None
             return True
         return self.run.stop.requested
+
+
+class PerceptionDetector:
+    """The perception hook's box as the wander's detector, so a test can wander the
+    simulator without a trained YOLO (the hook stands in for the models in every step
+    that drives)."""
+
+    def __init__(self, perception: Perception) -> None:
+        self.perception = perception
+
+    def detect(self, frame):
+        from camservo.detect.detector import Detection
+
+        pose = self.perception.observe(frame)
+        return [] if pose is None else [Detection(pose.box, pose.detection_score)]
+
+    def reset(self) -> None:
+        pass
 
 
 class _WanderWatch:

@@ -15,14 +15,18 @@ from camservo.wander.geofence import Geofence
 from camservo.wander.run import WanderSummary, run_wander
 
 
-def load_rotation_and_detector(deploy: Deployment) -> tuple[RotationCalibration, Detector]:
-    """What wandering needs from the earlier steps: the turn model and the ONNX detector."""
-    rotation = load_json(
+def load_rotation(deploy: Deployment) -> RotationCalibration:
+    """The open-loop turn model the spins measured (`camservo label spins`)."""
+    return load_json(
         deploy.require(deploy.rotation_calibration, "camservo label spins"),
         RotationCalibration,
         "rotation calibration",
     )
-    return rotation, load_deployment_detector(deploy)
+
+
+def load_rotation_and_detector(deploy: Deployment) -> tuple[RotationCalibration, Detector]:
+    """What wandering needs from the earlier steps: the turn model and the ONNX detector."""
+    return load_rotation(deploy), load_deployment_detector(deploy)
 
 
 def wander_real(
