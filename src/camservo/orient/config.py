@@ -48,6 +48,10 @@ class OrientTrainConfig(BaseModel):
     scarce_minutes: float | None = Field(
         None, gt=0, description="train on the first minutes only (the paper's scarce runs: 5)"
     )
+    mirror: bool = Field(
+        False,
+        description="augment with left-right mirrored crops and headings (a symmetric robot)",
+    )
 
 
 class OrientLabelConfig(BaseModel):

@@ -7,6 +7,7 @@ each epoch only augments and normalises them.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -49,21 +50,41 @@ def plain_transform() -> v2.Transform:
 
 
 class CropDataset(Dataset):
-    """Cached uint8 BGR crops (N, S, S, 3) and their headings, as CHW RGB tensors."""
+    """Cached uint8 BGR crops (N, S, S, 3) and their headings, as CHW RGB tensors.
 
-    def __init__(self, crops_bgr: np.ndarray, phi_rad: np.ndarray, transform: v2.Transform):
+    mirror: half the items, drawn at random, are flipped left to right with the heading
+    mirrored to match, phi -> pi - phi (DESIGN.md section 2: phi = atan2(-dv, du), and
+    the flip negates du). Only right for a robot that looks the same in a mirror.
+    """
+
+    def __init__(
+        self,
+        crops_bgr: np.ndarray,
+        phi_rad: np.ndarray,
+        transform: v2.Transform,
+        mirror: bool = False,
+    ):
         # One conversion for the whole cache: no per-item copies of the channel flip.
         self.images = torch.from_numpy(
             np.ascontiguousarray(crops_bgr[..., ::-1].transpose(0, 3, 1, 2))
         )
         self.phi = torch.from_numpy(np.asarray(phi_rad, dtype=np.float32))
         self.transform = transform
+        self.mirror = mirror
 
     def __len__(self) -> int:
         return len(self.phi)
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.transform(self.images[i]), self.phi[i]
+        image, phi = self.images[i], self.phi[i]
+        if self.mirror and torch.rand(()) < 0.5:
+            image, phi = image.flip(-1), mirrored_phi(phi)
+        return self.transform(image), phi
+
+
+def mirrored_phi(phi_rad: torch.Tensor) -> torch.Tensor:
+    """The image heading of the left-right mirrored picture, in [0, 2*pi)."""
+    return torch.remainder(math.pi - phi_rad, 2 * math.pi)
 
 
 @dataclass(frozen=True)
@@ -98,7 +119,9 @@ def train_orientation(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     net = OrientationNet(cfg.net)
-    train_set = CropDataset(crops_bgr[train_idx], phi_rad[train_idx], paper_augmentations())
+    train_set = CropDataset(
+        crops_bgr[train_idx], phi_rad[train_idx], paper_augmentations(), cfg.mirror
+    )
     val_set = CropDataset(crops_bgr[val_idx], phi_rad[val_idx], plain_transform())
     loader = DataLoader(
         train_set,
