@@ -3,8 +3,8 @@
 For each room deployment of benchmarks/orientation.py (its wander, labels and crop cache
 are reused), trains the default model (Avg Pool - 1 FC) with `mirror: true` on the full
 and on the scarce data, with the same settings as the table's runs, and sets it beside
-the table's cached rows without mirroring. full and scarce train in parallel processes,
-one torch thread each.
+the table's cached rows without mirroring. full and scarce train in
+parallel processes (--jobs), one torch thread each.
 
     .venv/bin/python benchmarks/orient_mirror.py --rooms workshop office_1
 
@@ -50,6 +50,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rooms", nargs="+", default=["workshop", "office_1"])
     parser.add_argument("--work", type=Path, default=Path("runs/bench_orient/full"))
+    parser.add_argument("--jobs", type=int, default=2, help="full and scarce in parallel: 2")
     args = parser.parse_args()
     out = RESULTS / "orient_mirror.json"
     result = json.loads(out.read_text()) if out.exists() else {}
@@ -60,7 +61,7 @@ def main() -> None:
         state_path = args.work / room / "rows.json"
         state = json.loads(state_path.read_text())
         todo = [d for d in ("full", "scarce") if f"mirror|{d}" not in state["rows"]]
-        with ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=args.jobs, mp_context=ctx) as pool:
             jobs = {d: pool.submit(train_mirrored, str(args.work / room), d) for d in todo}
             for data, job in jobs.items():
                 state["rows"][f"mirror|{data}"] = job.result()
