@@ -266,6 +266,13 @@ def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
         "brackets.",
         "",
     ]
+    if prof["minutes"] < 45.0:
+        lines[-1:-1] = [
+            "",
+            f"This profile checks the pipeline: {prof['minutes']:g}-minute wanders and "
+            f"{prof['epochs']['full']} epochs, so its errors are not comparable with the "
+            "paper's, which come from 45-minute wanders.",
+        ]
     for data in ("full", "scarce"):
         lines += [
             f"**{data} data**",
