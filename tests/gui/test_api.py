@@ -130,7 +130,8 @@ def test_stop_ends_a_running_follow_and_zero_goes_out_at_once(client, fake_sessi
     # answered, zero has gone out and nothing else may.
     t_answered = time.monotonic()
     assert robot.last() == STOP
-    assert wait_for(lambda: session.runner.current.state != "running", 3.0)
+    # The step then writes its plot and ends; a starved machine takes seconds for that.
+    assert wait_for(lambda: session.runner.current.state != "running", 15.0)
     with robot.lock:
         after = [t for t, tw in robot.sent if t > t_answered and not tw.is_zero]
     assert after == []

@@ -34,7 +34,7 @@ from camservo.errors import CamservoError
 from camservo.gui.hub import ConflictError, Hub, HubCamera, HubRobot
 from camservo.gui.plots import plot_detector_training, plot_loop_run
 from camservo.interrupt import StopRequest
-from camservo.perception.pose import Perception
+from camservo.perception.pose import Perception, PerceptionDetector
 
 StepName = Literal[
     "spin",
@@ -401,24 +401,6 @@ class _ButtonOperator:
             self.run.waiting_for = None
             return True
         return self.run.stop.requested
-
-
-class PerceptionDetector:
-    """The perception hook's box as the wander's detector, so a test can wander the
-    simulator without a trained YOLO (the hook stands in for the models in every step
-    that drives)."""
-
-    def __init__(self, perception: Perception) -> None:
-        self.perception = perception
-
-    def detect(self, frame):
-        from camservo.detect.detector import Detection
-
-        pose = self.perception.observe(frame)
-        return [] if pose is None else [Detection(pose.box, pose.detection_score)]
-
-    def reset(self) -> None:
-        pass
 
 
 class _WanderWatch:

@@ -111,7 +111,7 @@ class OnnxOrientationEstimator(OrientationEstimator):
     def __init__(self, path: Path, threads: int = 0) -> None:
         path = Path(path)
         meta = path.with_suffix(".json")
-        if not meta.is_file():
+        if path.is_file() and not meta.is_file():
             raise CamservoError(f"orientation model {str(path)!r} has no .json beside it")
         self.session = cpu_session(path, "orientation model", threads)
         super().__init__(OrientNetConfig.model_validate_json(meta.read_text()))

@@ -6,7 +6,7 @@ another robot): the box nearest the last one wins, not the most confident one.
 
 from __future__ import annotations
 
-from camservo.detect.detector import Detector, RobotTracker
+from camservo.detect.detector import Detection, Detector, RobotTracker
 from camservo.geometry import robot_point_px
 from camservo.orient.estimator import OrientationEstimator
 from camservo.types import Frame, RobotPose
@@ -45,3 +45,16 @@ class Perception:
             detection_score=chosen.score,
             heading_confidence=confidence,
         )
+
+
+class PerceptionDetector(Detector):
+    """A Perception's box as a Detector: the GUI's perception hook (`--perception`)
+    stands in for the trained models in every step that drives, the wander's detector
+    included, so a test can wander the simulator without a trained YOLO."""
+
+    def __init__(self, perception: Perception) -> None:
+        self.perception = perception
+
+    def detect(self, frame: Frame) -> list[Detection]:
+        pose = self.perception.observe(frame)
+        return [] if pose is None else [Detection(pose.box, pose.detection_score)]
