@@ -10,6 +10,7 @@ torch thread each. Everything is cached per room: a rerun does only what is miss
 
     .venv/bin/python benchmarks/orientation.py --profile quick   # 2 rooms, 8 min, 3 models
     .venv/bin/python benchmarks/orientation.py --profile full    # 5 rooms, 45 min, 6 models
+    .venv/bin/python benchmarks/orientation.py --profile quick --report-only  # tables only
 
 Writes benchmarks/results/orientation_table[_quick].{md,csv} and orientation[_quick].json.
 """
@@ -342,6 +343,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1, help="DataLoader workers per room")
     parser.add_argument("--work", type=Path, default=Path("runs/bench_orient"))
     parser.add_argument("--detector-work", type=Path, default=Path("runs/bench_detector"))
+    parser.add_argument(
+        "--report-only", action="store_true", help="rewrite the tables from the cached rows"
+    )
     args = parser.parse_args()
     prof = PROFILES[args.profile]
     rooms = args.rooms or prof["rooms"]
@@ -349,21 +353,26 @@ def main() -> None:
     for name in [*rooms, *models]:
         if name not in prof["rooms"] and name not in MODELS:
             raise SystemExit(f"unknown room or model {name!r}")
+    suffix = "" if args.profile == "full" else f"_{args.profile}"
+    out = RESULTS / f"orientation{suffix}.json"
     t0 = time.monotonic()
-    with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(run_room, room, prof, models, args) for room in rooms]
-        for f in futures:
-            f.result()
+    if not args.report_only:
+        with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(run_room, room, prof, models, args) for room in rooms]
+            for f in futures:
+                f.result()
+        wall_s = time.monotonic() - t0
+    else:  # the wall time is the last run's that did the work
+        wall_s = json.loads(out.read_text()).get("wall_s_this_run") if out.exists() else None
     states = {}
     for room in prof["rooms"]:
         state_path = args.work / args.profile / room / "rows.json"
         if state_path.exists():
             states[room] = json.loads(state_path.read_text())
-    suffix = "" if args.profile == "full" else f"_{args.profile}"
     command = f"python benchmarks/orientation.py --profile {args.profile} --fps {args.fps:g}"
     write_tables(states, prof, suffix, command)
-    result = summary(states, prof, args.profile) | {"wall_s_this_run": time.monotonic() - t0}
-    (RESULTS / f"orientation{suffix}.json").write_text(json.dumps(result, indent=2) + "\n")
+    result = summary(states, prof, args.profile) | {"wall_s_this_run": wall_s}
+    out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
 
 
