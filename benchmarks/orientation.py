@@ -55,8 +55,12 @@ MODELS = {
     "Avg Pool - 5 FC": {"head": "bins", "pooling": "avg", "fc_layers": 5},
     "Max Pool - 5 FC": {"head": "bins", "pooling": "max", "fc_layers": 5},
     "(sin, cos)": {"head": "sincos", "pooling": "avg", "fc_layers": 1},
+    # Not in the paper: its augmentations plus left-right mirrored crops and headings (the
+    # shipped default). The rows above are the paper's: no mirroring.
+    "Avg Pool - 1 FC, mirrored": {"head": "bins", "pooling": "avg", "fc_layers": 1},
 }
-DEFAULT_MODEL = "Avg Pool - 1 FC"
+MIRRORED = {"Avg Pool - 1 FC, mirrored"}
+DEFAULT_MODEL = "Avg Pool - 1 FC, mirrored"  # the shipped OrientTrainConfig
 ROBOT_SIZE_M = 0.35  # the turtlebot2's Kobuki base
 # The full 40 minutes give ~220 batches of 32 an epoch, the scarce 5 minutes ~28: with
 # min_steps the scarce runs get more epochs, for a comparable number of steps.
@@ -177,6 +181,7 @@ def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrain
     return base.model_copy(
         update={
             "net": OrientNetConfig(**{**base.net.model_dump(), **MODELS[model]}),
+            "mirror": model in MIRRORED,
             "test_minutes": prof["test_minutes"],
             "scarce_minutes": prof["scarce_minutes"] if data == "scarce" else None,
             "epochs": prof["epochs"][data],

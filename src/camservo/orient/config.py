@@ -48,8 +48,11 @@ class OrientTrainConfig(BaseModel):
     scarce_minutes: float | None = Field(
         None, gt=0, description="train on the first minutes only (the paper's scarce runs: 5)"
     )
+    # Mirrored crops halved the scarce-data error in office_1 and workshop and left the
+    # full-data error about where it was (benchmarks/orientation.py, "mirrored" rows).
+    # A robot that does not look the same in a mirror must turn this off.
     mirror: bool = Field(
-        False,
+        True,
         description="augment with left-right mirrored crops and headings (a symmetric robot)",
     )
 
