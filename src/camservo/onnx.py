@@ -4,9 +4,9 @@ ONNX Runtime's intra-op threads spin-wait between runs by default. In the contro
 that busy-waiting takes the cores from everything else that shares them (the camera's
 decoder, the GUI's live view, a browser on the same machine), so spinning is off. On the
 2-core machine it made the loop slower, not faster: benchmarks/latency.py's p99 went from
-37.7 to 24.2 ms and benchmarks/gui_viewer.py's loop with a viewer from 21-25 to 29.8 /s.
-A model run alone, back to back, is 10-25 % slower without spinning (about 40 against
-43 ms for a whole 640x480 frame), which only offline labelling notices.
+37.7 to 24.2 ms and benchmarks/gui_viewer.py's loop with a viewer from 21-25 to 30 /s.
+A model run alone, back to back, is 10-25 % slower without spinning (a whole 640x480
+frame 43 ms instead of 39), which only offline whole-frame work notices.
 """
 
 from __future__ import annotations
