@@ -85,6 +85,7 @@ orient:
   test_minutes: 1.0
   val_share: 0.1
   scarce_minutes: null
+  mirror: true
 follow:
   v_mps: 0.2
   k_cross: 4.0
