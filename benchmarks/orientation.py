@@ -57,9 +57,8 @@ MODELS = {
     "(sin, cos)": {"head": "sincos", "pooling": "avg", "fc_layers": 1},
     # Not in the paper: its augmentations plus left-right mirrored crops and headings (the
     # shipped default). The rows above are the paper's: no mirroring.
-    "Avg Pool - 1 FC, mirrored": {"head": "bins", "pooling": "avg", "fc_layers": 1},
+    "Avg Pool - 1 FC, mirrored": {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True},
 }
-MIRRORED = {"Avg Pool - 1 FC, mirrored"}
 DEFAULT_MODEL = "Avg Pool - 1 FC, mirrored"  # the shipped OrientTrainConfig
 ROBOT_SIZE_M = 0.35  # the turtlebot2's Kobuki base
 # The full 40 minutes give ~220 batches of 32 an epoch, the scarce 5 minutes ~28: with
@@ -178,10 +177,12 @@ def score_vs_truth(deploy, metrics: dict, cfg: OrientTrainConfig) -> dict[str, f
 
 def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrainConfig:
     base = OrientTrainConfig()
+    net = dict(MODELS[model])
+    mirror = net.pop("mirror", False)  # a training setting, not the network's
     return base.model_copy(
         update={
-            "net": OrientNetConfig(**{**base.net.model_dump(), **MODELS[model]}),
-            "mirror": model in MIRRORED,
+            "net": OrientNetConfig(**{**base.net.model_dump(), **net}),
+            "mirror": mirror,
             "test_minutes": prof["test_minutes"],
             "scarce_minutes": prof["scarce_minutes"] if data == "scarce" else None,
             "epochs": prof["epochs"][data],
@@ -360,8 +361,8 @@ def main() -> None:
             raise SystemExit(f"unknown room or model {name!r}")
     suffix = "" if args.profile == "full" else f"_{args.profile}"
     out = RESULTS / f"orientation{suffix}.json"
-    t0 = time.monotonic()
     if not args.report_only:
+        t0 = time.monotonic()
         with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
             futures = [pool.submit(run_room, room, prof, models, args) for room in rooms]
             for f in futures:

@@ -230,9 +230,10 @@ class StepRunner:
         )
 
     def _wander(self, run: StepRun, camera: HubCamera, link: HubRobot, options: StepOptions):
+        from camservo.detect.steps import load_deployment_detector
         from camservo.wander.controller import WanderController
         from camservo.wander.geofence import Geofence
-        from camservo.wander.real import load_rotation, load_rotation_and_detector
+        from camservo.wander.real import load_rotation
         from camservo.wander.run import run_wander
 
         deploy, cfg = self.deploy, self.deploy.load_config()
@@ -240,11 +241,11 @@ class StepRunner:
             deploy.require(deploy.geofence, "drawing the geofence"), Geofence, "geofence"
         )
         _same_size("geofence", fence.image_wh, self.hub.require_image_wh())
+        rotation = load_rotation(deploy)
         if self.perception_factory is not None:
-            rotation = load_rotation(deploy)
             detector = PerceptionDetector(self.perception_factory(deploy))
         else:
-            rotation, detector = load_rotation_and_detector(deploy)
+            detector = load_deployment_detector(deploy)
         controller = WanderController(fence, rotation, cfg.wander)
         watch = _WanderWatch(detector, controller, self.hub, run)
         link.on_sent = watch.sent
