@@ -94,3 +94,17 @@ def test_a_cut_box_nearer_the_last_one_than_any_whole_box_is_searched_whole():
     det.detect(frame_with_square(100, 80))
     det.detect(frame_with_square(100, 80))
     assert len(whole.calls) == 2
+
+
+def test_a_faint_box_in_the_window_is_checked_against_the_whole_frame():
+    """The office_2 latch: a false box the window keeps finding while the robot drives off."""
+    faint = Scripted([Detection(Box(22, 22, 42, 42), 0.5)])  # a chair back, where the last box was
+    det = WindowedDetector(WhitePixels(), faint, window_px=64, sure_score=0.6)
+    det.detect(frame_with_square(100, 80))
+    found = det.detect(frame_with_square(200, 150))  # the robot, seen whole at 0.9
+    assert max(found, key=lambda d: d.score).box.xyxy_px == (200, 150, 220, 170)
+    assert det.last.xyxy_px == (200, 150, 220, 170) and det.whole_frame_runs == 2
+
+    latched = WindowedDetector(WhitePixels(), faint, window_px=64)  # no sure score
+    latched.detect(frame_with_square(100, 80))
+    assert latched.detect(frame_with_square(200, 150))[0].score == 0.5

@@ -111,5 +111,8 @@ def load_deployment_detector(deploy: Deployment) -> Detector:
     if not window_path.is_file():
         return whole
     return WindowedDetector(
-        whole, load_detector(window_path, conf=cfg.conf, iou=cfg.iou), cfg.window_px
+        whole,
+        load_detector(window_path, conf=cfg.conf, iou=cfg.iou),
+        cfg.window_px,
+        cfg.window_sure_score,
     )

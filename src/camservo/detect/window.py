@@ -3,8 +3,11 @@
 The detector learns from 160 px crops of full-resolution spin frames, so the robot has
 the same size in a window around its last box as in the whole frame; running YOLO on a
 224 px window instead of the 640x480 frame costs about a sixth. Whenever the window
-shows no robot, or the robot touches the window's edge (it may be cut off), the same
-frame is searched whole.
+shows no robot, or the robot touches the window's edge (it may be cut off), or its best
+box scores under sure_score, the same frame is searched whole. The last rule keeps the
+window from holding on to something that is not the robot: in office_2 a faint false
+box on a chair (score about 0.5) took over once the robot was briefly hard to see, and
+the window kept finding it while the robot drove out of the geofence.
 """
 
 from __future__ import annotations
@@ -18,8 +21,11 @@ EDGE_PX = 2.0  # a box this close to a window edge that is not the image's may b
 
 
 class WindowedDetector(Detector):
-    def __init__(self, whole: Detector, window: Detector, window_px: int) -> None:
+    def __init__(
+        self, whole: Detector, window: Detector, window_px: int, sure_score: float = 0.0
+    ) -> None:
         self.whole, self.window, self.window_px = whole, window, window_px
+        self.sure_score = sure_score
         self.last: Box | None = None
         self.window_hits = self.whole_frame_runs = 0
 
@@ -57,7 +63,7 @@ class WindowedDetector(Detector):
             )
             shifted = Detection(Box(u1 + u0, v1 + v0, u2 + u0, v2 + v0), d.score)
             (cut if at_edge else whole).append(shifted)
-        if not whole:
+        if not whole or max(d.score for d in whole) < self.sure_score:
             return None
         nearest_px = min(self._distance_to_last_px(d) for d in whole)
         if any(self._distance_to_last_px(d) < nearest_px for d in cut):
