@@ -1,12 +1,14 @@
-"""Box-to-box heading labels against the true heading, for a sweep of interval and motion.
+"""Box-to-box heading labels against the true heading: interval, motion and box-size sweeps.
 
-Needs a deployment whose wander recording came from the simulator (it holds truth):
+Needs deployments whose wander recordings came from the simulator (they hold truth), for
+example the 45-minute wanders of benchmarks/orientation.py:
 
-    .venv/bin/camservo wander -d runs/office_1 --minutes 10
-    .venv/bin/python benchmarks/orient_labels.py -d runs/office_1
+    .venv/bin/python benchmarks/orient_labels.py \\
+        -d runs/bench_orient/full/office_1 runs/bench_orient/full/workshop
 
-Writes benchmarks/results/orient_labels.json and prints the table. The deployment's own
-labels file is rewritten with its configured defaults at the end.
+Each recording is read once; the sweeps relabel it in memory, so the deployments' own
+label files are left as they are. Writes benchmarks/results/orient_labels.json and
+prints the tables.
 """
 
 from __future__ import annotations
@@ -21,49 +23,73 @@ from camservo.deployment import open_deployment
 from camservo.io.recording import Recording
 from camservo.orient.config import OrientLabelConfig
 from camservo.orient.metrics import error_summary
-from camservo.orient.steps import label_orientation
+from camservo.orient.steps import read_wander_track
 
 RESULTS = Path(__file__).parent / "results" / "orient_labels.json"
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("-d", "--deployment", type=Path, required=True)
-    parser.add_argument("--intervals", type=float, nargs="+", default=[0.3, 0.5, 1.0, 1.5])
-    parser.add_argument("--moves", type=float, nargs="+", default=[4.0, 8.0, 16.0])
-    parser.add_argument("--out", type=Path, default=RESULTS)
-    args = parser.parse_args()
-    deploy = open_deployment(args.deployment)
+def label_row(track, true_phi: np.ndarray, cfg: OrientLabelConfig) -> dict:
+    labels = track.labels(cfg)
+    idx = labels.labelled
+    stats = error_summary(labels.phi_rad[idx], true_phi[idx])
+    row = {
+        "interval_s": cfg.interval_s,
+        "min_move_px": cfg.min_move_px,
+        "max_size_ratio": cfg.max_size_ratio,
+        "labelled_share": len(idx) / len(true_phi),
+        **stats,
+    }
+    print(
+        f"  interval {cfg.interval_s:4.1f} s  move {cfg.min_move_px:4.1f} px  size ratio "
+        f"{cfg.max_size_ratio or '-':>4}  labelled {row['labelled_share']:.3f}  median "
+        f"{stats['median_deg']:.2f}  p90 {stats['p90_deg']:.2f}  flips {stats['flip_rate']:.4f}"
+    )
+    return row
+
+
+def sweep_room(deployment: Path, intervals, moves, ratios, size_intervals) -> tuple[str, dict]:
+    deploy = open_deployment(deployment)
+    room = deploy.load_config().sim.room
+    track = read_wander_track(deploy)
     with Recording(deploy.wander_recording) as rec:
         true_phi = np.array([t.phi_image_rad for t in rec.truths()])
-        minutes = float(rec.times_s[-1] - rec.times_s[0]) / 60.0
-    rows = []
-    for interval_s in args.intervals:
-        for move_px in args.moves:
-            labels = label_orientation(
-                deploy, OrientLabelConfig(interval_s=interval_s, min_move_px=move_px)
-            )
-            idx = labels.labelled
-            stats = error_summary(labels.phi_rad[idx], true_phi[idx])
-            rows.append(
-                {
-                    "interval_s": interval_s,
-                    "min_move_px": move_px,
-                    "labelled_share": len(idx) / len(true_phi),
-                    **stats,
-                }
-            )
-            print(
-                f"interval {interval_s:4.1f} s  move {move_px:4.1f} px  labelled "
-                f"{rows[-1]['labelled_share']:.2f}  median {stats['median_deg']:.2f} deg  "
-                f"p90 {stats['p90_deg']:.2f} deg  flips {stats['flip_rate']:.4f}"
-            )
-    label_orientation(deploy, deploy.load_config().orient_labels)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    room = deploy.load_config().sim.room
-    args.out.write_text(
-        json.dumps({"room": room, "wander_minutes": minutes, "rows": rows}, indent=1) + "\n"
+    base = deploy.load_config().orient_labels
+    print(f"{room} ({deployment}):")
+    rows = [
+        label_row(track, true_phi, base.model_copy(update={"interval_s": i, "min_move_px": m}))
+        for i in intervals
+        for m in moves
+    ]
+    size_rows = [
+        label_row(track, true_phi, base.model_copy(update={"interval_s": i, "max_size_ratio": r}))
+        for i in size_intervals
+        for r in [None, *ratios]
+    ]
+    minutes = float(track.times_s[-1] - track.times_s[0]) / 60.0
+    return room, {"wander_minutes": minutes, "rows": rows, "size_rows": size_rows}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("-d", "--deployments", type=Path, nargs="+", required=True)
+    parser.add_argument("--intervals", type=float, nargs="+", default=[0.3, 0.5, 1.0, 1.5])
+    parser.add_argument("--moves", type=float, nargs="+", default=[4.0, 8.0, 16.0])
+    parser.add_argument("--size-ratios", type=float, nargs="+", default=[1.1, 1.15, 1.2, 1.3, 1.5])
+    parser.add_argument(
+        "--size-intervals",
+        type=float,
+        nargs="+",
+        default=[1.0, 1.5],
+        help="intervals at which the size ratios are swept",
     )
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args()
+    rooms = dict(
+        sweep_room(d, args.intervals, args.moves, args.size_ratios, args.size_intervals)
+        for d in args.deployments
+    )
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"rooms": rooms}, indent=1) + "\n")
     print(f"wrote {args.out}")
 
 

@@ -40,6 +40,7 @@ from camservo.orient.steps import (
     OrientationLabels,
     crop_cache,
     label_orientation,
+    read_wander_track,
     train_orientation_step,
 )
 from camservo.orient.train import CropDataset, plain_transform, predict
@@ -58,6 +59,14 @@ MODELS = {
     # Not in the paper: its augmentations plus left-right mirrored crops and headings (the
     # shipped default). The rows above are the paper's: no mirroring.
     "Avg Pool - 1 FC, mirrored": {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True},
+    # Labels only where the box kept its size within 20 % (orient_labels.max_size_ratio).
+    "Avg Pool - 1 FC, mirrored, size-checked labels": {
+        "head": "bins",
+        "pooling": "avg",
+        "fc_layers": 1,
+        "mirror": True,
+        "labels": {"max_size_ratio": 1.2},
+    },
 }
 DEFAULT_MODEL = "Avg Pool - 1 FC, mirrored"  # the shipped OrientTrainConfig
 ROBOT_SIZE_M = 0.35  # the turtlebot2's Kobuki base
@@ -158,8 +167,9 @@ def wander_stats(deploy) -> dict[str, float]:
     }
 
 
-def score_vs_truth(deploy, metrics: dict, cfg: OrientTrainConfig) -> dict[str, float]:
-    labels = OrientationLabels.load(deploy.orientation_labels)
+def score_vs_truth(
+    deploy, metrics: dict, cfg: OrientTrainConfig, labels: OrientationLabels
+) -> dict[str, float]:
     with Recording(deploy.wander_recording) as rec:
         true_phi = np.array([t.phi_image_rad for t in rec.truths()])[labels.labelled]
     crops = crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
@@ -179,6 +189,7 @@ def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrain
     base = OrientTrainConfig()
     net = dict(MODELS[model])
     mirror = net.pop("mirror", False)  # a training setting, not the network's
+    net.pop("labels", None)
     return base.model_copy(
         update={
             "net": OrientNetConfig(**{**base.net.model_dump(), **net}),
@@ -209,16 +220,22 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
         wander_in_sim(deploy, prof["minutes"])
         state["wander_wall_s"] = time.monotonic() - t0
     state["wander"] = wander_stats(deploy)
-    labels = label_orientation(deploy, deploy.load_config().orient_labels)
+    label_cfg = deploy.load_config().orient_labels
+    labels = label_orientation(deploy, label_cfg)
     state["labelled_frames"] = int(labels.labelled.size)
+    track = None  # read again only for a row with labels of its own
     for data in ("full", "scarce"):
         for model in models:
             key = f"{data}|{model}"
             if key in state["rows"]:
                 continue
             cfg = model_config(prof, model, data, args.workers)
-            metrics = train_orientation_step(deploy, cfg, run_name(data, model))
-            truth = score_vs_truth(deploy, metrics, cfg)
+            row_labels = labels
+            if "labels" in MODELS[model]:
+                track = track or read_wander_track(deploy)
+                row_labels = track.labels(label_cfg.model_copy(update=MODELS[model]["labels"]))
+            metrics = train_orientation_step(deploy, cfg, run_name(data, model), row_labels)
+            truth = score_vs_truth(deploy, metrics, cfg, row_labels)
             labels_err = metrics["test_vs_labels"]
             state["rows"][key] = {
                 "median_deg_labels": labels_err["median_deg"],

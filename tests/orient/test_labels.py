@@ -49,3 +49,23 @@ def test_bad_shapes_and_empty_input():
     with pytest.raises(ValueError, match="centres_px"):
         box_track_labels(np.arange(3.0), np.zeros((2, 2)), np.zeros(3, bool), 0.5, 1.0)
     assert box_track_labels(np.zeros(0), np.zeros((0, 2)), np.zeros(0, bool), 0.5, 1.0).size == 0
+
+
+def test_a_box_that_changes_size_gets_no_label():
+    t, c = track()  # 0.1 s frames, labels 0.5 s ahead
+    sizes = np.full((len(t), 2), 40.0)
+    sizes[20] = (40.0, 52.0)  # something crosses in front for one frame: 30 % taller
+    still = np.zeros(len(t), bool)
+    phi = box_track_labels(t, c, still, 0.5, 5, sizes, max_size_ratio=1.2)
+    assert np.isnan(phi[15:21]).all()  # every interval that spans frame 20
+    assert np.isfinite(phi[14]) and np.isfinite(phi[21])
+    loose = box_track_labels(t, c, still, 0.5, 5, sizes, max_size_ratio=1.5)
+    np.testing.assert_array_equal(loose, box_track_labels(t, c, still, 0.5, 5))
+    sizes[25] = np.nan  # a frame without a detection does not count as a size change
+    assert np.isfinite(box_track_labels(t, c, still, 0.5, 5, sizes, 1.2)[24])
+
+
+def test_the_size_check_needs_the_sizes():
+    t, c = track(n=5)
+    with pytest.raises(ValueError, match="sizes_px"):
+        box_track_labels(t, c, np.zeros(5, bool), 0.5, 1.0, None, max_size_ratio=1.2)

@@ -10,7 +10,13 @@ from camservo.deployment import open_deployment
 from camservo.errors import CamservoError
 from camservo.io.recording import Recorder
 from camservo.orient.config import OrientLabelConfig, OrientNetConfig, OrientTrainConfig
-from camservo.orient.steps import OrientationLabels, label_orientation, train_orientation_step
+from camservo.orient.steps import (
+    OrientationLabels,
+    crop_cache,
+    label_orientation,
+    read_wander_track,
+    train_orientation_step,
+)
 from camservo.types import Box, Frame, Twist
 
 W, H, FPS = 160, 120, 10
@@ -115,3 +121,18 @@ def test_empty_recording_is_a_clear_error(tmp_path):
         pass
     with pytest.raises(CamservoError, match="has no frames"):
         label_orientation(d, OrientLabelConfig())
+
+
+def test_one_read_gives_labels_for_any_settings_with_crops_of_their_own(deploy):
+    track = read_wander_track(deploy)
+    loose = track.labels(OrientLabelConfig(min_move_px=5))
+    strict = track.labels(OrientLabelConfig(min_move_px=5, interval_s=1.5))
+    assert loose.labelled.size != strict.labelled.size
+    np.testing.assert_array_equal(
+        loose.phi_rad, label_orientation(deploy, OrientLabelConfig(min_move_px=5)).phi_rad
+    )
+    a = crop_cache(deploy, loose, 16, 0.15)
+    b = crop_cache(deploy, strict, 16, 0.15)
+    assert (len(a), len(b)) == (loose.labelled.size, strict.labelled.size)
+    assert len(list(deploy.orient_dir.glob("crops_16px_*.npy"))) == 2
+    np.testing.assert_array_equal(crop_cache(deploy, loose, 16, 0.15), a)  # from the cache

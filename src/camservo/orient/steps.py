@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,7 +58,33 @@ def _turning_frames(times_s: np.ndarray, commands: list, pad_s: float) -> np.nda
     return (k >= 0) & (times_s - turn_times[np.maximum(k, 0)] <= pad_s)
 
 
-def label_orientation(deploy: Deployment, cfg: OrientLabelConfig) -> OrientationLabels:
+@dataclass(frozen=True)
+class WanderTrack:
+    """What the labels are made from: the detected boxes and the commands of a wander."""
+
+    path: Path
+    times_s: np.ndarray  # (N,)
+    boxes_xyxy_px: np.ndarray  # (N, 4), NaN where the robot was not detected
+    commands: list
+
+    def labels(self, cfg: OrientLabelConfig) -> OrientationLabels:
+        boxes = self.boxes_xyxy_px
+        centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], 1)
+        sizes = np.stack([boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]], axis=1)
+        turning = _turning_frames(self.times_s, self.commands, cfg.turn_pad_s)
+        phi = box_track_labels(
+            self.times_s,
+            centres,
+            turning,
+            cfg.interval_s,
+            cfg.min_move_px,
+            sizes,
+            cfg.max_size_ratio,
+        )
+        return OrientationLabels(self.times_s, boxes, phi)
+
+
+def read_wander_track(deploy: Deployment) -> WanderTrack:
     path = deploy.require(deploy.wander_recording, "camservo wander")
     with Recording(path) as rec:
         times_s = rec.times_s.copy()
@@ -71,12 +98,14 @@ def label_orientation(deploy: Deployment, cfg: OrientLabelConfig) -> Orientation
     for i, (_, box, _) in enumerate(detections):
         if box is not None:
             boxes[i] = box.xyxy_px
-    centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], axis=1)
-    turning = _turning_frames(times_s, commands, cfg.turn_pad_s)
-    phi = box_track_labels(times_s, centres, turning, cfg.interval_s, cfg.min_move_px)
-    labels = OrientationLabels(times_s, boxes, phi)
+    return WanderTrack(Path(path), times_s, boxes, commands)
+
+
+def label_orientation(deploy: Deployment, cfg: OrientLabelConfig) -> OrientationLabels:
+    track = read_wander_track(deploy)
+    labels = track.labels(cfg)
     if labels.labelled.size == 0:
-        raise CamservoError(f"wander recording {str(path)!r} gave no labelled frames")
+        raise CamservoError(f"wander recording {str(track.path)!r} gave no labelled frames")
     labels.save(deploy.orientation_labels)
     return labels
 
@@ -84,9 +113,14 @@ def label_orientation(deploy: Deployment, cfg: OrientLabelConfig) -> Orientation
 def crop_cache(
     deploy: Deployment, labels: OrientationLabels, crop_px: int, margin: float
 ) -> np.ndarray:
-    """Crops of every labelled frame, decoded and cropped once, cached on disk."""
-    path = deploy.orient_dir / f"crops_{crop_px}px_m{margin:g}.npy"
+    """Crops of every labelled frame, decoded and cropped once, cached on disk.
+
+    The cache is named after the labelled frames and their boxes, so labels made with
+    other settings get crops of their own.
+    """
     idx = labels.labelled
+    key = hashlib.sha1(idx.tobytes() + labels.boxes_xyxy_px[idx].tobytes()).hexdigest()[:10]
+    path = deploy.orient_dir / f"crops_{crop_px}px_m{margin:g}_{key}.npy"
     if path.is_file():
         crops = np.load(path, mmap_mode="r")
         if len(crops) == len(idx):
@@ -103,10 +137,13 @@ def crop_cache(
 
 
 def train_orientation_step(
-    deploy: Deployment, cfg: OrientTrainConfig, name: str = "model"
+    deploy: Deployment,
+    cfg: OrientTrainConfig,
+    name: str = "model",
+    labels: OrientationLabels | None = None,
 ) -> dict[str, object]:
-    """Train one model on the deployment's labels; returns (and writes) its metrics."""
-    labels = OrientationLabels.load(deploy.orientation_labels)
+    """Train one model on the deployment's labels (or on labels given); returns its metrics."""
+    labels = labels or OrientationLabels.load(deploy.orientation_labels)
     crops = crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
     phi = labels.phi_rad[labels.labelled]
     times = labels.times_s[labels.labelled]
