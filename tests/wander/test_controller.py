@@ -72,3 +72,26 @@ def test_outside_and_moving_out_turns_toward_the_centre():
     # Heading 3pi/2 (down), centre is up (pi/2): a half turn.
     angle = (ctl.turn.until_s - (t - 0.1)) / ROTATION.s_per_rad
     assert angle == pytest.approx(math.pi, abs=0.1)
+
+
+def test_a_box_that_stays_put_while_driving_stops_the_robot_until_it_is_found_elsewhere():
+    """A latched false box (office_2's chair back) must not drive the robot on and on."""
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(stall_s=2.0, stall_box_widths=0.05))
+    t = 0.0
+    while t < 1.95:
+        assert ctl.step(t, box_at(300.0 + 0.2 * (t > 1), 250)) == Twist(0.25, 0.0)
+        t += 0.1
+    assert ctl.step(2.0, box_at(300.3, 250)) == Twist(0.0, 0.0)  # 2 s, moved < 1 px
+    assert ctl.mode == "stalled" and ctl.stall_stops == 1
+    assert ctl.step(2.1, None) == Twist(0.0, 0.0)  # a miss is no reason to drive on
+    assert ctl.step(5.0, None) == Twist(0.0, 0.0)
+    assert ctl.step(6.0, box_at(305, 250)) == Twist(0.0, 0.0)  # the same box, a little off
+    assert ctl.step(6.1, box_at(200, 300)) == Twist(0.25, 0.0)  # found elsewhere: on again
+    assert ctl.stall_stops == 1
+
+
+def test_a_slowly_moving_box_is_no_stall():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(stall_s=2.0, stall_box_widths=0.05))
+    for k in range(60):  # 6 s at 0.15 px a frame: 3 px in 2 s against a limit of 1 px
+        assert ctl.step(0.1 * k, box_at(300 + 0.15 * k, 250)) == Twist(0.25, 0.0)
+    assert ctl.stall_stops == 0

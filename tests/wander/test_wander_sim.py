@@ -29,18 +29,25 @@ ROTATION = RotationCalibration(
 
 
 class TruthDetector(Detector):
-    def __init__(self, camera: SimCamera, blind_from_s=None, blind_to_s=None):
-        self.camera, self.blind = camera, (blind_from_s, blind_to_s)
+    """The true box; none at all from blind_from_s to blind_to_s; from latch_s on, the
+    box of that moment for ever, like a false box the detector latched on to."""
+
+    def __init__(self, camera: SimCamera, blind_from_s=None, blind_to_s=None, latch_s=None):
+        self.camera, self.blind, self.latch_s = camera, (blind_from_s, blind_to_s), latch_s
+        self.latched = None
 
     def detect(self, frame):
         truth = self.camera.last_truth_for_evaluation
         lo, hi = self.blind
+        if self.latch_s is not None and frame.t_s >= self.latch_s:
+            self.latched = self.latched or truth.box
+            return [Detection(self.latched, 0.55)]
         if truth.box is None or (lo is not None and lo <= frame.t_s < hi):
             return []
         return [Detection(truth.box, 0.9)]
 
 
-def wander_in(room, seconds, tmp_path, blind=(None, None)):
+def wander_in(room, seconds, tmp_path, blind=(None, None), latch_s=None):
     cfg = SimConfig(
         room=room, actors=False, camera=CameraConfig(width_px=320, height_px=240, fps=10)
     )
@@ -52,7 +59,7 @@ def wander_in(room, seconds, tmp_path, blind=(None, None)):
         summary = run_wander(
             camera,
             SimRobot(sim),
-            TruthDetector(camera, *blind),
+            TruthDetector(camera, *blind, latch_s=latch_s),
             controller,
             tmp_path / "wander",
             seconds,
@@ -90,3 +97,15 @@ def test_no_detection_stops_the_robot_within_the_timeout(tmp_path):
     assert summary.blind_stops == 1
     assert any(not tw.is_zero for t, tw in commands if t > 8.0)
     assert math.isfinite(summary.seconds)
+
+
+@pytest.mark.slow
+def test_a_box_that_stands_still_while_the_robot_drives_stops_it(tmp_path):
+    summary, _ = wander_in("empty_room", 14.0, tmp_path, latch_s=3.0)
+    with Recording(tmp_path / "wander") as rec:
+        commands, truths = rec.commands(), rec.truths()
+    # Latched at 3 s; at worst a 270 degree turn (3.3 s) and 2 s of driving before the stop.
+    assert all(tw.is_zero for t, tw in commands if t > 9.0)
+    assert summary.stall_stops == 1 and summary.blind_stops == 0
+    late = np.array([(t.x_m, t.y_m) for t in truths if t.t_s > 10.0])
+    assert np.ptp(late, axis=0).max() < 0.01  # standing still

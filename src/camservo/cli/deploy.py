@@ -175,6 +175,11 @@ def wander(
         f"{summary.turns} turns, robot detected in {100 * summary.detected_share:.1f} % of "
         f"frames, {summary.blind_stops} stops for lack of detection"
     )
+    if summary.stall_stops:
+        console.print(
+            f"[yellow]stopped {summary.stall_stops} times because the robot's box stood still "
+            "while it drove: the detector followed something else, or the robot was blocked"
+        )
 
 
 @label_app.command("orientation")

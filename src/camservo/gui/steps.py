@@ -259,6 +259,7 @@ class StepRunner:
             "detected_share": summary.detected_share,
             "turns": summary.turns,
             "blind_stops": summary.blind_stops,
+            "stall_stops": summary.stall_stops,
         }
         run.message = f"recorded {summary.seconds / 60:.1f} min in {deploy.wander_recording}"
         self._plot(run, watch.trace, "wander", fence_px=fence.polygon_px)

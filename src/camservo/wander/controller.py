@@ -7,6 +7,12 @@ random turn aims at a random heading toward the inside when that motion is known
 uniform otherwise. When the box is outside and still moving out, it turns toward the
 polygon's centre and drives back in. With no detection for blind_timeout_s it stops until
 the robot is seen again.
+
+A box that does not move while the robot drives is not a trustworthy robot: either the
+detector is following something else (office_2's chair back, which once led the robot
+2.2 m out of its fence) or the robot is blocked. After stall_s of driving with the box
+moved less than stall_box_widths, it stops and stays stopped until the box shows up
+somewhere else (half a box width away or more), that is, until the robot is found again.
 """
 
 from __future__ import annotations
@@ -41,6 +47,13 @@ class WanderConfig(BaseModel):
         1.0, gt=0, description="recent straight motion that gives heading"
     )
     min_motion_px: float = Field(6.0, gt=0)
+    # Over 2 s of straight driving the robot's box moved 0.23 box widths or more in 99.9 %
+    # of windows (the workshop the least), office_2's latched false box 0.004 in half of
+    # them (benchmarks/wander_stall.py on the 45-minute wanders).
+    stall_s: float = Field(2.0, gt=0, le=30, description="driving this long with a still box")
+    stall_box_widths: float = Field(
+        0.05, ge=0, le=1, description="a box that moved less than this many widths is still"
+    )
     seed: int = 0
 
 
@@ -60,7 +73,9 @@ class WanderController:
         self.last_seen_s: float | None = None
         self.straight_since_s = 0.0
         self.track: deque[tuple[float, float, float, float]] = deque()  # t, u, v, distance
-        self.blind_stops = 0
+        self.blind_stops = self.stall_stops = 0
+        self.stalled_at_px: tuple[float, float] | None = None
+        self.still: deque[tuple[float, float, float]] = deque()  # t, u, v while driving
 
     # A turn by angle_rad at the commanded rate lasts angle * seconds-per-radian.
     def _start_turn(self, t_s: float, angle_rad: float, then: str) -> Twist:
@@ -68,6 +83,7 @@ class WanderController:
         self.turn = _Turn(t_s + abs(angle_rad) * self.rotation.s_per_rad, omega, then)
         self.mode = "turn"
         self.track.clear()
+        self.still.clear()
         return Twist(0.0, omega)
 
     def _go_straight(self, t_s: float, mode: str = "straight") -> Twist:
@@ -87,6 +103,8 @@ class WanderController:
     def step(self, t_s: float, box: Box | None) -> Twist:
         """The command for this frame's detection (None: the robot was not found)."""
         if box is None:
+            if self.mode == "stalled":
+                return STOP  # only a box somewhere else ends a stall
             if self.last_seen_s is None or t_s - self.last_seen_s >= self.cfg.blind_timeout_s:
                 if self.mode != "blind":
                     self.blind_stops += 1
@@ -101,6 +119,12 @@ class WanderController:
         if self.mode == "turn":
             return self._turning(t_s)
         u, v = box.bottom_centre_px
+        if self.mode == "stalled":
+            return self._stalled(t_s, u, v, box)
+        if self._box_stands_still(t_s, u, v, box):
+            self.stall_stops += 1
+            self.mode, self.stalled_at_px = "stalled", (u, v)
+            return STOP
         distance = self.fence.signed_distance_px(u, v)
         margin = self.cfg.boundary_margin * box.width_px
         self.track.append((t_s, u, v, distance))
@@ -115,6 +139,26 @@ class WanderController:
         if distance < margin and driven_s >= self.cfg.grace_s:
             return self._start_turn(t_s, self._random_turn(u, v, heading), "straight")
         return Twist(self.cfg.v_mps, 0.0)
+
+    def _box_stands_still(self, t_s: float, u: float, v: float, box: Box) -> bool:
+        """Whether the box has stayed put through the last stall_s of driving."""
+        self.still.append((t_s, u, v))
+        while self.still and self.still[0][0] < t_s - self.cfg.stall_s:
+            self.still.popleft()
+        driven_s = min(t_s - self.still[0][0], t_s - self.straight_since_s)
+        moved_px = max(math.hypot(u - uk, v - vk) for _, uk, vk in self.still)
+        limit_px = self.cfg.stall_box_widths * box.width_px
+        return driven_s >= self.cfg.stall_s - 1e-6 and moved_px < limit_px
+
+    def _stalled(self, t_s: float, u: float, v: float, box: Box) -> Twist:
+        assert self.stalled_at_px is not None
+        su, sv = self.stalled_at_px
+        if math.hypot(u - su, v - sv) < 0.5 * box.width_px:
+            return STOP
+        self.stalled_at_px = None
+        self.track.clear()
+        self.still.clear()
+        return self._go_straight(t_s)
 
     def _random_turn(self, u: float, v: float, heading: float | None) -> float:
         """A random turn; with the heading known from motion, one that points back inside."""

@@ -27,6 +27,7 @@ class WanderSummary:
     detected_share: float
     turns: int
     blind_stops: int
+    stall_stops: int  # stops because the box stood still while the robot drove
     interrupted: bool
 
 
@@ -71,5 +72,6 @@ def run_wander(
         detected_share=detected / max(frames, 1),
         turns=turns,
         blind_stops=controller.blind_stops,
+        stall_stops=controller.stall_stops,
         interrupted=stop.requested,
     )

@@ -1,0 +1,77 @@
+"""How far the robot's box moves over stall_s of straight driving, in box widths.
+
+The wander stops when its box moved less than stall_box_widths over stall_s of driving
+(camservo.wander.controller). This measures that quantity, as the controller computes it
+(the farthest the box has been from its current place within the window), on recorded
+wanders: healthy ones, where it must stay above the threshold, and any with a latched
+false box, where it must fall below.
+
+    .venv/bin/python benchmarks/wander_stall.py \\
+        runs/bench_orient/full/office_1 runs/bench_orient/full/workshop
+
+Writes benchmarks/results/wander_stall.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from camservo.deployment import open_deployment
+from camservo.io.recording import Recording
+from camservo.wander.controller import WanderConfig
+
+RESULTS = Path(__file__).parent / "results" / "wander_stall.json"
+
+
+def still_box_widths(deployment: Path, stall_s: float) -> np.ndarray:
+    """Per frame at the end of stall_s of straight driving: how far the box moved, in widths."""
+    with Recording(open_deployment(deployment).wander_recording) as rec:
+        detections, commands, times_s = rec.detections(), rec.commands(), rec.times_s.copy()
+    boxes = np.array([b.xyxy_px if b is not None else (np.nan,) * 4 for _, b, _ in detections])
+    bottom = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, boxes[:, 3]], axis=1)
+    width = boxes[:, 2] - boxes[:, 0]
+    straight = np.array([tw.v_mps > 0 and tw.omega_radps == 0 for _, tw in commands])
+    out = []
+    start = 0
+    for i in range(len(times_s)):
+        while times_s[start] < times_s[i] - stall_s:
+            start += 1
+        window = slice(start, i + 1)
+        if (
+            not np.isfinite(width[i])
+            or times_s[i] - times_s[start] < stall_s - 1e-6
+            or not straight[window].all()
+        ):
+            continue
+        out.append(np.nanmax(np.hypot(*(bottom[window] - bottom[i]).T)) / width[i])
+    return np.array(out)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("deployments", type=Path, nargs="+")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args()
+    cfg = WanderConfig()
+    rows = {}
+    for deployment in args.deployments:
+        moved = still_box_widths(deployment, cfg.stall_s)
+        rows[str(deployment)] = {
+            "windows": int(moved.size),
+            "p0.1": float(np.percentile(moved, 0.1)),
+            "p1": float(np.percentile(moved, 1)),
+            "median": float(np.median(moved)),
+            "share_below_threshold": float(np.mean(moved < cfg.stall_box_widths)),
+        }
+        print(deployment, json.dumps(rows[str(deployment)]))
+    result = {"stall_s": cfg.stall_s, "stall_box_widths": cfg.stall_box_widths, "rows": rows}
+    args.out.write_text(json.dumps(result, indent=1) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
