@@ -224,7 +224,7 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
     labels = label_orientation(deploy, label_cfg)
     state["labelled_frames"] = int(labels.labelled.size)
     track = None  # read again only for a row with labels of its own
-    for data in ("full", "scarce"):
+    for data in args.data:
         for model in models:
             key = f"{data}|{model}"
             if key in state["rows"]:
@@ -249,9 +249,16 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
                 "test_frames": metrics["test_frames"],
                 "best_epoch": metrics["best_epoch"],
             }
-            state_path.write_text(json.dumps(state, indent=1))
+            save_state(state_path, state)
             print(room, key, json.dumps(state["rows"][key]), flush=True)
-    state_path.write_text(json.dumps(state, indent=1))
+    return save_state(state_path, state)
+
+
+def save_state(path: Path, state: dict) -> dict:
+    """Write a room's state, keeping rows that another process (--data) wrote meanwhile."""
+    if path.exists():
+        state["rows"] = json.loads(path.read_text())["rows"] | state["rows"]
+    path.write_text(json.dumps(state, indent=1))
     return state
 
 
@@ -361,6 +368,13 @@ def main() -> None:
     parser.add_argument("--rooms", nargs="+", help="a subset of the profile's rooms")
     parser.add_argument("--models", nargs="+", help="a subset of the profile's models")
     parser.add_argument("--fps", type=float, default=5.0, help="camera rate of the wanders")
+    parser.add_argument(
+        "--data",
+        nargs="+",
+        choices=["full", "scarce"],
+        default=["full", "scarce"],
+        help="which training sets (two processes may split a room's)",
+    )
     parser.add_argument("--jobs", type=int, default=2, help="rooms in parallel")
     parser.add_argument("--threads", type=int, default=1, help="torch threads per room")
     parser.add_argument("--workers", type=int, default=1, help="DataLoader workers per room")

@@ -132,7 +132,9 @@ def crop_cache(
                 rec.frame(int(i)).image_bgr, Box.from_xyxy(labels.boxes_xyxy_px[i]), margin, crop_px
             )
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.save(path, crops)
+    partial = path.with_name(f"{path.stem}.partial.npy")  # never a half-written cache
+    np.save(partial, crops)
+    partial.replace(path)
     return crops
 
 
