@@ -1,11 +1,13 @@
-"""How the orientation network's confidence relates to its error, on the test minutes.
+"""How the orientation network's confidence and the box size relate to its error.
 
     .venv/bin/python benchmarks/orient_confidence.py
 
-For the default model of each room benchmarks/orientation.py trained on full data:
-median error against the box-to-box labels and flip share per confidence band (the mean
-resultant length of the bins). Writes benchmarks/results/orient_confidence.json; it is
-what the safety's min_heading_confidence is chosen from.
+For a model of each room that benchmarks/orientation.py trained on full data, on the
+test minutes: median error against the box-to-box labels and flip share per confidence
+band (the mean resultant length of the bins), which is what the safety's
+min_heading_confidence is chosen from; and per band of box size (the longer side), the
+network's and the labels' errors against the true heading, which shows where the errors
+come from. Writes benchmarks/results/orient_confidence.json.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from torch.utils.data import DataLoader
 
 from camservo.deployment import open_deployment
+from camservo.io.recording import Recording
 from camservo.orient.estimator import load_checkpoint
 from camservo.orient.metrics import heading_errors_deg
 from camservo.orient.splits import time_splits
@@ -26,6 +29,21 @@ from camservo.orient.train import CropDataset, plain_transform
 
 RESULTS = Path(__file__).parent / "results"
 BANDS = [(0.0, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 1.01)]
+SIZE_BANDS_PX = [(0, 35), (35, 50), (50, 65), (65, 1000)]
+
+
+def size_bands(size_px: np.ndarray, err_deg: np.ndarray, label_err_deg: np.ndarray) -> dict:
+    out = {}
+    for lo, hi in SIZE_BANDS_PX:
+        m = (size_px >= lo) & (size_px < hi)
+        out[f"{lo}-{hi}px"] = {
+            "share": float(m.mean()),
+            "median_deg_true": float(np.median(err_deg[m])) if m.any() else None,
+            "flip_rate_true": float((err_deg[m] > 90).mean()) if m.any() else None,
+            "label_median_deg_true": float(np.median(label_err_deg[m])) if m.any() else None,
+            "label_flip_rate_true": float((label_err_deg[m] > 90).mean()) if m.any() else None,
+        }
+    return out
 
 
 def room_bands(root: Path, model: str) -> dict:
@@ -46,6 +64,15 @@ def room_bands(root: Path, model: str) -> dict:
             confs.append(c.numpy())
     err = heading_errors_deg(np.concatenate(phis), phi[test])
     conf = np.concatenate(confs)
+    with Recording(deploy.wander_recording) as rec:
+        true_phi = np.array([t.phi_image_rad for t in rec.truths()])[labels.labelled][test]
+    boxes = labels.boxes_xyxy_px[labels.labelled][test]
+    size_px = np.maximum(boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1])
+    by_size = size_bands(
+        size_px,
+        heading_errors_deg(np.concatenate(phis), true_phi),
+        heading_errors_deg(phi[test], true_phi),
+    )
     out = {}
     for lo, hi in BANDS:
         m = (conf >= lo) & (conf < hi)
@@ -54,17 +81,17 @@ def room_bands(root: Path, model: str) -> dict:
             "median_deg": float(np.median(err[m])) if m.any() else None,
             "flip_rate": float((err[m] > 90).mean()) if m.any() else None,
         }
-    return out
+    return {"confidence": out, "box_size": by_size}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--work", type=Path, default=Path("runs/bench_orient/full"))
     parser.add_argument("--rooms", nargs="+", default=["office_1", "workshop"])
-    parser.add_argument("--model", default="full_AvgPool1FC")
+    parser.add_argument("--model", default="full_AvgPool1FC_mirror", help="its run folder")
     args = parser.parse_args()
     result = {
-        "command": "python benchmarks/orient_confidence.py",
+        "command": f"python benchmarks/orient_confidence.py --model {args.model}",
         "rooms": {room: room_bands(args.work / room, args.model) for room in args.rooms},
     }
     (RESULTS / "orient_confidence.json").write_text(json.dumps(result, indent=2) + "\n")

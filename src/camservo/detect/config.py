@@ -33,8 +33,8 @@ class DetectorTrainConfig(BaseModel):
     window_px: int = Field(
         224, ge=64, le=1024, description="while tracking, search this square around the last box"
     )
-    # In the five rooms' 45-minute wanders false boxes scored under 0.6 in 99 % of frames
-    # and the robot over 0.6 in 94.5 to 100 % (the workshop's far field the least).
+    # In the 45-minute wanders false boxes scored under 0.6 in 99 % of frames and the robot
+    # over 0.6 in 94.5 to 100 % (the workshop the least; benchmarks/detector_scores.py).
     window_sure_score: float = Field(
         0.6, ge=0, lt=1, description="a window whose best box scores less: search the frame"
     )
