@@ -293,7 +293,8 @@ def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
         f"Made by `{command}`. Each cell: median error on the test minutes against the "
         "box-to-box labels (the paper's metric) / against the true heading, in degrees; "
         "the share of errors above 90 degrees against the true heading; training minutes "
-        "on 2 CPU cores (one thread each, rooms two at a time); the paper's median in "
+        "on 2 CPU cores (one thread each, with one to three other jobs: not a clean "
+        "timing); the paper's median in "
         "brackets.",
         "",
     ]

@@ -66,8 +66,8 @@ class SafetyConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     frame_timeout_s: float = Field(0.5, gt=0, description="no fresh frame for this long: stop")
     lost_timeout_s: float = Field(0.5, gt=0, description="robot not seen for this long: stop")
-    # benchmarks/orient_confidence.py, workshop: headings under 0.5 err by 29 to 62
-    # degrees (median), over 0.7 by 2.4.
+    # benchmarks/orient_confidence.py, workshop, default model: headings under 0.5 err by
+    # 47 degrees (median), over 0.7 by 2.4.
     min_heading_confidence: float = Field(
         0.5, ge=0, le=1, description="below this mean resultant length the heading is a guess"
     )

@@ -67,7 +67,8 @@ class OrientLabelConfig(BaseModel):
     turn_pad_s: float = Field(
         0.4, ge=0, le=5, description="after a turn command ends the robot still spins down"
     )
-    # Off until Table I is retrained with it; 1.2 measured best (benchmarks/orient_labels.py).
+    # Off: at 1.2 it cleans the workshop's labels (benchmarks/orient_labels.py), but the
+    # network trained on them is no better on the test minutes (orient_label_check.py).
     max_size_ratio: float | None = Field(
         None, gt=1, le=10, description="a box that changes size more than this: no label"
     )
