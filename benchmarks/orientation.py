@@ -81,6 +81,7 @@ PROFILES = {
         "epochs": {"full": 3, "scarce": 3},
         "min_steps": 150,
         "models": ["Pure Regression", "Avg Pool - 1 FC", "(sin, cos)"],
+        "timing": "one thread each, rooms two at a time",
     },
     "full": {
         "rooms": ["office_1", "workshop", "meeting_room", "empty_room", "office_2"],
@@ -90,6 +91,7 @@ PROFILES = {
         "epochs": {"full": 6, "scarce": 6},
         "min_steps": 800,
         "models": list(MODELS),
+        "timing": "one thread each, with one to three other jobs: not a clean timing",
     },
 }
 BARS = {"full_labels_deg": 2.5, "scarce_labels_deg": 6.0, "true_deg": 3.5, "flip_rate": 0.01}
@@ -293,9 +295,7 @@ def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
         f"Made by `{command}`. Each cell: median error on the test minutes against the "
         "box-to-box labels (the paper's metric) / against the true heading, in degrees; "
         "the share of errors above 90 degrees against the true heading; training minutes "
-        "on 2 CPU cores (one thread each, with one to three other jobs: not a clean "
-        "timing); the paper's median in "
-        "brackets.",
+        f"on 2 CPU cores ({prof['timing']}); the paper's median in brackets.",
         "",
     ]
     if prof["minutes"] < 45.0:
@@ -350,6 +350,8 @@ def summary(states: dict, prof: dict, profile: str) -> dict:
         rows = state["rows"]
         wander = state["wander"]
         rooms[room] = {
+            data: issue_figures(rows.get(f"{data}|{DEFAULT_MODEL}")) for data in ("full", "scarce")
+        } | {
             "default_full": rows.get(f"full|{DEFAULT_MODEL}"),
             "default_scarce": rows.get(f"scarce|{DEFAULT_MODEL}"),
             "bars": meets_bars(rows),
@@ -360,7 +362,27 @@ def summary(states: dict, prof: dict, profile: str) -> dict:
             "wander_wall_s": state.get("wander_wall_s"),
             "labelled_frames": state.get("labelled_frames"),
         }
-    return {"profile": profile, "default_model": DEFAULT_MODEL, "bars": BARS, "rooms": rooms}
+    wanders = [states[room]["wander"] for room in rooms]
+    wander = {
+        "max_outside_m": max((w["max_outside_m"] for w in wanders), default=None),
+        "max_blind_s": max((w["max_blind_driving_s"] for w in wanders), default=None),
+        "minutes": min((w["minutes"] for w in wanders), default=None),  # each room's wander
+    }
+    return {
+        "profile": profile,
+        "default_model": DEFAULT_MODEL,
+        "bars": BARS,
+        "rooms": rooms,
+        "wander": wander,
+    }
+
+
+def issue_figures(row: dict | None) -> dict | None:
+    """The default model's figures under the keys the results file promises."""
+    if row is None:
+        return None
+    keys = ["median_deg_labels", "median_deg_true", "p90_deg_true", "train_min"]
+    return {k: row[k] for k in keys} | {"flip_rate": row["flip_rate_true"]}
 
 
 def main() -> None:
