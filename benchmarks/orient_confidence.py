@@ -32,18 +32,12 @@ BANDS = [(0.0, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 1.01)]
 SIZE_BANDS_PX = [(0, 35), (35, 50), (50, 65), (65, 1000)]
 
 
-def size_bands(size_px: np.ndarray, err_deg: np.ndarray, label_err_deg: np.ndarray) -> dict:
-    out = {}
-    for lo, hi in SIZE_BANDS_PX:
-        m = (size_px >= lo) & (size_px < hi)
-        out[f"{lo}-{hi}px"] = {
-            "share": float(m.mean()),
-            "median_deg_true": float(np.median(err_deg[m])) if m.any() else None,
-            "flip_rate_true": float((err_deg[m] > 90).mean()) if m.any() else None,
-            "label_median_deg_true": float(np.median(label_err_deg[m])) if m.any() else None,
-            "label_flip_rate_true": float((label_err_deg[m] > 90).mean()) if m.any() else None,
-        }
-    return out
+def band_stats(m: np.ndarray, err_deg: np.ndarray, prefix: str = "", suffix: str = "") -> dict:
+    """Median error and flip share of the frames in band m (None for an empty band)."""
+    return {
+        f"{prefix}median_deg{suffix}": float(np.median(err_deg[m])) if m.any() else None,
+        f"{prefix}flip_rate{suffix}": float((err_deg[m] > 90).mean()) if m.any() else None,
+    }
 
 
 def room_bands(root: Path, model: str) -> dict:
@@ -62,25 +56,27 @@ def room_bands(root: Path, model: str) -> dict:
             p, c = net.decode(net(x))
             phis.append(p.numpy())
             confs.append(c.numpy())
-    err = heading_errors_deg(np.concatenate(phis), phi[test])
+    phi_hat = np.concatenate(phis)
+    err = heading_errors_deg(phi_hat, phi[test])
     conf = np.concatenate(confs)
     with Recording(deploy.wander_recording) as rec:
         true_phi = np.array([t.phi_image_rad for t in rec.truths()])[labels.labelled][test]
+    err_true = heading_errors_deg(phi_hat, true_phi)
+    label_err_true = heading_errors_deg(phi[test], true_phi)
     boxes = labels.boxes_xyxy_px[labels.labelled][test]
     size_px = np.maximum(boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1])
-    by_size = size_bands(
-        size_px,
-        heading_errors_deg(np.concatenate(phis), true_phi),
-        heading_errors_deg(phi[test], true_phi),
-    )
+    by_size = {}
+    for lo, hi in SIZE_BANDS_PX:
+        m = (size_px >= lo) & (size_px < hi)
+        by_size[f"{lo}-{hi}px"] = (
+            {"share": float(m.mean())}
+            | band_stats(m, err_true, suffix="_true")
+            | band_stats(m, label_err_true, prefix="label_", suffix="_true")
+        )
     out = {}
     for lo, hi in BANDS:
         m = (conf >= lo) & (conf < hi)
-        out[f"{lo:g}-{min(hi, 1.0):g}"] = {
-            "share": float(m.mean()),
-            "median_deg": float(np.median(err[m])) if m.any() else None,
-            "flip_rate": float((err[m] > 90).mean()) if m.any() else None,
-        }
+        out[f"{lo:g}-{min(hi, 1.0):g}"] = {"share": float(m.mean())} | band_stats(m, err)
     return {"confidence": out, "box_size": by_size}
 
 
