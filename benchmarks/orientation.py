@@ -223,9 +223,9 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
         state["wander_wall_s"] = time.monotonic() - t0
     state["wander"] = wander_stats(deploy)
     label_cfg = deploy.load_config().orient_labels
-    labels = label_orientation(deploy, label_cfg)
+    track = read_wander_track(deploy)  # once, for the labels and any row's own labels
+    labels = label_orientation(deploy, label_cfg, track)
     state["labelled_frames"] = int(labels.labelled.size)
-    track = None  # read again only for a row with labels of its own
     for data in args.data:
         for model in models:
             key = f"{data}|{model}"
@@ -234,7 +234,6 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
             cfg = model_config(prof, model, data, args.workers)
             row_labels = labels
             if "labels" in MODELS[model]:
-                track = track or read_wander_track(deploy)
                 row_labels = track.labels(label_cfg.model_copy(update=MODELS[model]["labels"]))
             metrics = train_orientation_step(deploy, cfg, run_name(data, model), row_labels)
             truth = score_vs_truth(deploy, metrics, cfg, row_labels)

@@ -101,8 +101,11 @@ def read_wander_track(deploy: Deployment) -> WanderTrack:
     return WanderTrack(Path(path), times_s, boxes, commands)
 
 
-def label_orientation(deploy: Deployment, cfg: OrientLabelConfig) -> OrientationLabels:
-    track = read_wander_track(deploy)
+def label_orientation(
+    deploy: Deployment, cfg: OrientLabelConfig, track: WanderTrack | None = None
+) -> OrientationLabels:
+    """Label the deployment's wander and save the labels; track: the wander, if read already."""
+    track = track or read_wander_track(deploy)
     labels = track.labels(cfg)
     if labels.labelled.size == 0:
         raise CamservoError(f"wander recording {str(track.path)!r} gave no labelled frames")
