@@ -67,6 +67,25 @@ MODELS = {
         "mirror": True,
         "labels": {"max_size_ratio": 1.2},
     },
+    # Labels over 1.5 s instead of 1 s: closer to the truth in all five rooms
+    # (benchmarks/orient_labels.py), for a tenth fewer labelled frames in four of them.
+    "Avg Pool - 1 FC, mirrored, 1.5 s labels": {
+        "head": "bins",
+        "pooling": "avg",
+        "fc_layers": 1,
+        "mirror": True,
+        "labels": {"interval_s": 1.5},
+    },
+    # Crops shifted and scaled as a detector's box errs, and partly hidden under noise as
+    # a passer-by hides the robot: the workshop's misses (benchmarks/orient_confidence.py).
+    "Avg Pool - 1 FC, mirrored, box jitter and erasing": {
+        "head": "bins",
+        "pooling": "avg",
+        "fc_layers": 1,
+        "mirror": True,
+        "box_jitter": 0.15,
+        "erase_p": 0.5,
+    },
 }
 DEFAULT_MODEL = "Avg Pool - 1 FC, mirrored"  # the shipped OrientTrainConfig
 ROBOT_SIZE_M = 0.35  # the turtlebot2's Kobuki base
@@ -189,13 +208,15 @@ def score_vs_truth(
 
 def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrainConfig:
     base = OrientTrainConfig()
-    net = dict(MODELS[model])
-    mirror = net.pop("mirror", False)  # a training setting, not the network's
-    net.pop("labels", None)
-    return base.model_copy(
-        update={
-            "net": OrientNetConfig(**{**base.net.model_dump(), **net}),
-            "mirror": mirror,
+    spec = {k: v for k, v in MODELS[model].items() if k != "labels"}
+    net = {k: v for k, v in spec.items() if k in OrientNetConfig.model_fields}
+    # The paper's rows train without mirroring; any other key is a training setting.
+    train = {"mirror": False, **{k: v for k, v in spec.items() if k not in net}}
+    return OrientTrainConfig.model_validate(  # validated: a mistyped key fails here
+        {
+            **base.model_dump(),
+            "net": {**base.net.model_dump(), **net},
+            **train,
             "test_minutes": prof["test_minutes"],
             "scarce_minutes": prof["scarce_minutes"] if data == "scarce" else None,
             "epochs": prof["epochs"][data],

@@ -55,6 +55,12 @@ class OrientTrainConfig(BaseModel):
         True,
         description="augment with left-right mirrored crops and headings (a symmetric robot)",
     )
+    box_jitter: float = Field(
+        0.0, ge=0, lt=0.5, description="crops shifted by up to this share, scaled by 1 +- it"
+    )
+    erase_p: float = Field(
+        0.0, ge=0, le=1, description="chance that a rectangle of a crop is hidden under noise"
+    )
 
 
 class OrientLabelConfig(BaseModel):

@@ -27,15 +27,32 @@ from camservo.orient.model import OrientationNet
 CHECKPOINT_FILE = "orientation.pt"
 
 
-def paper_augmentations() -> v2.Transform:
-    """Brightness, contrast, JPEG compression and blur (the paper's), then ImageNet norm."""
+def train_augmentations(box_jitter: float = 0.0, erase_p: float = 0.0) -> v2.Transform:
+    """The paper's brightness, contrast, JPEG compression and blur, then ImageNet norm.
+
+    box_jitter and erase_p add two the paper lacks: the crop shifted and scaled as a
+    detector's box errs (never rotated: that would change the heading), and a rectangle
+    of noise over part of it, as a person or a chair leg hides part of the robot.
+    """
+    extra: list[v2.Transform] = []
+    if box_jitter > 0:
+        extra.append(
+            v2.RandomAffine(
+                degrees=0.0,
+                translate=(box_jitter, box_jitter),
+                scale=(1.0 - box_jitter, 1.0 + box_jitter),
+            )
+        )
+    erase = [v2.RandomErasing(p=erase_p, scale=(0.05, 0.3), value="random")] if erase_p else []
     return v2.Compose(
         [
+            *extra,
             v2.RandomApply([v2.JPEG(quality=(40, 95))], p=0.3),
             v2.RandomApply([v2.GaussianBlur(kernel_size=3, sigma=(0.1, 1.2))], p=0.3),
             v2.ColorJitter(brightness=0.3, contrast=0.3),
             v2.ToDtype(torch.float32, scale=True),
             v2.Normalize(IMAGENET_MEAN_RGB.tolist(), IMAGENET_STD_RGB.tolist()),
+            *erase,
         ]
     )
 
@@ -120,7 +137,10 @@ def train_orientation(
     out_dir.mkdir(parents=True, exist_ok=True)
     net = OrientationNet(cfg.net)
     train_set = CropDataset(
-        crops_bgr[train_idx], phi_rad[train_idx], paper_augmentations(), cfg.mirror
+        crops_bgr[train_idx],
+        phi_rad[train_idx],
+        train_augmentations(cfg.box_jitter, cfg.erase_p),
+        cfg.mirror,
     )
     val_set = CropDataset(crops_bgr[val_idx], phi_rad[val_idx], plain_transform())
     loader = DataLoader(
