@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import fcntl
 import json
 import shutil
 import time
@@ -278,9 +279,13 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
 
 def save_state(path: Path, state: dict) -> dict:
     """Write a room's state, keeping rows that another process (--data) wrote meanwhile."""
-    if path.exists():
-        state["rows"] = json.loads(path.read_text())["rows"] | state["rows"]
-    path.write_text(json.dumps(state, indent=1))
+    with path.with_name(path.name + ".lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # read, merge and write as one step
+        if path.exists():
+            state["rows"] = json.loads(path.read_text())["rows"] | state["rows"]
+        partial = path.with_name(path.name + ".partial")
+        partial.write_text(json.dumps(state, indent=1))
+        partial.replace(path)
     return state
 
 
