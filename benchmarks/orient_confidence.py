@@ -2,30 +2,38 @@
 
     .venv/bin/python benchmarks/orient_confidence.py
 
-For a model of each room that benchmarks/orientation.py trained on full data, on the
-test minutes: median error against the box-to-box labels and flip share per confidence
-band (the mean resultant length of the bins), which is what the safety's
-min_heading_confidence is chosen from; and per band of box size (the longer side), the
-network's and the labels' errors against the true heading, which shows where the errors
-come from. Writes benchmarks/results/orient_confidence.json.
+For a model that benchmarks/orientation.py trained on each room's full data (the default
+model unless --model names another row), on the test minutes:
+- median error against the box-to-box labels and flip share per confidence band (the
+  mean resultant length of the bins), which is what the safety's min_heading_confidence
+  is chosen from;
+- per band of box size (the longer side), the network's and the labels' errors against
+  the true heading, which shows where the errors come from;
+- the errors against the true heading of the headings the path follower acts on: those
+  at or over safety.min_heading_confidence (below it the loop holds, then stops).
+Writes benchmarks/results/orient_confidence.json.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 from torch.utils.data import DataLoader
 
+sys.path.insert(0, str(Path(__file__).parent))
+from camservo.control.config import SafetyConfig
 from camservo.deployment import open_deployment
 from camservo.io.recording import Recording
 from camservo.orient.estimator import load_checkpoint
 from camservo.orient.metrics import heading_errors_deg
 from camservo.orient.splits import time_splits
 from camservo.orient.steps import OrientationLabels, crop_cache
-from camservo.orient.train import CropDataset, plain_transform
+from camservo.orient.train import CropDataset, plain_transform, predict_with_confidence
+from orientation import DEFAULT_MODEL, MODELS, PROFILES, checkpoint_of
 
 RESULTS = Path(__file__).parent / "results"
 BANDS = [(0.0, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 1.01)]
@@ -42,23 +50,14 @@ def band_stats(m: np.ndarray, err_deg: np.ndarray, prefix: str = "", suffix: str
 
 def room_bands(root: Path, model: str) -> dict:
     deploy = open_deployment(root)
-    net = load_checkpoint(deploy.orient_dir / model / "orientation.pt")
+    net = load_checkpoint(checkpoint_of(deploy, "full", model))
     labels = OrientationLabels.load(deploy.orientation_labels)
     crops = crop_cache(deploy, labels, net.cfg.crop_px, net.cfg.margin)
     phi = labels.phi_rad[labels.labelled]
     test = time_splits(labels.times_s[labels.labelled], 5.0, 0.1).test
     loader = DataLoader(CropDataset(crops[test], phi[test], plain_transform()), batch_size=128)
-    import torch
-
-    phis, confs = [], []
-    with torch.no_grad():
-        for x, _ in loader:
-            p, c = net.decode(net(x))
-            phis.append(p.numpy())
-            confs.append(c.numpy())
-    phi_hat = np.concatenate(phis)
+    phi_hat, conf = predict_with_confidence(net, loader)
     err = heading_errors_deg(phi_hat, phi[test])
-    conf = np.concatenate(confs)
     with Recording(deploy.wander_recording) as rec:
         true_phi = np.array([t.phi_image_rad for t in rec.truths()])[labels.labelled][test]
     err_true = heading_errors_deg(phi_hat, true_phi)
@@ -77,17 +76,26 @@ def room_bands(root: Path, model: str) -> dict:
     for lo, hi in BANDS:
         m = (conf >= lo) & (conf < hi)
         out[f"{lo:g}-{min(hi, 1.0):g}"] = {"share": float(m.mean())} | band_stats(m, err)
-    return {"confidence": out, "box_size": by_size}
+    threshold = SafetyConfig().min_heading_confidence
+    used = conf >= threshold
+    acted_on = (
+        {"min_heading_confidence": threshold, "share": float(used.mean())}
+        | band_stats(used, err_true, suffix="_true")
+        | band_stats(used, err, suffix="_labels")
+    )
+    everything = band_stats(np.ones_like(used), err_true, suffix="_true")
+    return {"confidence": out, "box_size": by_size, "acted_on": acted_on, "all": everything}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--work", type=Path, default=Path("runs/bench_orient/full"))
-    parser.add_argument("--rooms", nargs="+", default=["office_1", "workshop"])
-    parser.add_argument("--model", default="full_AvgPool1FC_mirror", help="its run folder")
+    parser.add_argument("--rooms", nargs="+", default=PROFILES["full"]["rooms"])
+    parser.add_argument("--model", default=DEFAULT_MODEL, choices=list(MODELS))
     args = parser.parse_args()
     result = {
-        "command": f"python benchmarks/orient_confidence.py --model {args.model}",
+        "command": f"python benchmarks/orient_confidence.py --model {args.model!r}",
+        "model": args.model,
         "rooms": {room: room_bands(args.work / room, args.model) for room in args.rooms},
     }
     (RESULTS / "orient_confidence.json").write_text(json.dumps(result, indent=2) + "\n")

@@ -24,18 +24,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from camservo.deployment import open_deployment
 from camservo.orient.steps import OrientationLabels, read_wander_track
-from orientation import DEFAULT_MODEL, MODELS, PROFILES, model_config, run_name, score_vs_truth
+from orientation import DEFAULT_MODEL, MODELS, PROFILES, checkpoint_of, model_config, score_vs_truth
 
 RESULTS = Path(__file__).parent / "results" / "orient_label_check.json"
 CHECKED = "Avg Pool - 1 FC, mirrored, size-checked labels"
-LEGACY_RUNS = {DEFAULT_MODEL: "full_AvgPool1FC_mirror"}  # the name its first runs were made under
-
-
-def checkpoint_of(deploy, model: str) -> Path:
-    for name in (run_name("full", model), LEGACY_RUNS.get(model)):
-        if name and (deploy.orient_dir / name / "orientation.pt").is_file():
-            return deploy.orient_dir / name / "orientation.pt"
-    raise SystemExit(f"{model!r} is not trained in {deploy.root}: run benchmarks/orientation.py")
 
 
 def labelled_by_all(sets: list[OrientationLabels]) -> OrientationLabels:
@@ -69,7 +61,7 @@ def main() -> None:
     rows = {}
     for model in args.models:
         cfg = model_config(PROFILES["full"], model, "full", 0)
-        checkpoint = checkpoint_of(deploy, model)
+        checkpoint = checkpoint_of(deploy, "full", model)
         for test_name, labels in label_sets.items():
             truth = score_vs_truth(deploy, {"checkpoint": str(checkpoint)}, cfg, labels)
             rows[f"{model} | test on {test_name}"] = truth

@@ -231,6 +231,14 @@ def run_name(data: str, model: str) -> str:
     return "".join(c for c in f"{data}_{model}" if c.isalnum() or c == "_")
 
 
+def checkpoint_of(deploy, data: str, model: str) -> Path:
+    """The checkpoint this benchmark trained for the row; a one-line exit if there is none."""
+    path = deploy.orient_dir / run_name(data, model) / "orientation.pt"
+    if not path.is_file():
+        raise SystemExit(f"{data}|{model} is not trained in {deploy.root}: run orientation.py")
+    return path
+
+
 def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace) -> dict:
     """Record, label, train and score one room; its state file makes it resumable."""
     import torch

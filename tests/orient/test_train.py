@@ -5,14 +5,22 @@ import math
 import cv2
 import numpy as np
 import pytest
+from torch.utils.data import DataLoader
 
 from camservo.orient.config import OrientNetConfig, OrientTrainConfig
 from camservo.orient.estimator import (
     OnnxOrientationEstimator,
     TorchOrientationEstimator,
     export_onnx,
+    load_checkpoint,
 )
-from camservo.orient.train import train_orientation
+from camservo.orient.train import (
+    CropDataset,
+    plain_transform,
+    predict,
+    predict_with_confidence,
+    train_orientation,
+)
 from camservo.types import Box, Frame
 
 SIZE = 32
@@ -77,6 +85,24 @@ def test_estimate_one_box_and_an_empty_batch(trained):
     assert est.estimate_batch(frame, []) == []
 
 
+def test_batch_prediction_gives_the_estimators_headings_and_confidences(trained):
+    result, _ = trained
+    phi = np.array([0.5, 2.0, 4.0])
+    crops = np.stack([arrow(p) for p in phi])
+    loader = DataLoader(CropDataset(crops, phi, plain_transform()), batch_size=2)
+    net = load_checkpoint(result.checkpoint)
+    phi_hat, conf = predict_with_confidence(net, loader)
+    assert np.array_equal(phi_hat, predict(net, loader))
+    est = TorchOrientationEstimator(result.checkpoint)
+    for crop, p, c in zip(crops, phi_hat, conf, strict=True):
+        frame = Frame(np.ascontiguousarray(crop), 0.0, 0)
+        p_est, c_est = est.estimate(frame, Box(0, 0, SIZE, SIZE))
+        assert abs(math.remainder(p - p_est, 2 * math.pi)) < 1e-4
+        assert c == pytest.approx(c_est, abs=1e-4)
+    empty = DataLoader(CropDataset(crops[:0], phi[:0], plain_transform()), batch_size=2)
+    assert [len(a) for a in predict_with_confidence(net, empty)] == [0, 0]
+
+
 def test_bad_checkpoint_is_one_line(tmp_path):
     from camservo.errors import CamservoError
 
@@ -84,3 +110,19 @@ def test_bad_checkpoint_is_one_line(tmp_path):
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(CamservoError, match="cannot be loaded"):
         TorchOrientationEstimator(bad)
+
+
+def test_training_without_validation_frames_keeps_the_last_epoch(tmp_path):
+    """val_share 0 leaves no validation set: the last epoch's weights are kept."""
+    phi = np.linspace(0, 2 * math.pi, 16, endpoint=False)
+    crops = np.stack([arrow(p) for p in phi])
+    cfg = OrientTrainConfig(
+        net=OrientNetConfig(pretrained=False, crop_px=SIZE, margin=0.0),
+        epochs=2,
+        min_steps=0,
+        batch=8,
+        workers=0,
+    )
+    result = train_orientation(crops, phi, np.arange(16), np.arange(0), cfg, tmp_path)
+    assert result.best_epoch == 2 and result.val == {}
+    assert result.checkpoint.is_file()

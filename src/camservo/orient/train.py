@@ -82,9 +82,8 @@ class CropDataset(Dataset):
         mirror: bool = False,
     ):
         # One conversion for the whole cache: no per-item copies of the channel flip.
-        self.images = torch.from_numpy(
-            np.ascontiguousarray(crops_bgr[..., ::-1].transpose(0, 3, 1, 2))
-        )
+        # copy(), not ascontiguousarray: an empty set would keep its negative stride.
+        self.images = torch.from_numpy(crops_bgr[..., ::-1].transpose(0, 3, 1, 2).copy())
         self.phi = torch.from_numpy(np.asarray(phi_rad, dtype=np.float32))
         self.transform = transform
         self.mirror = mirror
@@ -112,14 +111,24 @@ class TrainResult:
     train_s: float
 
 
-def predict(net: OrientationNet, loader: DataLoader) -> np.ndarray:
+def predict_with_confidence(
+    net: OrientationNet, loader: DataLoader
+) -> tuple[np.ndarray, np.ndarray]:
+    """(phi_rad (N,), confidence (N,)) of every crop the loader gives, in order."""
     net.eval()
-    out = []
+    phis, confidences = [], []
     with torch.no_grad():
         for x, _ in loader:
-            phi_hat, _ = net.decode(net(x))
-            out.append(phi_hat.numpy())
-    return np.concatenate(out) if out else np.zeros(0)
+            phi_hat, confidence = net.decode(net(x))
+            phis.append(phi_hat.numpy())
+            confidences.append(confidence.numpy())
+    if not phis:
+        return np.zeros(0), np.zeros(0)
+    return np.concatenate(phis), np.concatenate(confidences)
+
+
+def predict(net: OrientationNet, loader: DataLoader) -> np.ndarray:
+    return predict_with_confidence(net, loader)[0]
 
 
 def train_orientation(
