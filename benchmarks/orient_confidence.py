@@ -11,7 +11,9 @@ model unless --model names another row), on the test minutes:
   the true heading, which shows where the errors come from;
 - the errors against the true heading of the headings the path follower acts on: those
   at or over safety.min_heading_confidence (below it the loop holds, then stops).
-Writes benchmarks/results/orient_confidence.json.
+Writes benchmarks/results/orient_confidence.json, and for the rooms in --sheets a sheet of
+the worst test crops, results/orient_worst_ROOM.png: the true heading in green, the
+network's in red, the label in blue.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from orientation import DEFAULT_MODEL, MODELS, PROFILES, checkpoint_of
 
 RESULTS = Path(__file__).parent / "results"
 BANDS = [(0.0, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 1.01)]
+COLOURS = ("green", "red", "blue")  # truth, network, label on the worst-crops sheet
 SIZE_BANDS_PX = [(0, 35), (35, 50), (50, 65), (65, 1000)]
 
 
@@ -48,7 +51,30 @@ def band_stats(m: np.ndarray, err_deg: np.ndarray, prefix: str = "", suffix: str
     }
 
 
-def room_bands(root: Path, model: str) -> dict:
+def worst_sheet(crops_bgr, err_deg, headings: dict[str, np.ndarray], sizes_px, path: Path) -> None:
+    """The worst-estimated crops, each with its headings drawn as arrows from the centre."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows, cols = 3, 6
+    fig, axes = plt.subplots(rows, cols, figsize=(2 * cols, 2.2 * rows))
+    centre = crops_bgr.shape[1] / 2
+    for ax, k in zip(axes.flat, np.argsort(-err_deg)[: rows * cols], strict=False):
+        ax.imshow(crops_bgr[k][..., ::-1])
+        for colour, phi in zip(COLOURS, headings.values(), strict=True):
+            du, dv = 0.4 * centre * np.cos(phi[k]), -0.4 * centre * np.sin(phi[k])
+            ax.arrow(centre, centre, du, dv, color=colour, width=1.2, head_width=5)
+        ax.set_title(f"{err_deg[k]:.0f} deg off, {sizes_px[k]:.0f} px", fontsize=8)
+        ax.set_axis_off()
+    fig.suptitle(", ".join(f"{name} {c}" for name, c in zip(headings, COLOURS, strict=True)))
+    fig.tight_layout()
+    fig.savefig(path, dpi=70)
+    plt.close(fig)
+
+
+def room_bands(root: Path, model: str, sheet: Path | None = None) -> dict:
     deploy = open_deployment(root)
     net = load_checkpoint(checkpoint_of(deploy, "full", model))
     labels = OrientationLabels.load(deploy.orientation_labels)
@@ -64,6 +90,9 @@ def room_bands(root: Path, model: str) -> dict:
     label_err_true = heading_errors_deg(phi[test], true_phi)
     boxes = labels.boxes_xyxy_px[labels.labelled][test]
     size_px = np.maximum(boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1])
+    if sheet is not None:
+        headings = {"truth": true_phi, "network": phi_hat, "label": phi[test]}
+        worst_sheet(crops[test], err_true, headings, size_px, sheet)
     by_size = {}
     for lo, hi in SIZE_BANDS_PX:
         m = (size_px >= lo) & (size_px < hi)
@@ -92,11 +121,19 @@ def main() -> None:
     parser.add_argument("--work", type=Path, default=Path("runs/bench_orient/full"))
     parser.add_argument("--rooms", nargs="+", default=PROFILES["full"]["rooms"])
     parser.add_argument("--model", default=DEFAULT_MODEL, choices=list(MODELS))
+    parser.add_argument("--sheets", nargs="*", default=["workshop"], help="rooms to draw")
     args = parser.parse_args()
     result = {
         "command": f"python benchmarks/orient_confidence.py --model {args.model!r}",
         "model": args.model,
-        "rooms": {room: room_bands(args.work / room, args.model) for room in args.rooms},
+        "rooms": {
+            room: room_bands(
+                args.work / room,
+                args.model,
+                RESULTS / f"orient_worst_{room}.png" if room in args.sheets else None,
+            )
+            for room in args.rooms
+        },
     }
     (RESULTS / "orient_confidence.json").write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
