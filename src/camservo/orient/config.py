@@ -55,6 +55,8 @@ class OrientTrainConfig(BaseModel):
         True,
         description="augment with left-right mirrored crops and headings (a symmetric robot)",
     )
+    # Two augmentations the paper lacks, off: on the workshop's full data they raised the
+    # median and left the flips from its passer-by frames (README, Table I).
     box_jitter: float = Field(
         0.0, ge=0, lt=0.5, description="crops shifted by up to this share, scaled by 1 +- it"
     )
