@@ -37,18 +37,23 @@ def arrow(phi):
     return img
 
 
+def two_epochs(batch: int) -> OrientTrainConfig:
+    """Two epochs of an untrained-backbone network on SIZE px crops, in this process."""
+    return OrientTrainConfig(
+        net=OrientNetConfig(pretrained=False, crop_px=SIZE, margin=0.0),
+        epochs=2,
+        min_steps=0,
+        batch=batch,
+        workers=0,
+    )
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     rng = np.random.default_rng(0)
     phi = rng.uniform(0, 2 * math.pi, 48)
     crops = np.stack([arrow(p) for p in phi])
-    cfg = OrientTrainConfig(
-        net=OrientNetConfig(pretrained=False, crop_px=SIZE, margin=0.0),
-        epochs=2,
-        min_steps=0,
-        batch=16,
-        workers=0,
-    )
+    cfg = two_epochs(batch=16)
     out = tmp_path_factory.mktemp("orient")
     result = train_orientation(crops, phi, np.arange(40), np.arange(40, 48), cfg, out)
     return result, out
@@ -116,13 +121,7 @@ def test_training_without_validation_frames_keeps_the_last_epoch(tmp_path):
     """val_share 0 leaves no validation set: the last epoch's weights are kept."""
     phi = np.linspace(0, 2 * math.pi, 16, endpoint=False)
     crops = np.stack([arrow(p) for p in phi])
-    cfg = OrientTrainConfig(
-        net=OrientNetConfig(pretrained=False, crop_px=SIZE, margin=0.0),
-        epochs=2,
-        min_steps=0,
-        batch=8,
-        workers=0,
-    )
+    cfg = two_epochs(batch=8)
     result = train_orientation(crops, phi, np.arange(16), np.arange(0), cfg, tmp_path)
     assert result.best_epoch == 2 and result.val == {}
     assert result.checkpoint.is_file()
