@@ -1,4 +1,4 @@
-"""The paper's Table I in the simulator: six orientation models, full and scarce data.
+"""The paper's Table I in the simulator: orientation models on full and scarce data.
 
 Per room (turtlebot2, 640x480): a deployment with a trained detector (reused from
 benchmarks/detector.py's work folder), a geofenced wander recorded at --fps on the
@@ -6,10 +6,12 @@ detector alone, box-to-box labels, then each model trained on the full data and 
 first minutes ("scarce"), and scored on the last minutes against the labels (the paper's
 metric) and against the true heading. Rooms run in parallel processes (--jobs), one
 torch thread each. Everything is cached per room: a rerun does only what is missing
-(recordings, rows), so the run can be spread over sessions.
+(recordings, rows), so the run can be spread over sessions. The rows (MODELS): the
+paper's five models, a (sin, cos) baseline, the shipped default (mirrored) and three
+variants of it tried on the workshop's misses.
 
     .venv/bin/python benchmarks/orientation.py --profile quick   # 2 rooms, 8 min, 3 models
-    .venv/bin/python benchmarks/orientation.py --profile full    # 5 rooms, 45 min, 6 models
+    .venv/bin/python benchmarks/orientation.py --profile full    # 5 rooms, 45 min, 10 rows
     .venv/bin/python benchmarks/orientation.py --profile quick --report-only  # tables only
 
 Writes benchmarks/results/orientation_table[_quick].{md,csv} and orientation[_quick].json.
