@@ -24,18 +24,20 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from torch.utils.data import DataLoader
 
 sys.path.insert(0, str(Path(__file__).parent))
 from camservo.control.config import SafetyConfig
 from camservo.deployment import open_deployment
-from camservo.io.recording import Recording
-from camservo.orient.estimator import load_checkpoint
 from camservo.orient.metrics import heading_errors_deg
-from camservo.orient.splits import time_splits
-from camservo.orient.steps import OrientationLabels, crop_cache
-from camservo.orient.train import CropDataset, plain_transform, predict_with_confidence
-from orientation import DEFAULT_MODEL, MODELS, PROFILES, checkpoint_of
+from camservo.orient.steps import OrientationLabels
+from orientation import (
+    DEFAULT_MODEL,
+    MODELS,
+    PROFILES,
+    checkpoint_of,
+    held_out_estimates,
+    model_config,
+)
 
 RESULTS = Path(__file__).parent / "results"
 BANDS = [(0.0, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 1.01)]
@@ -76,23 +78,18 @@ def worst_sheet(crops_bgr, err_deg, headings: dict[str, np.ndarray], sizes_px, p
 
 def room_bands(root: Path, model: str, sheet: Path | None = None) -> dict:
     deploy = open_deployment(root)
-    net = load_checkpoint(checkpoint_of(deploy, "full", model))
+    cfg = model_config(PROFILES["full"], model, "full", 0)
     labels = OrientationLabels.load(deploy.orientation_labels)
-    crops = crop_cache(deploy, labels, net.cfg.crop_px, net.cfg.margin)
-    phi = labels.phi_rad[labels.labelled]
-    test = time_splits(labels.times_s[labels.labelled], 5.0, 0.1).test
-    loader = DataLoader(CropDataset(crops[test], phi[test], plain_transform()), batch_size=128)
-    phi_hat, conf = predict_with_confidence(net, loader)
-    err = heading_errors_deg(phi_hat, phi[test])
-    with Recording(deploy.wander_recording) as rec:
-        true_phi = np.array([t.phi_image_rad for t in rec.truths()])[labels.labelled][test]
+    t = held_out_estimates(deploy, checkpoint_of(deploy, "full", model), cfg, labels)
+    phi_hat, conf, true_phi = t.phi_hat_rad, t.confidence, t.true_phi_rad
+    err = heading_errors_deg(phi_hat, t.label_phi_rad)
     err_true = heading_errors_deg(phi_hat, true_phi)
-    label_err_true = heading_errors_deg(phi[test], true_phi)
-    boxes = labels.boxes_xyxy_px[labels.labelled][test]
+    label_err_true = heading_errors_deg(t.label_phi_rad, true_phi)
+    boxes = t.boxes_xyxy_px
     size_px = np.maximum(boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1])
     if sheet is not None:
-        headings = {"truth": true_phi, "network": phi_hat, "label": phi[test]}
-        worst_sheet(crops[test], err_true, headings, size_px, sheet)
+        headings = {"truth": true_phi, "network": phi_hat, "label": t.label_phi_rad}
+        worst_sheet(t.crops_bgr, err_true, headings, size_px, sheet)
     by_size = {}
     for lo, hi in SIZE_BANDS_PX:
         m = (size_px >= lo) & (size_px < hi)

@@ -26,6 +26,7 @@ import json
 import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -46,7 +47,7 @@ from camservo.orient.steps import (
     read_wander_track,
     train_orientation_step,
 )
-from camservo.orient.train import CropDataset, plain_transform, predict
+from camservo.orient.train import CropDataset, plain_transform, predict_with_confidence
 from camservo.sim.config import CameraConfig, SimConfig
 from camservo.sim.rooms import get_room
 from camservo.sim.wander_sim import wander_in_sim
@@ -191,22 +192,42 @@ def wander_stats(deploy) -> dict[str, float]:
     }
 
 
+@dataclass(frozen=True)
+class HeldOutEstimates:
+    """A model's estimates on the test minutes' labelled frames, with what they are scored on."""
+
+    crops_bgr: np.ndarray
+    boxes_xyxy_px: np.ndarray
+    phi_hat_rad: np.ndarray
+    confidence: np.ndarray
+    label_phi_rad: np.ndarray
+    true_phi_rad: np.ndarray
+
+
+def held_out_estimates(
+    deploy, checkpoint: Path, cfg: OrientTrainConfig, labels: OrientationLabels
+) -> HeldOutEstimates:
+    """Run the checkpoint on the test split that cfg's splits give the labelled frames."""
+    idx = labels.labelled
+    with Recording(deploy.wander_recording) as rec:
+        true_phi = np.array([t.phi_image_rad for t in rec.truths()])[idx]
+    crops = crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
+    phi = labels.phi_rad[idx]
+    test = time_splits(
+        labels.times_s[idx], cfg.test_minutes, cfg.val_share, cfg.scarce_minutes
+    ).test
+    loader = DataLoader(CropDataset(crops[test], phi[test], plain_transform()), batch_size=128)
+    phi_hat, confidence = predict_with_confidence(load_checkpoint(checkpoint), loader)
+    return HeldOutEstimates(
+        crops[test], labels.boxes_xyxy_px[idx][test], phi_hat, confidence, phi[test], true_phi[test]
+    )
+
+
 def score_vs_truth(
     deploy, metrics: dict, cfg: OrientTrainConfig, labels: OrientationLabels
 ) -> dict[str, float]:
-    with Recording(deploy.wander_recording) as rec:
-        true_phi = np.array([t.phi_image_rad for t in rec.truths()])[labels.labelled]
-    crops = crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
-    phi = labels.phi_rad[labels.labelled]
-    splits = time_splits(
-        labels.times_s[labels.labelled], cfg.test_minutes, cfg.val_share, cfg.scarce_minutes
-    )
-    loader = DataLoader(
-        CropDataset(crops[splits.test], phi[splits.test], plain_transform()), batch_size=128
-    )
-    return error_summary(
-        predict(load_checkpoint(Path(metrics["checkpoint"])), loader), true_phi[splits.test]
-    )
+    t = held_out_estimates(deploy, Path(metrics["checkpoint"]), cfg, labels)
+    return error_summary(t.phi_hat_rad, t.true_phi_rad)
 
 
 def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrainConfig:
