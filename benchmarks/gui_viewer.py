@@ -59,6 +59,7 @@ def bench_deployment(source: Path, model: str, work: Path) -> Path:
         "corridor_sizes": 1e6,
         "min_heading_confidence": 0.0,
         "give_up_s": 1e6,
+        "stall_box_widths": 0.0,
     }
     (root / "deployment.yaml").write_text(yaml.safe_dump(cfg))
     (root / "follow").mkdir()

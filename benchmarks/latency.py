@@ -183,7 +183,9 @@ def main() -> None:
         cfg = deploy.load_config()
         # One segment along the bottom edge: the replayed robot never reaches its end.
         path = ImagePath(image_wh=(640, 480), corners_px=[(10, 470), (630, 470)])
-        relaxed = SafetyConfig(corridor_sizes=1e6, min_heading_confidence=0.0, give_up_s=1e6)
+        relaxed = SafetyConfig(
+            corridor_sizes=1e6, min_heading_confidence=0.0, give_up_s=1e6, stall_box_widths=0.0
+        )
         follower = PathFollower(path, cfg.follow, 60.0)
         time.sleep(1.0)  # the first frames: the reader connects
         summary = run_follow(

@@ -70,7 +70,8 @@ def test_stream_killed_and_restarted_stops_then_resumes():
 
     threading.Thread(target=outage, daemon=True).start()
     follower = PathFollower(PATH, FollowerConfig(), reference_size_px=10.0)
-    safety = SafetyConfig(give_up_s=30.0)
+    # This robot is seen standing still whatever it is told: no stall check.
+    safety = SafetyConfig(give_up_s=30.0, stall_box_widths=0.0)
     summary = run_follow(camera, robot, StillRobotSeen(), follower, safety, stop_request=request)
     down, up = times["down"], times["up"]
     during = [tw for t, tw in robot.sent if down + safety.frame_timeout_s + 0.2 < t < up]

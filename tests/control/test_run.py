@@ -10,6 +10,7 @@ from camservo.control.follower import PathFollower
 from camservo.control.path import ImagePath, distance_to_path_px
 from camservo.control.run import run_follow
 from camservo.interrupt import StopRequest
+from camservo.types import Box
 from control.fakes import TopDownWorld, WorldCamera, WorldPerception, WorldRobot
 
 PATH = ImagePath(image_wh=(400, 400), corners_px=[(50, 200), (300, 200), (300, 60)])
@@ -139,6 +140,55 @@ def test_leaving_the_corridor_stops_for_good():
     summary, world, steps, _ = follow(world)
     assert "left the corridor" in summary.fault and not summary.completed
     assert all(s.command.is_zero for s in steps) and world.sent[-1][1].is_zero
+
+
+class Blocked(TopDownWorld):
+    """The robot hits something at 3 s: commands reach it, but it no longer moves."""
+
+    def advance(self):
+        if self.t < 3.0:
+            return super().advance()
+        self.t += self.dt
+
+
+class LatchedOnAChair(WorldPerception):
+    """From 3 s on the detector reports a chair beside the path instead of the robot."""
+
+    def observe(self, frame):
+        pose = super().observe(frame)
+        if self.world.t < 3.0:
+            return pose
+        box = Box(200.0, 190.0, 230.0, 220.0)
+        return dataclasses.replace(pose, u_px=215.0, v_px=205.0, box=box)
+
+
+def test_a_blocked_robot_stops_for_good():
+    world = Blocked()
+    summary, world, steps, _ = follow(world)
+    assert "stalled" in summary.fault and not summary.completed
+    # 0.4 m of commanded travel at 0.2 m/s
+    assert steps[-1].t_s <= 3.0 + SAFETY.stall_travel_m / 0.2 + 0.3 and world.sent[-1][1].is_zero
+
+
+def test_a_box_latched_on_something_else_stops_for_good():
+    # The follower slows to a crawl as its heading and the false box disagree; a crawl is
+    # still travel, and it adds up.
+    world = TopDownWorld()
+    summary, world, steps, _ = follow(world, perception=LatchedOnAChair(world))
+    assert "stalled" in summary.fault and not summary.completed
+    assert steps[-1].t_s <= 20.0 and world.sent[-1][1].is_zero
+
+
+def test_turning_on_the_spot_is_no_stall_and_the_check_turns_off():
+    # Unsure from 3 to 9 s: standing, then turning on the spot, while the box stays put.
+    world = TopDownWorld()
+    safety = SafetyConfig(give_up_s=30.0)
+    unsure = WorldPerception(world, unsure=(3.0, 9.0))
+    summary, _, _, _ = follow(world, perception=unsure, safety=safety)
+    assert summary.completed, summary.fault
+    off = SafetyConfig(stall_box_widths=0.0)
+    summary, _, _, _ = follow(Blocked(), safety=off, max_duration_s=8.0)
+    assert "did not reach the last corner" in summary.fault
 
 
 def test_link_failure_ends_the_run_with_the_reason():

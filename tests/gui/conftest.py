@@ -17,7 +17,10 @@ from gui.truth import SimTruth, TruthPerception
 def deployment(tmp_path):
     root = tmp_path / "deploy"
     root.mkdir()
-    (root / "deployment.yaml").write_text("gui: {deadman_s: 0.3, control_idle_s: 30}\n")
+    # StillPerception sees the robot standing whatever it is told: no stall check.
+    (root / "deployment.yaml").write_text(
+        "gui: {deadman_s: 0.3, control_idle_s: 30}\nsafety: {stall_box_widths: 0}\n"
+    )
     return root
 
 

@@ -82,6 +82,17 @@ class SafetyConfig(BaseModel):
     corridor_sizes: float = Field(
         2.5, gt=0, description="farther than this from the path (robot sizes): stop for good"
     )
+    # The wander's stop (camservo.stall): a box that stands still while the robot is told
+    # to move is a detector latched on to something else or a blocked robot; it latches.
+    # In the wanders the box moved 0.23 widths or more over 0.5 m of travel (2 s at
+    # 0.25 m/s) in 99.9 % of windows (benchmarks/wander_stall.py); 0.4 m keeps the 0.05
+    # threshold well below that. 0 widths turns the check off.
+    stall_travel_m: float = Field(
+        0.4, gt=0, le=5, description="commanded travel with a still box that means a stall"
+    )
+    stall_box_widths: float = Field(
+        0.05, ge=0, le=1, description="a box that moved less than this many widths is still"
+    )
     give_up_s: float = Field(
         10.0, gt=0, description="stopped for a fault this long without recovery: end the run"
     )

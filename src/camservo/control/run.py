@@ -64,6 +64,7 @@ def run_follow(
     summary = FollowSummary()
     recorder = Recorder(out) if out is not None else None
     t0 = last_frame_t = faulted_since = clean_since = None
+    sent = STOP
     fault_s, last_now = 0.0, None  # time in faults since the last real recovery
     try:
         with stop_on_signals() as signals, robot, camera:
@@ -80,7 +81,7 @@ def run_follow(
                 if frame is not None and frame.t_s != last_frame_t:
                     last_frame_t = frame.t_s
                     pose = heading.observe(perception.observe(frame), frame.t_s)
-                reason = safety.check(now, last_frame_t, pose)
+                reason = safety.check(now, last_frame_t, pose, sent.v_mps)
                 if reason is not None:
                     faulted_since = now if faulted_since is None else faulted_since
                     fault_s += 0.0 if last_now is None else now - last_now

@@ -1,8 +1,10 @@
 """DESIGN.md section 8 in the control loop: the reasons to send zero, and the limits.
 
 Each check names its reason, so a stop is never silent. Leaving the corridor around the
-path latches (the robot is somewhere nobody drew); the others clear when the fault
-does (a fresh frame, the robot seen again, a confident heading).
+path latches (the robot is somewhere nobody drew), and so does a box that stands still
+while the robot drives (camservo.stall: the box is not the robot, or the robot is
+blocked); the others clear when the fault does (a fresh frame, the robot seen again, a
+confident heading).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import math
 from camservo.control.config import SafetyConfig
 from camservo.control.path import ImagePath, distance_to_path_px
 from camservo.geometry import box_size_px
+from camservo.stall import StillBoxWatch
 from camservo.types import STOP, RobotPose, Twist
 
 
@@ -22,9 +25,23 @@ class SafetyMonitor:
         self.last_seen_s: float | None = None
         self.last_confident_s: float | None = None
         self.stops: dict[str, int] = {}
+        self.still = StillBoxWatch(cfg.stall_travel_m, cfg.stall_box_widths)
+        self.travel_m, self.last_check_s = 0.0, None  # commanded travel, for the stall check
 
-    def check(self, now_s: float, frame_t_s: float | None, pose: RobotPose | None) -> str | None:
-        """Why the robot must stand still now, or None when it may move."""
+    def check(
+        self,
+        now_s: float,
+        frame_t_s: float | None,
+        pose: RobotPose | None,
+        driving_v_mps: float = 0.0,
+    ) -> str | None:
+        """Why the robot must stand still now, or None when it may move.
+
+        driving_v_mps is the speed the robot was last sent, which moved it to this pose.
+        """
+        if self.last_check_s is not None:
+            self.travel_m += abs(driving_v_mps) * max(0.0, now_s - self.last_check_s)
+        self.last_check_s = now_s
         reason = self.latched or self._reason(now_s, frame_t_s, pose)
         if reason is not None:
             key = reason.split(":")[0]
@@ -47,6 +64,12 @@ class SafetyMonitor:
         off = distance_to_path_px(self.path, pose.u_px, pose.v_px) / box_size_px(pose.box)
         if off > c.corridor_sizes:
             self.latched = f"left the corridor: {off:.1f} robot sizes from the path"
+            return self.latched
+        if self.still.stands_still(self.travel_m, pose.u_px, pose.v_px, pose.box.width_px):
+            self.latched = (
+                f"stalled: the robot's box stood still through {c.stall_travel_m:g} m of "
+                "commanded travel"
+            )
             return self.latched
         if pose.heading_confidence >= c.min_heading_confidence:
             self.last_confident_s = pose.t_s

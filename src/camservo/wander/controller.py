@@ -8,10 +8,9 @@ uniform otherwise. When the box is outside and still moving out, it turns toward
 polygon's centre and drives back in. With no detection for blind_timeout_s it stops until
 the robot is seen again.
 
-A box that does not move while the robot drives is not a trustworthy robot: either the
-detector is following something else (office_2's chair back, which once led the robot
-2.2 m out of its fence) or the robot is blocked. After stall_s of driving with the box
-moved less than stall_box_widths, it stops and stays stopped until the box shows up
+A box that does not move while the robot drives is not a trustworthy robot
+(camservo.stall): after stall_s of driving with the box moved less than stall_box_widths,
+it stops and stays stopped until the box shows up
 somewhere else (half a box width away or more), that is, until the robot is found again.
 """
 
@@ -26,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from camservo.angles import angle_diff, image_heading
 from camservo.spin.schema import RotationCalibration
+from camservo.stall import StillBoxWatch
 from camservo.types import STOP, Box, Twist
 from camservo.wander.geofence import Geofence
 
@@ -75,7 +75,7 @@ class WanderController:
         self.track: deque[tuple[float, float, float, float]] = deque()  # t, u, v, distance
         self.blind_stops = self.stall_stops = 0
         self.stalled_at_px: tuple[float, float] | None = None
-        self.still: deque[tuple[float, float, float]] = deque()  # t, u, v while driving
+        self.still = StillBoxWatch(cfg.stall_s, cfg.stall_box_widths)
 
     # A turn by angle_rad at the commanded rate lasts angle * seconds-per-radian.
     def _start_turn(self, t_s: float, angle_rad: float, then: str) -> Twist:
@@ -83,11 +83,12 @@ class WanderController:
         self.turn = _Turn(t_s + abs(angle_rad) * self.rotation.s_per_rad, omega, then)
         self.mode = "turn"
         self.track.clear()
-        self.still.clear()
+        self.still.reset()
         return Twist(0.0, omega)
 
     def _go_straight(self, t_s: float, mode: str = "straight") -> Twist:
         self.mode, self.straight_since_s = mode, t_s
+        self.still.reset()
         return Twist(self.cfg.v_mps, 0.0)
 
     def _motion(self) -> tuple[float | None, bool]:
@@ -121,7 +122,7 @@ class WanderController:
         u, v = box.bottom_centre_px
         if self.mode == "stalled":
             return self._stalled(t_s, u, v, box)
-        if self._box_stands_still(t_s, u, v, box):
+        if self.still.stands_still(t_s, u, v, box.width_px):
             self.stall_stops += 1
             self.mode, self.stalled_at_px = "stalled", (u, v)
             return STOP
@@ -140,16 +141,6 @@ class WanderController:
             return self._start_turn(t_s, self._random_turn(u, v, heading), "straight")
         return Twist(self.cfg.v_mps, 0.0)
 
-    def _box_stands_still(self, t_s: float, u: float, v: float, box: Box) -> bool:
-        """Whether the box has stayed put through the last stall_s of driving."""
-        self.still.append((t_s, u, v))
-        while self.still and self.still[0][0] < t_s - self.cfg.stall_s:
-            self.still.popleft()
-        driven_s = min(t_s - self.still[0][0], t_s - self.straight_since_s)
-        moved_px = max(math.hypot(u - uk, v - vk) for _, uk, vk in self.still)
-        limit_px = self.cfg.stall_box_widths * box.width_px
-        return driven_s >= self.cfg.stall_s - 1e-6 and moved_px < limit_px
-
     def _stalled(self, t_s: float, u: float, v: float, box: Box) -> Twist:
         assert self.stalled_at_px is not None
         su, sv = self.stalled_at_px
@@ -157,7 +148,6 @@ class WanderController:
             return STOP
         self.stalled_at_px = None
         self.track.clear()
-        self.still.clear()
         return self._go_straight(t_s)
 
     def _random_turn(self, u: float, v: float, heading: float | None) -> float:
