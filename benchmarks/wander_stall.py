@@ -69,11 +69,16 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args()
     cfg, safety = WanderConfig(), SafetyConfig()
-    windows_s = {"wander": cfg.stall_s, "follow": safety.stall_travel_m / cfg.v_mps}
+    windows_s = {
+        "wander": cfg.stall_s,
+        "follow": safety.stall_travel_m / cfg.v_mps,
+        "2 s, the wander's first setting": 2.0,
+    }
     rows: dict[str, dict] = {}
     for deployment in args.deployments:
+        measured = {w: still_box_widths(deployment, w) for w in set(windows_s.values())}
         for name, window_s in windows_s.items():
-            moved, on_robot = still_box_widths(deployment, window_s)
+            moved, on_robot = measured[window_s]
             below = moved < cfg.stall_box_widths
             rows.setdefault(str(deployment), {})[name] = {
                 "window_s": window_s,
@@ -85,6 +90,7 @@ def main() -> None:
                 # by ground truth: windows whose boxes were all on the robot, and the rest
                 "robot_windows": int(on_robot.sum()),
                 "robot_p0.1": float(np.percentile(moved[on_robot], 0.1)),
+                "robot_min": float(moved[on_robot].min()),
                 "robot_below_threshold": int(below[on_robot].sum()),
                 "false_box_windows": int((~on_robot).sum()),
                 "false_box_below_threshold": int(below[~on_robot].sum()),

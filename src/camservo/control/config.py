@@ -84,9 +84,9 @@ class SafetyConfig(BaseModel):
     )
     # The wander's stop (camservo.stall): a box that stands still while the robot is told
     # to move is a detector latched on to something else or a blocked robot; it latches.
-    # In the wanders the box moved 0.23 widths or more over 0.5 m of travel (2 s at
-    # 0.25 m/s) in 99.9 % of windows (benchmarks/wander_stall.py); 0.4 m keeps the 0.05
-    # threshold well below that. 0 widths turns the check off.
+    # Over 0.4 m of travel (1.6 s of the wanders at 0.25 m/s) the box moved 0.13 widths or
+    # more in every window that was on the robot, and under 0.05 only with a false box in
+    # it (benchmarks/wander_stall.py). 0 widths turns the check off.
     stall_travel_m: float = Field(
         0.4, gt=0, le=5, description="commanded travel with a still box that means a stall"
     )

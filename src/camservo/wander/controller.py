@@ -47,10 +47,11 @@ class WanderConfig(BaseModel):
         1.0, gt=0, description="recent straight motion that gives heading"
     )
     min_motion_px: float = Field(6.0, gt=0)
-    # Over 2 s of straight driving the robot's box moved 0.23 box widths or more in 99.9 %
-    # of windows (the workshop the least), office_2's latched false box 0.004 in half of
-    # them (benchmarks/wander_stall.py on the 45-minute wanders).
-    stall_s: float = Field(2.0, gt=0, le=30, description="driving this long with a still box")
+    # Over 1.6 s of straight driving (0.4 m at 0.25 m/s, the follow loop's stall travel) the
+    # box moved 0.13 widths or more in every window that was on the robot; 2 s, the first
+    # setting, missed a passer-by taken for the robot in the workshop, where the fence
+    # turned the robot after 1.8 s (benchmarks/wander_stall.py on the 45-minute wanders).
+    stall_s: float = Field(1.6, gt=0, le=30, description="driving this long with a still box")
     stall_box_widths: float = Field(
         0.05, ge=0, le=1, description="a box that moved less than this many widths is still"
     )
