@@ -350,6 +350,7 @@ def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
     lines = [
         f"Made by `{command}`. Each cell: median error on the test minutes against the "
         "box-to-box labels (the paper's metric) / against the true heading, in degrees; "
+        "the 90th percentile against the true heading (p90); "
         "the share of errors above 90 degrees against the true heading; training minutes "
         f"on 2 CPU cores ({prof['timing']}); the paper's median in brackets.",
         "",
@@ -376,7 +377,8 @@ def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
                 p = f" ({paper:.2f})" if paper else ""
                 cells.append(
                     f"{r['median_deg_labels']:.2f} / {r['median_deg_true']:.2f}, "
-                    f"flips {100 * r['flip_rate_true']:.1f} %, {r['train_min']:.1f} min{p}"
+                    f"p90 {r['p90_deg_true']:.1f}, flips {100 * r['flip_rate_true']:.1f} %, "
+                    f"{r['train_min']:.1f} min{p}"
                     if r
                     else f"not run{p}"
                 )
