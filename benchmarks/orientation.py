@@ -6,9 +6,11 @@ detector alone, box-to-box labels, then each model trained on the full data and 
 first minutes ("scarce"), and scored on the last minutes against the labels (the paper's
 metric) and against the true heading. Rooms run in parallel processes (--jobs), one
 torch thread each. Everything is cached per room: a rerun does only what is missing
-(recordings, rows), so the run can be spread over sessions. The rows (MODELS): the
-paper's five models, a (sin, cos) baseline, the shipped default (mirrored) and three
-variants of it tried on the workshop's misses.
+(recordings, rows), so the run can be spread over sessions; a work folder that is
+gone takes its rows back from the results files, and keeps them while a new
+recording labels the same number of frames (the lockstep wander is seeded). The rows
+(MODELS): the paper's five models, a (sin, cos) baseline, the shipped default (mirrored)
+and three variants of it tried on the workshop's misses.
 
     .venv/bin/python benchmarks/orientation.py --profile quick   # 2 rooms, 8 min, 3 models
     .venv/bin/python benchmarks/orientation.py --profile full    # 5 rooms, 45 min, 10 rows
@@ -269,7 +271,7 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
     torch.set_num_threads(args.threads)
     deploy = room_deployment(room, args.work / args.profile, args.detector_work, args.fps)
     state_path = deploy.root / "rows.json"
-    state = json.loads(state_path.read_text()) if state_path.exists() else {"rows": {}}
+    state = room_state(state_path, room, args.profile)
     if not deploy.wander_recording.exists():
         t0 = time.monotonic()
         wander_in_sim(deploy, prof["minutes"])
@@ -278,7 +280,8 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
     label_cfg = deploy.load_config().orient_labels
     track = read_wander_track(deploy)  # once, for the labels and any row's own labels
     labels = label_orientation(deploy, label_cfg, track)
-    state["labelled_frames"] = int(labels.labelled.size)
+    set_aside_other_recordings_rows(state, int(labels.labelled.size), room)
+    save_state(state_path, state)
     for data in args.data:
         for model in models:
             key = f"{data}|{model}"
@@ -308,12 +311,71 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
     return save_state(state_path, state)
 
 
+def room_state(path: Path, room: str, profile: str) -> dict:
+    """The room's cached state; where the work folder lost it, the committed results' rows."""
+    if path.exists():
+        return json.loads(path.read_text())
+    return committed_state(room, profile) or {"rows": {}}
+
+
+def committed_state(room: str, profile: str) -> dict | None:
+    """The room's rows and wander figures as the results files last gave them.
+
+    Work folders do not outlive a machine; the results do. A rerun keeps these rows only
+    while its labels count the same frames (set_aside_other_recordings_rows).
+    """
+    summary_path = RESULTS / f"orientation{suffix_of(profile)}.json"
+    table_path = RESULTS / f"orientation_table{suffix_of(profile)}.csv"
+    if not summary_path.exists() or not table_path.exists():
+        return None
+    room_summary = json.loads(summary_path.read_text()).get("rooms", {}).get(room)
+    if room_summary is None:
+        return None
+    with table_path.open(newline="") as f:
+        rows = {
+            f"{r['data']}|{r['model']}": {k: float(r[k]) for k in ROW_KEYS}
+            | {k: int(r[k]) for k in COUNT_KEYS if r.get(k)}
+            for r in csv.DictReader(f)
+            if r["room"] == room
+        }
+    for data in ("full", "scarce"):  # the summary keeps the default rows whole
+        if room_summary.get(f"default_{data}"):
+            rows[f"{data}|{DEFAULT_MODEL}"] = room_summary[f"default_{data}"]
+    keys = ("wander", "wander_wall_s", "labelled_frames")
+    return {"rows": rows, "from_results": True} | {k: room_summary[k] for k in keys}
+
+
+def set_aside_other_recordings_rows(state: dict, labelled_frames: int, room: str) -> None:
+    """Rows trained on another recording (or other labels) are not this table's: keep them apart.
+
+    The labelled-frame count stands for the recording: a lockstep rerun with the same
+    detector and label settings counts the same frames.
+    """
+    before = state.get("labelled_frames")
+    if before is not None and before != labelled_frames and state["rows"]:
+        print(
+            f"{room}: {labelled_frames} labelled frames, not {before}: its "
+            f"{len(state['rows'])} earlier rows are kept under 'earlier_rows', not shown",
+            flush=True,
+        )
+        state.setdefault("earlier_rows", []).append(
+            {"labelled_frames": before, "rows": state["rows"]}
+        )
+        state["rows"] = {}
+    state["labelled_frames"] = labelled_frames
+
+
+def suffix_of(profile: str) -> str:
+    return "" if profile == "full" else f"_{profile}"
+
+
 def save_state(path: Path, state: dict) -> dict:
     """Write a room's state, keeping rows that another process (--data) wrote meanwhile."""
     with path.with_name(path.name + ".lock").open("w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # read, merge and write as one step
-        if path.exists():
-            state["rows"] = json.loads(path.read_text())["rows"] | state["rows"]
+        on_disk = json.loads(path.read_text()) if path.exists() else {}
+        if on_disk.get("labelled_frames") == state.get("labelled_frames"):
+            state["rows"] = on_disk.get("rows", {}) | state["rows"]
         partial = path.with_name(path.name + ".partial")
         partial.write_text(json.dumps(state, indent=1))
         partial.replace(path)
@@ -333,20 +395,21 @@ ROW_KEYS = [
     "p90_deg_true",
     "flip_rate_true",
     "train_min",
-    "train_frames",
 ]
+COUNT_KEYS = ["train_frames", "test_frames", "best_epoch"]
 
 
 def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
     rooms, models = prof["rooms"], prof["models"]
     with (RESULTS / f"orientation_table{suffix}.csv").open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["data", "model", "room", *ROW_KEYS, "paper_median_deg"])
+        w.writerow(["data", "model", "room", *ROW_KEYS, *COUNT_KEYS, "paper_median_deg"])
         for room, state in sorted(states.items()):
             for key, r in sorted(state["rows"].items()):
                 data, model = key.split("|")
                 paper = paper_median(data, model, room)
-                w.writerow([data, model, room, *(r[k] for k in ROW_KEYS), paper or ""])
+                counts = [r.get(k, "") for k in COUNT_KEYS]
+                w.writerow([data, model, room, *(r[k] for k in ROW_KEYS), *counts, paper or ""])
     lines = [
         f"Made by `{command}`. Each cell: median error on the test minutes against the "
         "box-to-box labels (the paper's metric) / against the true heading, in degrees; "
@@ -471,7 +534,7 @@ def main() -> None:
     for name in [*rooms, *models]:
         if name not in prof["rooms"] and name not in MODELS:
             raise SystemExit(f"unknown room or model {name!r}")
-    suffix = "" if args.profile == "full" else f"_{args.profile}"
+    suffix = suffix_of(args.profile)
     out = RESULTS / f"orientation{suffix}.json"
     if not args.report_only:
         t0 = time.monotonic()
@@ -484,9 +547,9 @@ def main() -> None:
         wall_s = json.loads(out.read_text()).get("wall_s_this_run") if out.exists() else None
     states = {}
     for room in prof["rooms"]:
-        state_path = args.work / args.profile / room / "rows.json"
-        if state_path.exists():
-            states[room] = json.loads(state_path.read_text())
+        state = room_state(args.work / args.profile / room / "rows.json", room, args.profile)
+        if state.get("wander") is not None:
+            states[room] = state
     command = f"python benchmarks/orientation.py --profile {args.profile} --fps {args.fps:g}"
     write_tables(states, prof, suffix, command)
     result = summary(states, prof, args.profile) | {"wall_s_this_run": wall_s}
