@@ -119,6 +119,7 @@ PROFILES = {
         "timing": "one thread each, with one to three other jobs: not a clean timing",
     },
 }
+DATA = ("full", "scarce")
 BARS = {"full_labels_deg": 2.5, "scarce_labels_deg": 6.0, "true_deg": 3.5, "flip_rate": 0.01}
 # The paper's Table I: median degrees and training minutes, full (top) and scarce (bottom).
 PAPER = {
@@ -331,18 +332,51 @@ def committed_state(room: str, profile: str) -> dict | None:
     room_summary = json.loads(summary_path.read_text()).get("rooms", {}).get(room)
     if room_summary is None:
         return None
+    labelled = room_summary["labelled_frames"]
+    by_recording: dict[int, dict] = {}  # labelled frames -> rows trained on that recording
     with table_path.open(newline="") as f:
-        rows = {
-            f"{r['data']}|{r['model']}": {k: float(r[k]) for k in ROW_KEYS}
-            | {k: int(r[k]) for k in COUNT_KEYS if r.get(k)}
-            for r in csv.DictReader(f)
-            if r["room"] == room
-        }
+        for r in csv.DictReader(f):
+            if r["room"] != room:
+                continue
+            n = int(r["labelled_frames"]) if r.get("labelled_frames") else labelled
+            row = {k: float(r[k]) for k in ROW_KEYS} | {
+                k: int(r[k]) for k in COUNT_KEYS if r.get(k)
+            }
+            by_recording.setdefault(n, {})[f"{r['data']}|{r['model']}"] = row
     for data in ("full", "scarce"):  # the summary keeps the default rows whole
-        if room_summary.get(f"default_{data}"):
-            rows[f"{data}|{DEFAULT_MODEL}"] = room_summary[f"default_{data}"]
+        row = dict(room_summary.get(f"default_{data}") or {})
+        if row:
+            n = row.pop("labelled_frames", labelled)
+            by_recording.setdefault(n, {})[f"{data}|{DEFAULT_MODEL}"] = row
+    earlier = [{"labelled_frames": n, "rows": rows} for n, rows in by_recording.items()]
     keys = ("wander", "wander_wall_s", "labelled_frames")
-    return {"rows": rows, "from_results": True} | {k: room_summary[k] for k in keys}
+    return {
+        "rows": by_recording.get(labelled, {}),
+        "earlier_rows": [e for e in earlier if e["labelled_frames"] != labelled],
+        "from_results": True,
+    } | {k: room_summary[k] for k in keys}
+
+
+def find_row(state: dict, key: str) -> dict | None:
+    """The row trained on this recording, else on the latest earlier one that has it.
+
+    A row from an earlier recording carries that recording's labelled_frames.
+    """
+    if key in state["rows"]:
+        return state["rows"][key]
+    for earlier in reversed(state.get("earlier_rows", [])):
+        if key in earlier["rows"]:
+            return earlier["rows"][key] | {"labelled_frames": earlier["labelled_frames"]}
+    return None
+
+
+def all_rows(state: dict) -> list[tuple[str, dict, int]]:
+    """Every row of the room, this recording's and earlier ones', with its labelled frames."""
+    rows = [(k, r, state["labelled_frames"]) for k, r in sorted(state["rows"].items())]
+    for earlier in state.get("earlier_rows", []):
+        n = earlier["labelled_frames"]
+        rows += [(k, r, n) for k, r in sorted(earlier["rows"].items())]
+    return rows
 
 
 def set_aside_other_recordings_rows(state: dict, labelled_frames: int, room: str) -> None:
@@ -403,13 +437,15 @@ def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
     rooms, models = prof["rooms"], prof["models"]
     with (RESULTS / f"orientation_table{suffix}.csv").open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["data", "model", "room", *ROW_KEYS, *COUNT_KEYS, "paper_median_deg"])
+        header = [*ROW_KEYS, *COUNT_KEYS, "labelled_frames", "paper_median_deg"]
+        w.writerow(["data", "model", "room", *header])
         for room, state in sorted(states.items()):
-            for key, r in sorted(state["rows"].items()):
+            for key, r, labelled in all_rows(state):
                 data, model = key.split("|")
                 paper = paper_median(data, model, room)
                 counts = [r.get(k, "") for k in COUNT_KEYS]
-                w.writerow([data, model, room, *(r[k] for k in ROW_KEYS), *counts, paper or ""])
+                values = [*(r[k] for k in ROW_KEYS), *counts, labelled, paper or ""]
+                w.writerow([data, model, room, *values])
     lines = [
         f"Made by `{command}`. Each cell: median error on the test minutes against the "
         "box-to-box labels (the paper's metric) / against the true heading, in degrees; "
@@ -435,19 +471,35 @@ def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
         for model in models:
             cells = []
             for room in rooms:
-                r = states.get(room, {}).get("rows", {}).get(f"{data}|{model}")
+                state = states.get(room)
+                r = find_row(state, f"{data}|{model}") if state else None
                 paper = paper_median(data, model, room)
                 p = f" ({paper:.2f})" if paper else ""
+                mark = " †" if r and "labelled_frames" in r else ""
                 cells.append(
                     f"{r['median_deg_labels']:.2f} / {r['median_deg_true']:.2f}, "
                     f"p90 {r['p90_deg_true']:.1f}, flips {100 * r['flip_rate_true']:.1f} %, "
-                    f"{r['train_min']:.1f} min{p}"
+                    f"{r['train_min']:.1f} min{p}{mark}"
                     if r
                     else f"not run{p}"
                 )
             lines.append(f"| {model} | " + " | ".join(cells) + " |")
         lines.append("")
+    lines += earlier_recording_notes(states)
     (RESULTS / f"orientation_table{suffix}.md").write_text("\n".join(lines))
+
+
+def earlier_recording_notes(states: dict) -> list[str]:
+    """Footnotes for cells (†) trained on an earlier recording of the room's seeded wander."""
+    notes = []
+    for room, state in states.items():
+        for earlier in state.get("earlier_rows", []):
+            notes.append(
+                f"† {room}: trained on an earlier recording of the same seeded wander, which "
+                f"labelled {earlier['labelled_frames']} frames (this one: "
+                f"{state['labelled_frames']}); the test minutes differ as much."
+            )
+    return [*notes, ""] if notes else []
 
 
 def meets_bars(rows: dict) -> dict[str, bool] | None:
@@ -468,7 +520,8 @@ def summary(states: dict, prof: dict, profile: str) -> dict:
         state = states.get(room)
         if state is None:
             continue
-        rows = state["rows"]
+        rows = {f"{d}|{DEFAULT_MODEL}": find_row(state, f"{d}|{DEFAULT_MODEL}") for d in DATA}
+        rows = {k: r for k, r in rows.items() if r is not None}
         wander = state["wander"]
         rooms[room] = {
             data: issue_figures(rows.get(f"{data}|{DEFAULT_MODEL}")) for data in ("full", "scarce")
