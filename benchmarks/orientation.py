@@ -343,7 +343,7 @@ def committed_state(room: str, profile: str) -> dict | None:
                 k: int(r[k]) for k in COUNT_KEYS if r.get(k)
             }
             by_recording.setdefault(n, {})[f"{r['data']}|{r['model']}"] = row
-    for data in ("full", "scarce"):  # the summary keeps the default rows whole
+    for data in DATA:  # the summary keeps the default rows whole
         row = dict(room_summary.get(f"default_{data}") or {})
         if row:
             n = row.pop("labelled_frames", labelled)
@@ -494,6 +494,8 @@ def earlier_recording_notes(states: dict) -> list[str]:
     notes = []
     for room, state in states.items():
         for earlier in state.get("earlier_rows", []):
+            if not set(earlier["rows"]) - set(state["rows"]):
+                continue  # every one of its rows was trained again on this recording
             notes.append(
                 f"† {room}: trained on an earlier recording of the same seeded wander, which "
                 f"labelled {earlier['labelled_frames']} frames (this one: "
