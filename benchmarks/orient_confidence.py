@@ -31,13 +31,13 @@ from camservo.deployment import open_deployment
 from camservo.orient.metrics import heading_errors_deg
 from camservo.orient.steps import OrientationLabels
 from orientation import (
-    DEFAULT_MODEL,
     MODELS,
     PROFILES,
     checkpoint_of,
     held_out_estimates,
     model_config,
 )
+from orientation_rows import DEFAULT_MODEL
 
 RESULTS = Path(__file__).parent / "results"
 BANDS = [(0.0, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 1.01)]

@@ -24,7 +24,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from camservo.deployment import open_deployment
 from camservo.orient.steps import OrientationLabels, read_wander_track
-from orientation import DEFAULT_MODEL, MODELS, PROFILES, checkpoint_of, model_config, score_vs_truth
+from orientation import MODELS, PROFILES, checkpoint_of, model_config, score_vs_truth
+from orientation_rows import DEFAULT_MODEL
 
 RESULTS = Path(__file__).parent / "results" / "orient_label_check.json"
 CHECKED = "Avg Pool - 1 FC, mirrored, size-checked labels"

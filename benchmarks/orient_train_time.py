@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from camservo.deployment import open_deployment
 from camservo.orient.config import OrientTrainConfig
 from camservo.orient.steps import OrientationLabels, crop_cache, train_orientation_step
-from orientation import DEFAULT_MODEL
+from orientation_rows import DEFAULT_MODEL
 
 RESULTS = Path(__file__).parent / "results" / "orient_train_time.json"
 RUN_NAME = "timing_default"

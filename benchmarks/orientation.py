@@ -22,8 +22,6 @@ Writes benchmarks/results/orientation_table[_quick].{md,csv} and orientation[_qu
 from __future__ import annotations
 
 import argparse
-import csv
-import fcntl
 import json
 import shutil
 import time
@@ -53,8 +51,15 @@ from camservo.orient.train import CropDataset, plain_transform, predict_with_con
 from camservo.sim.config import CameraConfig, SimConfig
 from camservo.sim.rooms import get_room
 from camservo.sim.wander_sim import wander_in_sim
+from orientation_report import summary, write_tables
+from orientation_rows import (
+    RESULTS,
+    room_state,
+    save_state,
+    set_aside_other_recordings_rows,
+    suffix_of,
+)
 
-RESULTS = Path(__file__).parent / "results"
 MODELS = {
     "Pure Regression": {"head": "regression", "pooling": "avg", "fc_layers": 1},
     "Avg Pool - 1 FC": {"head": "bins", "pooling": "avg", "fc_layers": 1},
@@ -93,7 +98,6 @@ MODELS = {
         "erase_p": 0.5,
     },
 }
-DEFAULT_MODEL = "Avg Pool - 1 FC, mirrored"  # the shipped OrientTrainConfig
 ROBOT_SIZE_M = 0.35  # the turtlebot2's Kobuki base
 # The full 40 minutes give ~220 batches of 32 an epoch, the scarce 5 minutes ~28: with
 # min_steps the scarce runs get more epochs, for a comparable number of steps.
@@ -119,26 +123,6 @@ PROFILES = {
         "timing": "one thread each, with one to three other jobs: not a clean timing",
     },
 }
-DATA = ("full", "scarce")
-BARS = {"full_labels_deg": 2.5, "scarce_labels_deg": 6.0, "true_deg": 3.5, "flip_rate": 0.01}
-# The paper's Table I: median degrees and training minutes, full (top) and scarce (bottom).
-PAPER = {
-    "full": {
-        "Pure Regression": [5.70, 5.70, 8.03, 4.83, 4.83],
-        "Avg Pool - 1 FC": [2.77, 2.90, 2.76, 2.16, 2.43],
-        "Max Pool - 1 FC": [3.25, 3.36, 3.21, 2.52, 2.78],
-        "Avg Pool - 5 FC": [2.87, 3.08, 2.95, 2.77, 2.73],
-        "Max Pool - 5 FC": [2.67, 2.57, 3.36, 2.67, 2.74],
-    },
-    "scarce": {
-        "Pure Regression": [11.18, 21.04, 14.02, 11.68, 12.59],
-        "Avg Pool - 1 FC": [6.41, 9.84, 9.75, 5.91, 7.60],
-        "Max Pool - 1 FC": [7.41, 29.34, 18.11, 5.85, 8.63],
-        "Avg Pool - 5 FC": [5.88, 9.40, 11.59, 5.14, 4.94],
-        "Max Pool - 5 FC": [5.98, 7.43, 7.98, 4.92, 6.86],
-    },
-}
-PAPER_ROOMS = ["office_1", "workshop", "meeting_room", "empty_room", "office_2"]
 
 
 def room_deployment(room: str, work: Path, detector_work: Path, fps: float):
@@ -310,255 +294,6 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
             save_state(state_path, state)
             print(room, key, json.dumps(state["rows"][key]), flush=True)
     return save_state(state_path, state)
-
-
-def room_state(path: Path, room: str, profile: str) -> dict:
-    """The room's cached state; where the work folder lost it, the committed results' rows."""
-    if path.exists():
-        return json.loads(path.read_text())
-    return committed_state(room, profile) or {"rows": {}}
-
-
-def committed_state(room: str, profile: str) -> dict | None:
-    """The room's rows and wander figures as the results files last gave them.
-
-    Work folders do not outlive a machine; the results do. A rerun keeps these rows only
-    while its labels count the same frames (set_aside_other_recordings_rows).
-    """
-    summary_path = RESULTS / f"orientation{suffix_of(profile)}.json"
-    table_path = RESULTS / f"orientation_table{suffix_of(profile)}.csv"
-    if not summary_path.exists() or not table_path.exists():
-        return None
-    room_summary = json.loads(summary_path.read_text()).get("rooms", {}).get(room)
-    if room_summary is None:
-        return None
-    labelled = room_summary["labelled_frames"]
-    by_recording: dict[int, dict] = {}  # labelled frames -> rows trained on that recording
-    with table_path.open(newline="") as f:
-        for r in csv.DictReader(f):
-            if r["room"] != room:
-                continue
-            n = int(r["labelled_frames"]) if r.get("labelled_frames") else labelled
-            row = {k: float(r[k]) for k in ROW_KEYS} | {
-                k: int(r[k]) for k in COUNT_KEYS if r.get(k)
-            }
-            by_recording.setdefault(n, {})[f"{r['data']}|{r['model']}"] = row
-    for data in DATA:  # the summary keeps the default rows whole
-        row = dict(room_summary.get(f"default_{data}") or {})
-        if row:
-            n = row.pop("labelled_frames", labelled)
-            by_recording.setdefault(n, {})[f"{data}|{DEFAULT_MODEL}"] = row
-    earlier = [{"labelled_frames": n, "rows": rows} for n, rows in by_recording.items()]
-    keys = ("wander", "wander_wall_s", "labelled_frames")
-    return {
-        "rows": by_recording.get(labelled, {}),
-        "earlier_rows": [e for e in earlier if e["labelled_frames"] != labelled],
-        "from_results": True,
-    } | {k: room_summary[k] for k in keys}
-
-
-def find_row(state: dict, key: str) -> dict | None:
-    """The row trained on this recording, else on the latest earlier one that has it.
-
-    A row from an earlier recording carries that recording's labelled_frames.
-    """
-    if key in state["rows"]:
-        return state["rows"][key]
-    for earlier in reversed(state.get("earlier_rows", [])):
-        if key in earlier["rows"]:
-            return earlier["rows"][key] | {"labelled_frames": earlier["labelled_frames"]}
-    return None
-
-
-def all_rows(state: dict) -> list[tuple[str, dict, int]]:
-    """Every row of the room, this recording's and earlier ones', with its labelled frames."""
-    rows = [(k, r, state["labelled_frames"]) for k, r in sorted(state["rows"].items())]
-    for earlier in state.get("earlier_rows", []):
-        n = earlier["labelled_frames"]
-        rows += [(k, r, n) for k, r in sorted(earlier["rows"].items())]
-    return rows
-
-
-def set_aside_other_recordings_rows(state: dict, labelled_frames: int, room: str) -> None:
-    """Rows trained on another recording (or other labels) are not this table's: keep them apart.
-
-    The labelled-frame count stands for the recording: a lockstep rerun with the same
-    detector and label settings counts the same frames.
-    """
-    before = state.get("labelled_frames")
-    if before is not None and before != labelled_frames and state["rows"]:
-        print(
-            f"{room}: {labelled_frames} labelled frames, not {before}: its "
-            f"{len(state['rows'])} earlier rows are kept under 'earlier_rows', not shown",
-            flush=True,
-        )
-        state.setdefault("earlier_rows", []).append(
-            {"labelled_frames": before, "rows": state["rows"]}
-        )
-        state["rows"] = {}
-    state["labelled_frames"] = labelled_frames
-
-
-def suffix_of(profile: str) -> str:
-    return "" if profile == "full" else f"_{profile}"
-
-
-def save_state(path: Path, state: dict) -> dict:
-    """Write a room's state, keeping rows that another process (--data) wrote meanwhile."""
-    with path.with_name(path.name + ".lock").open("w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)  # read, merge and write as one step
-        on_disk = json.loads(path.read_text()) if path.exists() else {}
-        if on_disk.get("labelled_frames") == state.get("labelled_frames"):
-            state["rows"] = on_disk.get("rows", {}) | state["rows"]
-        partial = path.with_name(path.name + ".partial")
-        partial.write_text(json.dumps(state, indent=1))
-        partial.replace(path)
-    return state
-
-
-def paper_median(data: str, model: str, room: str) -> float | None:
-    paper = PAPER.get(data, {}).get(model)
-    return paper[PAPER_ROOMS.index(room)] if paper else None
-
-
-ROW_KEYS = [
-    "median_deg_labels",
-    "p90_deg_labels",
-    "flip_rate_labels",
-    "median_deg_true",
-    "p90_deg_true",
-    "flip_rate_true",
-    "train_min",
-]
-COUNT_KEYS = ["train_frames", "test_frames", "best_epoch"]
-
-
-def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
-    rooms, models = prof["rooms"], prof["models"]
-    with (RESULTS / f"orientation_table{suffix}.csv").open("w", newline="") as f:
-        w = csv.writer(f)
-        header = [*ROW_KEYS, *COUNT_KEYS, "labelled_frames", "paper_median_deg"]
-        w.writerow(["data", "model", "room", *header])
-        for room, state in sorted(states.items()):
-            for key, r, labelled in all_rows(state):
-                data, model = key.split("|")
-                paper = paper_median(data, model, room)
-                counts = [r.get(k, "") for k in COUNT_KEYS]
-                values = [*(r[k] for k in ROW_KEYS), *counts, labelled, paper or ""]
-                w.writerow([data, model, room, *values])
-    lines = [
-        f"Made by `{command}`. Each cell: median error on the test minutes against the "
-        "box-to-box labels (the paper's metric) / against the true heading, in degrees; "
-        "the 90th percentile against the true heading (p90); "
-        "the share of errors above 90 degrees against the true heading; training minutes "
-        f"on 2 CPU cores ({prof['timing']}); the paper's median in brackets.",
-        "",
-    ]
-    if prof["minutes"] < 45.0:
-        lines[-1:-1] = [
-            "",
-            f"This profile checks the pipeline: {prof['minutes']:g}-minute wanders and "
-            f"{prof['epochs']['full']} epochs, so its errors are not comparable with the "
-            "paper's, which come from 45-minute wanders.",
-        ]
-    for data in ("full", "scarce"):
-        lines += [
-            f"**{data} data**",
-            "",
-            "| model | " + " | ".join(rooms) + " |",
-            "|---" * (len(rooms) + 1) + "|",
-        ]
-        for model in models:
-            cells = []
-            for room in rooms:
-                state = states.get(room)
-                r = find_row(state, f"{data}|{model}") if state else None
-                paper = paper_median(data, model, room)
-                p = f" ({paper:.2f})" if paper else ""
-                mark = " †" if r and "labelled_frames" in r else ""
-                cells.append(
-                    f"{r['median_deg_labels']:.2f} / {r['median_deg_true']:.2f}, "
-                    f"p90 {r['p90_deg_true']:.1f}, flips {100 * r['flip_rate_true']:.1f} %, "
-                    f"{r['train_min']:.1f} min{p}{mark}"
-                    if r
-                    else f"not run{p}"
-                )
-            lines.append(f"| {model} | " + " | ".join(cells) + " |")
-        lines.append("")
-    lines += earlier_recording_notes(states)
-    (RESULTS / f"orientation_table{suffix}.md").write_text("\n".join(lines))
-
-
-def earlier_recording_notes(states: dict) -> list[str]:
-    """Footnotes for cells (†) trained on an earlier recording of the room's seeded wander."""
-    notes = []
-    for room, state in states.items():
-        for earlier in state.get("earlier_rows", []):
-            if not set(earlier["rows"]) - set(state["rows"]):
-                continue  # every one of its rows was trained again on this recording
-            notes.append(
-                f"† {room}: trained on an earlier recording of the same seeded wander, which "
-                f"labelled {earlier['labelled_frames']} frames (this one: "
-                f"{state['labelled_frames']}); the test minutes differ as much."
-            )
-    return [*notes, ""] if notes else []
-
-
-def meets_bars(rows: dict) -> dict[str, bool] | None:
-    full, scarce = rows.get(f"full|{DEFAULT_MODEL}"), rows.get(f"scarce|{DEFAULT_MODEL}")
-    if full is None or scarce is None:
-        return None
-    return {
-        "full_labels": full["median_deg_labels"] <= BARS["full_labels_deg"],
-        "scarce_labels": scarce["median_deg_labels"] <= BARS["scarce_labels_deg"],
-        "full_true": full["median_deg_true"] <= BARS["true_deg"],
-        "full_flips": full["flip_rate_true"] < BARS["flip_rate"],
-    }
-
-
-def summary(states: dict, prof: dict, profile: str) -> dict:
-    rooms = {}
-    for room in prof["rooms"]:
-        state = states.get(room)
-        if state is None:
-            continue
-        rows = {f"{d}|{DEFAULT_MODEL}": find_row(state, f"{d}|{DEFAULT_MODEL}") for d in DATA}
-        rows = {k: r for k, r in rows.items() if r is not None}
-        wander = state["wander"]
-        rooms[room] = {
-            data: issue_figures(rows.get(f"{data}|{DEFAULT_MODEL}")) for data in ("full", "scarce")
-        } | {
-            "default_full": rows.get(f"full|{DEFAULT_MODEL}"),
-            "default_scarce": rows.get(f"scarce|{DEFAULT_MODEL}"),
-            "bars": meets_bars(rows),
-            "wander": wander,
-            "wander_inside": wander["max_outside_m"] <= wander["robot_size_m"],
-            "never_blind_driving": wander["max_blind_driving_s"]
-            <= wander["blind_timeout_s"] + 1.0 / 5.0 + 1e-6,
-            "wander_wall_s": state.get("wander_wall_s"),
-            "labelled_frames": state.get("labelled_frames"),
-        }
-    wanders = [states[room]["wander"] for room in rooms]
-    wander = {
-        "max_outside_m": max((w["max_outside_m"] for w in wanders), default=None),
-        "max_blind_s": max((w["max_blind_driving_s"] for w in wanders), default=None),
-        "minutes": min((w["minutes"] for w in wanders), default=None),  # each room's wander
-    }
-    return {
-        "profile": profile,
-        "default_model": DEFAULT_MODEL,
-        "bars": BARS,
-        "rooms": rooms,
-        "wander": wander,
-    }
-
-
-def issue_figures(row: dict | None) -> dict | None:
-    """The default model's figures under the keys the results file promises."""
-    if row is None:
-        return None
-    keys = ["median_deg_labels", "median_deg_true", "p90_deg_true", "train_min"]
-    return {k: row[k] for k in keys} | {"flip_rate": row["flip_rate_true"]}
 
 
 def main() -> None:
