@@ -7,7 +7,7 @@ import csv
 from orientation_rows import COUNT_KEYS, DATA, DEFAULT_MODEL, RESULTS, ROW_KEYS, all_rows, find_row
 
 BARS = {"full_labels_deg": 2.5, "scarce_labels_deg": 6.0, "true_deg": 3.5, "flip_rate": 0.01}
-# The paper's Table I: median degrees and training minutes, full (top) and scarce (bottom).
+# The paper's Table I: median degrees per room (PAPER_ROOMS), full (top) and scarce (bottom).
 PAPER = {
     "full": {
         "Pure Regression": [5.70, 5.70, 8.03, 4.83, 4.83],
