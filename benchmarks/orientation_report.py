@@ -60,7 +60,7 @@ def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
             f"{prof['epochs']['full']} epochs, so its errors are not comparable with the "
             "paper's, which come from 45-minute wanders.",
         ]
-    for data in ("full", "scarce"):
+    for data in DATA:
         lines += [
             f"**{data} data**",
             "",
@@ -125,7 +125,7 @@ def summary(states: dict, prof: dict, profile: str) -> dict:
         rows = {k: r for k, r in rows.items() if r is not None}
         wander = state["wander"]
         rooms[room] = {
-            data: issue_figures(rows.get(f"{data}|{DEFAULT_MODEL}")) for data in ("full", "scarce")
+            data: issue_figures(rows.get(f"{data}|{DEFAULT_MODEL}")) for data in DATA
         } | {
             "default_full": rows.get(f"full|{DEFAULT_MODEL}"),
             "default_scarce": rows.get(f"scarce|{DEFAULT_MODEL}"),
