@@ -24,7 +24,14 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from camservo.deployment import open_deployment
 from camservo.orient.steps import OrientationLabels, read_wander_track
-from orientation import MODELS, PROFILES, checkpoint_of, model_config, score_vs_truth
+from orientation import (
+    MODELS,
+    PROFILES,
+    checkpoint_of,
+    model_config,
+    row_label_config,
+    score_vs_truth,
+)
 from orientation_rows import DEFAULT_MODEL
 
 RESULTS = Path(__file__).parent / "results" / "orient_label_check.json"
@@ -54,8 +61,8 @@ def main() -> None:
     base = deploy.load_config().orient_labels
     label_sets = {"default labels": track.labels(base)}
     for model in args.models:
-        if "labels" in MODELS[model]:
-            own = base.model_copy(update=MODELS[model]["labels"])
+        own = row_label_config(base, model)
+        if own is not None:
             label_sets[f"{model}'s labels"] = track.labels(own)
     if len(label_sets) > 1:
         label_sets["frames all of them label"] = labelled_by_all(list(label_sets.values()))

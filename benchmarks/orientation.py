@@ -36,7 +36,7 @@ from torch.utils.data import DataLoader
 from camservo.deployment import DeploymentConfig, open_deployment
 from camservo.detect.steps import WINDOW_ONNX_FILE, export_window_model
 from camservo.io.recording import Recording
-from camservo.orient.config import OrientNetConfig, OrientTrainConfig
+from camservo.orient.config import OrientLabelConfig, OrientNetConfig, OrientTrainConfig
 from camservo.orient.estimator import load_checkpoint
 from camservo.orient.metrics import error_summary
 from camservo.orient.splits import time_splits
@@ -237,6 +237,13 @@ def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrain
     )
 
 
+def row_label_config(base: OrientLabelConfig, model: str) -> OrientLabelConfig | None:
+    """The row's own label settings, where its MODELS entry changes them; else None."""
+    if "labels" not in MODELS[model]:
+        return None
+    return OrientLabelConfig.model_validate(base.model_dump() | MODELS[model]["labels"])
+
+
 def run_name(data: str, model: str) -> str:
     return "".join(c for c in f"{data}_{model}" if c.isalnum() or c == "_")
 
@@ -273,9 +280,8 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
             if key in state["rows"]:
                 continue
             cfg = model_config(prof, model, data, args.workers)
-            row_labels = labels
-            if "labels" in MODELS[model]:
-                row_labels = track.labels(label_cfg.model_copy(update=MODELS[model]["labels"]))
+            own = row_label_config(label_cfg, model)
+            row_labels = labels if own is None else track.labels(own)
             metrics = train_orientation_step(deploy, cfg, run_name(data, model), row_labels)
             truth = score_vs_truth(deploy, metrics, cfg, row_labels)
             labels_err = metrics["test_vs_labels"]
