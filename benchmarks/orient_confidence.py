@@ -1,6 +1,6 @@
 """How the orientation network's confidence and the box size relate to its error.
 
-    .venv/bin/python benchmarks/orient_confidence.py
+    .venv/bin/python benchmarks/orient_confidence.py [--rooms workshop]  # others kept
 
 For a model that benchmarks/orientation.py trained on each room's full data (the default
 model unless --model names another row), on the test minutes:
@@ -110,7 +110,15 @@ def room_bands(root: Path, model: str, sheet: Path | None = None) -> dict:
         | band_stats(used, err, suffix="_labels")
     )
     everything = band_stats(np.ones_like(used), err_true, suffix="_true")
-    return {"confidence": out, "box_size": by_size, "acted_on": acted_on, "all": everything}
+    return {
+        "confidence": out,
+        "box_size": by_size,
+        "acted_on": acted_on,
+        "all": everything,
+        # which recording: a rerecorded wander labels another number of frames
+        "labelled_frames": int(labels.labelled.size),
+        "test_frames": len(phi_hat),
+    }
 
 
 def main() -> None:
@@ -120,19 +128,19 @@ def main() -> None:
     parser.add_argument("--model", default=DEFAULT_MODEL, choices=list(MODELS))
     parser.add_argument("--sheets", nargs="*", default=["workshop"], help="rooms to draw")
     args = parser.parse_args()
+    path = RESULTS / "orient_confidence.json"
+    old = json.loads(path.read_text()) if path.is_file() else {}
+    # a run on some rooms keeps the other rooms' figures for the same model
+    rooms = old.get("rooms", {}) if old.get("model") == args.model else {}
+    for room in args.rooms:
+        sheet = RESULTS / f"orient_worst_{room}.png" if room in args.sheets else None
+        rooms[room] = room_bands(args.work / room, args.model, sheet)
     result = {
-        "command": f"python benchmarks/orient_confidence.py --model {args.model!r}",
+        "command": f"python benchmarks/orient_confidence.py --model {args.model!r} --rooms ...",
         "model": args.model,
-        "rooms": {
-            room: room_bands(
-                args.work / room,
-                args.model,
-                RESULTS / f"orient_worst_{room}.png" if room in args.sheets else None,
-            )
-            for room in args.rooms
-        },
+        "rooms": rooms,
     }
-    (RESULTS / "orient_confidence.json").write_text(json.dumps(result, indent=2) + "\n")
+    path.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
 
 
