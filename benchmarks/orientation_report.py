@@ -96,9 +96,10 @@ def earlier_recording_notes(states: dict) -> list[str]:
             if not set(earlier["rows"]) - set(state["rows"]):
                 continue  # every one of its rows was trained again on this recording
             notes.append(
-                f"† {room}: trained on an earlier recording of the same seeded wander, which "
-                f"labelled {earlier['labelled_frames']} frames (this one: "
-                f"{state['labelled_frames']}); the test minutes differ as much."
+                f"† {room}: trained and tested on an earlier recording of the room's seeded "
+                f"wander, which labelled {earlier['labelled_frames']} frames (this one: "
+                f"{state['labelled_frames']}); a cell with † and one without were not "
+                "tested on the same frames."
             )
     return [*notes, ""] if notes else []
 
