@@ -9,6 +9,9 @@ model unless --model names another row), on the test minutes:
   is chosen from;
 - per band of box size (the longer side), the network's and the labels' errors against
   the true heading, which shows where the errors come from;
+- per band of the robot's visible fraction (the simulator's truth: how much of its
+  silhouette the room's people and furniture leave in view), the same, which shows how
+  many errors come from frames where the robot is hidden;
 - the errors against the true heading of the headings the path follower acts on: those
   at or over safety.min_heading_confidence (below it the loop holds, then stops).
 Writes benchmarks/results/orient_confidence.json, and for the rooms in --sheets a sheet of
@@ -43,6 +46,7 @@ RESULTS = Path(__file__).parent / "results"
 BANDS = [(0.0, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 1.01)]
 COLOURS = ("green", "red", "blue")  # truth, network, label on the worst-crops sheet
 SIZE_BANDS_PX = [(0, 35), (35, 50), (50, 65), (65, 1000)]
+VISIBLE_BANDS = [(0.0, 0.25), (0.25, 0.5), (0.5, 0.75), (0.75, 1.01)]
 
 
 def band_stats(m: np.ndarray, err_deg: np.ndarray, prefix: str = "", suffix: str = "") -> dict:
@@ -90,14 +94,21 @@ def room_bands(root: Path, model: str, sheet: Path | None = None) -> dict:
     if sheet is not None:
         headings = {"truth": true_phi, "network": phi_hat, "label": t.label_phi_rad}
         worst_sheet(t.crops_bgr, err_true, headings, size_px, sheet)
-    by_size = {}
-    for lo, hi in SIZE_BANDS_PX:
-        m = (size_px >= lo) & (size_px < hi)
-        by_size[f"{lo}-{hi}px"] = (
-            {"share": float(m.mean())}
+
+    def vs_truth(m: np.ndarray) -> dict:
+        return (
+            {"share": float(m.mean()), "frames": int(m.sum())}
             | band_stats(m, err_true, suffix="_true")
             | band_stats(m, label_err_true, prefix="label_", suffix="_true")
         )
+
+    by_size = {
+        f"{lo}-{hi}px": vs_truth((size_px >= lo) & (size_px < hi)) for lo, hi in SIZE_BANDS_PX
+    }
+    vis = t.visible_fraction
+    by_visible = {
+        f"{lo:g}-{min(hi, 1.0):g}": vs_truth((vis >= lo) & (vis < hi)) for lo, hi in VISIBLE_BANDS
+    }
     out = {}
     for lo, hi in BANDS:
         m = (conf >= lo) & (conf < hi)
@@ -113,6 +124,7 @@ def room_bands(root: Path, model: str, sheet: Path | None = None) -> dict:
     return {
         "confidence": out,
         "box_size": by_size,
+        "visible_fraction": by_visible,
         "acted_on": acted_on,
         "all": everything,
         # which recording: a rerecorded wander labels another number of frames

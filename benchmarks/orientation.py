@@ -189,6 +189,7 @@ class HeldOutEstimates:
     confidence: np.ndarray
     label_phi_rad: np.ndarray
     true_phi_rad: np.ndarray
+    visible_fraction: np.ndarray  # of the robot's silhouette, from the simulator's truth
 
 
 def held_out_estimates(
@@ -197,7 +198,9 @@ def held_out_estimates(
     """Run the checkpoint on the test split that cfg's splits give the labelled frames."""
     idx = labels.labelled
     with Recording(deploy.wander_recording) as rec:
-        true_phi = np.array([t.phi_image_rad for t in rec.truths()])[idx]
+        truths = rec.truths()
+    true_phi = np.array([t.phi_image_rad for t in truths])[idx]
+    visible = np.array([t.visible_fraction for t in truths])[idx]
     crops = crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
     phi = labels.phi_rad[idx]
     test = time_splits(
@@ -206,7 +209,13 @@ def held_out_estimates(
     loader = DataLoader(CropDataset(crops[test], phi[test], plain_transform()), batch_size=128)
     phi_hat, confidence = predict_with_confidence(load_checkpoint(checkpoint), loader)
     return HeldOutEstimates(
-        crops[test], labels.boxes_xyxy_px[idx][test], phi_hat, confidence, phi[test], true_phi[test]
+        crops[test],
+        labels.boxes_xyxy_px[idx][test],
+        phi_hat,
+        confidence,
+        phi[test],
+        true_phi[test],
+        visible[test],
     )
 
 
