@@ -9,11 +9,11 @@ torch thread each. Everything is cached per room: a rerun does only what is miss
 (recordings, rows), so the run can be spread over sessions; a work folder that is
 gone takes its rows back from the results files, and keeps them while a new
 recording labels the same number of frames (the lockstep wander is seeded). The rows
-(MODELS): the paper's five models, a (sin, cos) baseline, the shipped default (mirrored)
-and three variants of it tried on the workshop's misses.
+(MODELS): the paper's five models, a (sin, cos) baseline plain and mirrored, the shipped
+default (mirrored) and three variants of it tried on the workshop's misses.
 
     .venv/bin/python benchmarks/orientation.py --profile quick   # 2 rooms, 8 min, 3 models
-    .venv/bin/python benchmarks/orientation.py --profile full    # 5 rooms, 45 min, 10 rows
+    .venv/bin/python benchmarks/orientation.py --profile full    # 5 rooms, 45 min, 11 rows
     .venv/bin/python benchmarks/orientation.py --profile quick --report-only  # tables only
 
 Writes benchmarks/results/orientation_table[_quick].{md,csv} and orientation[_quick].json.
@@ -70,6 +70,9 @@ MODELS = {
     # Not in the paper: its augmentations plus left-right mirrored crops and headings (the
     # shipped default). The rows above are the paper's: no mirroring.
     "Avg Pool - 1 FC, mirrored": {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True},
+    # The (sin, cos) baseline with the default's mirrored crops: on scarce data the plain
+    # (sin, cos) matched the default in three rooms and flipped 12.5 % in empty_room.
+    "(sin, cos), mirrored": {"head": "sincos", "pooling": "avg", "fc_layers": 1, "mirror": True},
     # Labels only where the box kept its size within 20 % (orient_labels.max_size_ratio).
     "Avg Pool - 1 FC, mirrored, size-checked labels": {
         "head": "bins",
