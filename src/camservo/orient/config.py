@@ -69,7 +69,9 @@ class OrientLabelConfig(BaseModel):
     """How box-to-box heading labels are made from a wander recording."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    # 1 s: measured best of 0.3, 0.5 and 1 s against the true heading (benchmarks/orient_labels.py).
+    # 1 s: the best of 0.3, 0.5 and 1 s against the true heading (benchmarks/orient_labels.py);
+    # 1.5 s labels are better still, but the workshop's network trained on them erred more
+    # against the truth (benchmarks/orient_label_check.py).
     interval_s: float = Field(1.0, gt=0, le=10, description="time between the two boxes")
     min_move_px: float = Field(8.0, ge=0, description="less motion than this: no label")
     turn_pad_s: float = Field(
