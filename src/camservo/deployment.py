@@ -1,17 +1,11 @@
-"""A deployment: one folder per robot in one room, holding everything its steps write.
+"""A deployment: its folder (`camservo.paths`) and its whole config, one section per stage.
 
-DEPLOY/
-  deployment.yaml            the resolved config of the steps that ran
-  spin/recording/            rosbag2 of the spin procedure, with spins.json inside
-  spin/annotations.json      the operator's boxes: first and last frame of each spin
-  spin/labels.json           a box for every spin frame (interpolated)
-  spin/rotation.json         the open-loop turn model from the spins
-  detector/                  dataset/, train/, detector.pt, detector.onnx, metrics.json
+This module sits above every stage: it gathers their configs into deployment.yaml, which
+every step writes back resolved. A stage itself reads only its own section.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict
@@ -21,7 +15,9 @@ from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.detect.config import DetectorTrainConfig
 from camservo.errors import CamservoError
 from camservo.gui.config import GuiConfig
+from camservo.io.devices import DevicesConfig
 from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
+from camservo.paths import DeploymentPaths
 from camservo.sim.config import SimConfig
 from camservo.spin.config import SpinConfig
 from camservo.wander.controller import WanderConfig
@@ -29,6 +25,7 @@ from camservo.wander.controller import WanderConfig
 
 class DeploymentConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+    devices: DevicesConfig = DevicesConfig()
     sim: SimConfig = SimConfig()
     spin: SpinConfig = SpinConfig()
     detector: DetectorTrainConfig = DetectorTrainConfig()
@@ -40,58 +37,7 @@ class DeploymentConfig(BaseModel):
     gui: GuiConfig = GuiConfig()
 
 
-@dataclass(frozen=True)
-class Deployment:
-    root: Path
-
-    @property
-    def config_path(self) -> Path:
-        return self.root / "deployment.yaml"
-
-    @property
-    def spin_recording(self) -> Path:
-        return self.root / "spin" / "recording"
-
-    @property
-    def spin_annotations(self) -> Path:
-        return self.root / "spin" / "annotations.json"
-
-    @property
-    def spin_labels(self) -> Path:
-        return self.root / "spin" / "labels.json"
-
-    @property
-    def rotation_calibration(self) -> Path:
-        return self.root / "spin" / "rotation.json"
-
-    @property
-    def detector_dir(self) -> Path:
-        return self.root / "detector"
-
-    @property
-    def geofence(self) -> Path:
-        return self.root / "wander" / "geofence.json"
-
-    @property
-    def wander_recording(self) -> Path:
-        return self.root / "wander" / "recording"
-
-    @property
-    def orientation_labels(self) -> Path:
-        return self.root / "wander" / "orientation_labels.npz"
-
-    @property
-    def orient_dir(self) -> Path:
-        return self.root / "orient"
-
-    @property
-    def path_file(self) -> Path:
-        return self.root / "follow" / "path.json"
-
-    @property
-    def follow_dir(self) -> Path:
-        return self.root / "follow"
-
+class Deployment(DeploymentPaths):
     def load_config(self) -> DeploymentConfig:
         """The deployment's config, or the defaults for a new deployment."""
         if self.config_path.exists():
@@ -101,17 +47,14 @@ class Deployment:
     def save_config(self, config: DeploymentConfig) -> None:
         write_config(config, self.config_path)
 
-    def require(self, path: Path, step: str) -> Path:
-        """A file an earlier step writes; a one-line error naming that step if missing."""
-        if not path.exists():
-            raise CamservoError(f"{str(path)!r} does not exist; run `{step}` first")
-        return path
-
 
 def open_deployment(root: Path, create: bool = False) -> Deployment:
     root = Path(root)
     if create:
-        root.mkdir(parents=True, exist_ok=True)
+        try:
+            root.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise CamservoError(f"deployment folder {str(root)!r} cannot be made: {err}") from err
     elif not root.is_dir():
         raise CamservoError(f"deployment folder {str(root)!r} does not exist")
     return Deployment(root)

@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from camservo.cli.deploy import console
+from camservo.cli.events import make_sink
 
 
 def demo(
@@ -24,12 +25,19 @@ def demo(
     seed: Annotated[int, typer.Option(help="the simulator's seed")] = 0,
 ) -> None:
     """Spin, label, train the detector, wander, label, train orientation, follow, report."""
-    from camservo.sim.demo import run_demo
+    from camservo.deploy.demo import run_demo
+    from camservo.events import Event, Result
 
-    def on_step(name: str, seconds: float) -> None:
-        console.print(f"[bold]{name}[/bold] done in {seconds:.0f} s")
+    shown = make_sink(console)
 
-    report = run_demo(out, room, robot, profile, seed, on_step)
+    def sink(event: Event) -> None:
+        if isinstance(event, Result) and event.step == "demo":
+            figures = event.figures
+            console.print(f"[bold]{figures['step']}[/bold] done in {figures['seconds']:.0f} s")
+        else:
+            shown(event)
+
+    report = run_demo(out, room, robot, profile, seed, sink)
     table = Table(title=f"camservo demo: {room}, {robot}, {profile}")
     table.add_column("figure")
     table.add_column("value", justify="right")

@@ -1,4 +1,6 @@
-"""The deployment steps: `camservo spin`, `camservo label spins`, `camservo train detector`."""
+"""The deployment's steps on the command line: `camservo spin`, `label ...`, `train ...`,
+`wander`, `follow`. Each is the library's step function on the deployment's devices, its
+events shown by `camservo.cli.events`."""
 
 from __future__ import annotations
 
@@ -6,35 +8,62 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import typer
+from pydantic import ValidationError
 from rich.console import Console
 
+from camservo.cli.events import make_sink
 from camservo.cli.sim import ConfigOpt, RobotOpt, RoomOpt, SeedOpt, resolve_config
-from camservo.deployment import DeploymentConfig, open_deployment
+from camservo.config import describe_validation_error
+from camservo.deployment import Deployment, DeploymentConfig, open_deployment
+from camservo.errors import CamservoError
+from camservo.io.devices import DeviceKind
 
 console = Console(soft_wrap=True)
 DeployOpt = Annotated[Path, typer.Option("--deployment", "-d", help="the deployment's folder")]
-
+DevicesOpt = Annotated[
+    DeviceKind | None,
+    typer.Option("--devices", help="sim, sim_service or real; the deployment's devices.kind"),
+]
 CameraOpt = Annotated[
     str | None,
-    typer.Option(help="USB index, RTSP/HTTP URL or video file; the simulator if not given"),
+    typer.Option(help="a real camera: USB index, RTSP/HTTP URL or video file (implies real)"),
 ]
-RobotLinkOpt = Annotated[Literal["zenoh"], typer.Option(help="how commands reach the robot")]
 ZenohConnectOpt = Annotated[
     list[str] | None, typer.Option(help="Zenoh endpoint of the robot (repeatable)")
 ]
-KeyOpt = Annotated[str, typer.Option(help="Zenoh key of the commands")]
-
-
-def zenoh_link(connect: list[str] | None, key: str):
-    """The robot link of --zenoh-connect and --key: a client of the given endpoints."""
-    from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig
-
-    zenoh_cfg = ZenohConfig(connect=connect or ["tcp/127.0.0.1:7447"], listen=[])
-    return ZenohLinkConfig(key=key, zenoh=zenoh_cfg)
-
+KeyOpt = Annotated[str | None, typer.Option(help="Zenoh key of the commands (cmd_vel)")]
 
 label_app = typer.Typer(help="Make training labels from recordings.", no_args_is_help=True)
 train_app = typer.Typer(help="Train the deployment's networks.", no_args_is_help=True)
+
+
+def with_devices(
+    deploy: Deployment,
+    cfg: DeploymentConfig,
+    kind: DeviceKind | None,
+    camera: str | None,
+    zenoh_connect: list[str] | None,
+    key: str | None,
+) -> DeploymentConfig:
+    """cfg with the command line's devices on top, written back to the deployment."""
+    from camservo.deploy.devices import override_devices
+
+    try:
+        devices = override_devices(cfg.devices, kind, camera, zenoh_connect, key)
+    except ValidationError as err:
+        raise CamservoError(f"devices: {describe_validation_error(err)}") from err
+    cfg = cfg.model_copy(update={"devices": devices})
+    deploy.save_config(cfg)
+    return cfg
+
+
+def _updated(model, **chosen):
+    """model with the options given (not None) on top, validated."""
+    updates = {k: v for k, v in chosen.items() if v is not None}
+    try:
+        return model.model_validate({**model.model_dump(), **updates})
+    except ValidationError as err:
+        raise CamservoError(describe_validation_error(err)) from err
 
 
 def spin(
@@ -47,48 +76,37 @@ def spin(
         bool,
         typer.Option(help="in the simulator, also draw the operator's boxes (true box + noise)"),
     ] = True,
+    devices: DevicesOpt = None,
     camera: CameraOpt = None,
     zenoh_connect: ZenohConnectOpt = None,
-    key: KeyOpt = "cmd_vel",
+    key: KeyOpt = None,
     spin_seconds: Annotated[
         float | None,
         typer.Option(
-            help="real robot: end each spin after this long instead of on Enter "
-            "(a robot whose turn rate is known)"
+            help="end each spin after this long instead of on Enter (a robot whose turn "
+            "rate is known)"
         ),
     ] = None,
 ) -> None:
     """Spin the robot on the spot at several places and record it.
 
-    In the simulator the procedure is scripted; with --camera the operator places the
-    robot and says at the console when each spin is complete.
+    In the simulator the simulated operator places the robot and draws the boxes; on a
+    real robot the operator places it and says at the console when each spin is done.
     """
+    from camservo.deploy.devices import open_devices
+    from camservo.io.devices import TimedOperator
+    from camservo.spin.procedure import spin as spin_step
+
     deploy = open_deployment(deployment, create=True)
-    if camera is not None:
-        from camservo.io.camera import CameraConfig
-        from camservo.spin.real import spin_real
-
-        session, interrupted = spin_real(
-            deploy, CameraConfig(source=camera), zenoh_link(zenoh_connect, key), spin_seconds
-        )
-        state = "interrupted, kept" if interrupted else "recorded"
-        console.print(
-            f"{state} {len(session.spins)} spins in {deploy.spin_recording}; next, draw a box "
-            f"on each spin's first and last frame into {deploy.spin_annotations}"
-        )
-        return
-    from camservo.sim.spin_operator import spin_in_sim
-
     current = deploy.load_config()
     # The deployment's own simulator settings, with the command line's on top.
     sim_cfg = resolve_config(config, room, robot, seed, base=current.sim)
-    deploy.save_config(current.model_copy(update={"sim": sim_cfg}))
-    session = spin_in_sim(deploy, simulated_operator)
-    console.print(f"recorded {len(session.spins)} spins in {deploy.spin_recording}")
-    if simulated_operator:
-        console.print(
-            f"simulated operator drew {2 * len(session.spins)} boxes: {deploy.spin_annotations}"
-        )
+    cfg = current.model_copy(update={"sim": sim_cfg})
+    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key)
+    operator = TimedOperator(spin_seconds) if spin_seconds is not None else None
+    sink = make_sink(console)
+    with open_devices(cfg, sink, operator, draw_boxes=simulated_operator) as opened:
+        spin_step(deploy, opened, cfg.spin, sink)
 
 
 @label_app.command("spins")
@@ -103,17 +121,10 @@ def label_spins(
     from camservo.spin.steps import label_spins as run
 
     deploy = open_deployment(deployment)
-    cfg: DeploymentConfig = deploy.load_config()
-    if method is not None:
-        cfg = cfg.model_copy(update={"spin": cfg.spin.model_copy(update={"interpolation": method})})
-    summary = run(deploy, cfg.spin.interpolation)
+    cfg = deploy.load_config()
+    cfg = cfg.model_copy(update={"spin": _updated(cfg.spin, interpolation=method)})
+    run(deploy, cfg.spin.interpolation, make_sink(console))
     deploy.save_config(cfg)
-    rot = summary.rotation
-    console.print(
-        f"labelled {len(summary.labels.frames)} frames ({summary.labels.method}, "
-        f"{summary.fallbacks} kept the linear box); turn model {rot.s_per_rad:.3f} s/rad "
-        f"+- {rot.s_per_rad_std:.3f} at {rot.commanded_omega_radps:g} rad/s commanded"
-    )
 
 
 @train_app.command("detector")
@@ -127,59 +138,45 @@ def train_detector(
 ) -> None:
     """Train the YOLO robot detector on the labelled spins; exports ONNX beside it."""
     from camservo.detect.steps import train_detector as run
+    from camservo.events import Message
 
     deploy = open_deployment(deployment)
-    cfg: DeploymentConfig = deploy.load_config()
-    chosen = {"epochs": epochs, "model": model, "crop_px": crop_px}
-    updates = {k: v for k, v in chosen.items() if v is not None}
-    cfg = cfg.model_copy(
-        update={"detector": cfg.detector.model_validate({**cfg.detector.model_dump(), **updates})}
-    )
-    if not cfg.detector.model.endswith(".pt"):
-        console.print(
-            f"training {cfg.detector.model} from random weights (offline: nothing to download)"
+    cfg = deploy.load_config()
+    detector = _updated(cfg.detector, epochs=epochs, model=model, crop_px=crop_px)
+    cfg = cfg.model_copy(update={"detector": detector})
+    sink = make_sink(console)
+    if not detector.model.endswith(".pt"):
+        sink(
+            Message(
+                "train_detector",
+                f"training {detector.model} from random weights (offline: nothing to download)",
+            )
         )
-    summary = run(deploy, cfg.detector)
+    run(deploy, detector, sink)
     deploy.save_config(cfg)
-    console.print(
-        f"detector: val mAP50 {summary.map50:.3f}, recall {summary.recall:.3f} on "
-        f"{summary.val_images} held-out crops; trained in {summary.train_s:.0f} s; "
-        f"{summary.weights}, {summary.onnx}"
-    )
 
 
 def wander(
     deployment: DeployOpt,
-    minutes: Annotated[float, typer.Option(help="how long to wander")] = 45.0,
+    minutes: Annotated[
+        float | None, typer.Option(help="how long to wander (the deployment's wander.minutes)")
+    ] = None,
+    devices: DevicesOpt = None,
     camera: CameraOpt = None,
-    robot: RobotLinkOpt = "zenoh",
     zenoh_connect: ZenohConnectOpt = None,
-    key: KeyOpt = "cmd_vel",
+    key: KeyOpt = None,
 ) -> None:
     """Wander inside the geofence on the trained detector alone, recording it."""
+    from camservo.deploy.devices import open_devices
+    from camservo.wander.step import wander as wander_step
+
     deploy = open_deployment(deployment)
-    if camera is None:
-        from camservo.sim.wander_sim import wander_in_sim
-
-        summary = wander_in_sim(deploy, minutes)
-    else:
-        from camservo.io.camera import CameraConfig
-        from camservo.wander.real import wander_real
-
-        summary = wander_real(
-            deploy, CameraConfig(source=camera), zenoh_link(zenoh_connect, key), minutes
-        )
-    state = "interrupted, kept" if summary.interrupted else "recorded"
-    console.print(
-        f"{state} {summary.seconds / 60:.1f} min of wandering in {deploy.wander_recording}: "
-        f"{summary.turns} turns, robot detected in {100 * summary.detected_share:.1f} % of "
-        f"frames, {summary.blind_stops} stops for lack of detection"
-    )
-    if summary.stall_stops:
-        console.print(
-            f"[yellow]stopped {summary.stall_stops} times because the robot's box stood still "
-            "while it drove: the detector followed something else, or the robot was blocked"
-        )
+    cfg = deploy.load_config()
+    cfg = cfg.model_copy(update={"wander": _updated(cfg.wander, minutes=minutes)})
+    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key)
+    sink = make_sink(console)
+    with open_devices(cfg, sink) as opened:
+        wander_step(deploy, opened, cfg.wander, sink)
 
 
 @label_app.command("orientation")
@@ -189,13 +186,8 @@ def label_orientation(deployment: DeployOpt) -> None:
 
     deploy = open_deployment(deployment)
     cfg = deploy.load_config()
-    labels = run(deploy, cfg.orient_labels)
+    run(deploy, cfg.orient_labels, events=make_sink(console))
     deploy.save_config(cfg)
-    console.print(
-        f"labelled {labels.labelled.size} of {len(labels.times_s)} frames "
-        f"(interval {cfg.orient_labels.interval_s:g} s, at least "
-        f"{cfg.orient_labels.min_move_px:g} px of motion): {deploy.orientation_labels}"
-    )
 
 
 @train_app.command("orientation")
@@ -210,16 +202,34 @@ def train_orientation(
 
     deploy = open_deployment(deployment)
     cfg = deploy.load_config()
-    updates: dict[str, object] = {}
-    if epochs is not None:
-        updates["epochs"] = epochs
-    if scarce:
-        updates["scarce_minutes"] = 5.0
-    orient = cfg.orient.model_validate({**cfg.orient.model_dump(), **updates})
-    metrics = train_orientation_step(deploy, orient, name)
+    orient = _updated(cfg.orient, epochs=epochs, scarce_minutes=5.0 if scarce else None)
+    train_orientation_step(deploy, orient, name, events=make_sink(console))
     deploy.save_config(cfg.model_copy(update={"orient": orient}))
-    test = metrics["test_vs_labels"] or {}
-    console.print(
-        f"orientation model {name}: test median {test.get('median_deg', float('nan')):.2f} deg "
-        f"against the labels, trained in {metrics['train_min']:.1f} min: {metrics['onnx']}"
-    )
+
+
+def follow(
+    deployment: DeployOpt,
+    devices: DevicesOpt = None,
+    camera: CameraOpt = None,
+    zenoh_connect: ZenohConnectOpt = None,
+    key: KeyOpt = None,
+    seed: Annotated[int | None, typer.Option(help="simulator: the run's seed")] = None,
+    max_seconds: Annotated[float, typer.Option(help="give up after this long")] = 600.0,
+) -> None:
+    """Follow the path (follow/path.json) with the trained detector and orientation model.
+
+    Exits with 1 when the robot stopped for a fault before the last corner."""
+    from camservo.control.step import FollowOptions
+    from camservo.control.step import follow as follow_step
+    from camservo.deploy.devices import open_devices
+
+    deploy = open_deployment(deployment)
+    cfg = deploy.load_config()
+    cfg = cfg.model_copy(update={"sim": _updated(cfg.sim, seed=seed)})
+    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key)
+    options = _updated(FollowOptions(follow=cfg.follow, safety=cfg.safety), max_seconds=max_seconds)
+    sink = make_sink(console)
+    with open_devices(cfg, sink) as opened:
+        summary = follow_step(deploy, opened, options, sink)
+    if not summary.completed and not summary.interrupted:
+        raise typer.Exit(1)

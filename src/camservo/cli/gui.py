@@ -17,7 +17,7 @@ def gui(
     port: Annotated[int, typer.Option(help="port of the page")] = 8000,
     camera: CameraOpt = None,
     zenoh_connect: ZenohConnectOpt = None,
-    key: KeyOpt = "cmd_vel",
+    key: KeyOpt = None,
     token: Annotated[
         str | None,
         typer.Option(help="token every request must carry; made and printed once if needed"),

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import sys
+from typing import Annotated
 
 import typer
 from rich.console import Console
 
-from camservo.cli import demo, deploy, follow, gui, robot, sim
+from camservo.cli import demo, deploy, gui, robot, sim
+from camservo.cli.events import EventsFormat, Settings
 from camservo.errors import CamservoError
 
 app = typer.Typer(
@@ -19,7 +21,7 @@ app = typer.Typer(
 app.add_typer(sim.app, name="sim")
 app.command()(deploy.spin)
 app.command()(deploy.wander)
-app.command()(follow.follow)
+app.command()(deploy.follow)
 app.command()(demo.demo)
 app.command("robot-agent")(robot.robot_agent)
 app.command()(gui.gui)
@@ -27,6 +29,17 @@ app.add_typer(deploy.label_app, name="label")
 app.add_typer(deploy.train_app, name="train")
 
 err_console = Console(stderr=True)
+
+
+@app.callback()
+def options(
+    events: Annotated[
+        EventsFormat,
+        typer.Option(help="how steps report: rich on the terminal, or json lines on stdout"),
+    ] = "rich",
+) -> None:
+    """Drive wheeled robots from one fixed, uncalibrated camera."""
+    Settings.events = events
 
 
 def main() -> None:

@@ -1,12 +1,14 @@
 """The follow loop: camera -> perception -> safety -> follower -> limits -> robot.
 
 Works on any FrameSource and RobotLink, the simulator's or a real camera's and robot's.
-Every way out (the last corner, a fault, a stop request, Ctrl-C, an exception) leaves the
-robot stopped: zero is sent at once on each safety stop and again on the way out.
+Every way out (the last corner, a fault, a stop request, Ctrl-C, SIGTERM, an exception)
+leaves the robot stopped: zero is sent at once on each safety stop and again on the way
+out. The camera and the link stay open: whoever opened them closes them.
 """
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +33,7 @@ class FollowSummary:
     fault: str | None = None
     interrupted: bool = False
     stops: dict[str, int] = field(default_factory=dict)
+    measured: dict[str, float] = field(default_factory=dict)  # by the operator, if anything
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,7 @@ class LoopStep:
     command: Twist
     reason: str | None
     mode: str
+    frame_t_s: float | None = None  # capture time of the newest frame
 
 
 def run_follow(
@@ -53,7 +57,6 @@ def run_follow(
     out: Path | None = None,
     max_duration_s: float = 600.0,
     on_step: Callable[[LoopStep], None] | None = None,
-    also_record: Callable[[Recorder], None] | None = None,
     stop_request: StopRequest | None = None,
 ) -> FollowSummary:
     """Follow the path until the last corner; stop the robot on every way out."""
@@ -67,7 +70,7 @@ def run_follow(
     sent = STOP
     fault_s, last_now = 0.0, None  # time in faults since the last real recovery
     try:
-        with stop_on_signals() as signals, robot, camera:
+        with stop_on_signals() as signals:
             requests = [r for r in (signals, stop_request) if r is not None]
 
             def stop_requested() -> bool:
@@ -79,6 +82,8 @@ def run_follow(
                 t0 = now if t0 is None else t0
                 pose = None
                 if frame is not None and frame.t_s != last_frame_t:
+                    if last_frame_t is None:
+                        _check_size(follower.path.image_wh, frame.size_wh)
                     last_frame_t = frame.t_s
                     pose = heading.observe(perception.observe(frame), frame.t_s)
                 reason = safety.check(now, last_frame_t, pose, sent.v_mps)
@@ -106,14 +111,22 @@ def run_follow(
                 summary.frames += frame is not None
                 if recorder is not None and frame is not None:
                     recorder.write_frame(frame)
+                    camera.write_extras(recorder)
                     recorder.write_detection(
                         frame.t_s, pose.box if pose else None, pose.detection_score if pose else 0
                     )
                     recorder.write_command(frame.t_s, sent)
-                    if also_record is not None:
-                        also_record(recorder)
                 if on_step is not None:
-                    on_step(LoopStep(now, pose, sent, reason, follower.mode))
+                    on_step(
+                        LoopStep(
+                            now,
+                            pose,
+                            sent,
+                            reason,
+                            follower.mode,
+                            last_frame_t,
+                        )
+                    )
                 summary.seconds = now - t0
                 if follower.done:
                     summary.completed = True
@@ -134,10 +147,20 @@ def run_follow(
             summary.interrupted = stop_requested()
             _stop_quietly(robot, recorder, camera)
     finally:
+        with contextlib.suppress(CamservoError, OSError):
+            robot.stop()  # on an exception too; the devices' owner closes them
         if recorder is not None:
             recorder.close()
     summary.stops = dict(safety.stops)
     return summary
+
+
+def _check_size(path_wh: tuple[int, int], camera_wh: tuple[int, int]) -> None:
+    if tuple(path_wh) != tuple(camera_wh):
+        raise CamservoError(
+            f"the path was drawn on a {path_wh[0]}x{path_wh[1]} picture; the camera's is "
+            f"{camera_wh[0]}x{camera_wh[1]}: draw it again"
+        )
 
 
 def _standstill(reason: str, stopped_s: float, cfg: SafetyConfig) -> Twist:

@@ -8,20 +8,20 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from rich.progress import Progress
-
 from camservo.config import load_json, write_config
-from camservo.deployment import Deployment
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.dataset import build_dataset
 from camservo.detect.detector import Detector, load_detector
 from camservo.detect.window import WindowedDetector
+from camservo.events import EventSink, Progress, Result, ignore
+from camservo.paths import DeploymentPaths as Deployment
 from camservo.spin.schema import SpinLabels
 
 WEIGHTS_FILE = "detector.pt"
 ONNX_FILE = "detector.onnx"
 WINDOW_ONNX_FILE = "detector_window.onnx"
 METRICS_FILE = "metrics.json"
+STEP = "train_detector"
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,9 @@ class TrainSummary:
     total_s: float
 
 
-def train_detector(deploy: Deployment, cfg: DetectorTrainConfig) -> TrainSummary:
+def train_detector(
+    deploy: Deployment, cfg: DetectorTrainConfig, events: EventSink = ignore
+) -> TrainSummary:
     from camservo.detect.yolo import export_onnx, train_yolo  # imports torch: only when training
 
     t0 = time.monotonic()
@@ -48,21 +50,15 @@ def train_detector(deploy: Deployment, cfg: DetectorTrainConfig) -> TrainSummary
     out = deploy.detector_dir
     out.mkdir(parents=True, exist_ok=True)
     data = build_dataset(deploy.spin_recording, labels, cfg, out / "dataset")
-    with Progress() as progress:
-        task = progress.add_task("Training detector", total=cfg.epochs)
+    events(Progress(STEP, "epochs", 0, cfg.epochs))
 
-        def on_epoch(epoch: int, epochs: int, metrics: dict[str, float]) -> None:
-            map50 = metrics.get("metrics/mAP50(B)", 0.0)
-            progress.update(
-                task,
-                completed=epoch,
-                total=epochs,
-                description=f"Training detector (val mAP50 {map50:.3f})",
-            )
+    def on_epoch(epoch: int, epochs: int, metrics: dict[str, float]) -> None:
+        map50 = metrics.get("metrics/mAP50(B)", 0.0)
+        events(Progress(STEP, f"epochs (val mAP50 {map50:.3f})", epoch, epochs))
 
-        if (out / "train").exists():
-            shutil.rmtree(out / "train")
-        best, metrics, train_s = train_yolo(data.data_yaml, cfg, out, on_epoch)
+    if (out / "train").exists():
+        shutil.rmtree(out / "train")
+    best, metrics, train_s = train_yolo(data.data_yaml, cfg, out, on_epoch)
     weights = out / WEIGHTS_FILE
     shutil.copyfile(best, weights)
     onnx = export_onnx(weights, tuple(labels.image_wh), out / ONNX_FILE)
@@ -87,6 +83,15 @@ def train_detector(deploy: Deployment, cfg: DetectorTrainConfig) -> TrainSummary
     }
     (out / METRICS_FILE).write_text(json.dumps(record, indent=1) + "\n")
     write_config(cfg, out / "detector_config.yaml")
+    events(
+        Result(
+            STEP,
+            record,
+            f"detector: val mAP50 {summary.map50:.3f}, recall {summary.recall:.3f} on "
+            f"{summary.val_images} held-out crops; trained in {summary.train_s:.0f} s; "
+            f"{summary.weights}, {summary.onnx}",
+        )
+    )
     return summary
 
 
@@ -94,14 +99,14 @@ def export_window_model(deploy: Deployment) -> Path:
     """The window model for a deployment trained before there was one."""
     from camservo.detect.yolo import export_onnx
 
-    cfg = deploy.load_config().detector
+    cfg = deploy.section("detector", DetectorTrainConfig)
     weights = deploy.require(deploy.detector_dir / WEIGHTS_FILE, "camservo train detector")
     return export_onnx(weights, (cfg.window_px,) * 2, deploy.detector_dir / WINDOW_ONNX_FILE)
 
 
 def load_deployment_detector(deploy: Deployment) -> Detector:
     """The trained ONNX detector, searching near the last box when the window model exists."""
-    cfg = deploy.load_config().detector
+    cfg = deploy.section("detector", DetectorTrainConfig)
     whole = load_detector(
         deploy.require(deploy.detector_dir / ONNX_FILE, "camservo train detector"),
         conf=cfg.conf,

@@ -14,10 +14,10 @@ from pydantic import BaseModel, ValidationError
 
 from camservo.config import describe_validation_error, load_json, write_json
 from camservo.control.path import ImagePath
-from camservo.deployment import Deployment
 from camservo.errors import CamservoError
 from camservo.io.recording import Recording
 from camservo.io.recording_format import encode_jpeg
+from camservo.paths import DeploymentPaths as Deployment
 from camservo.spin.interpolate import linear_boxes
 from camservo.spin.schema import SPINS_FILE, SpinAnnotation, SpinAnnotations, SpinSession
 from camservo.wander.geofence import Geofence

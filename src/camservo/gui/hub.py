@@ -239,7 +239,7 @@ class Hub:
         return sent
 
     def close(self) -> None:
-        """Stop the robot, then release the camera and the robot link (which sends zero)."""
+        """Stop the robot and end the hub's threads; the devices' owner closes them."""
         if self._closed.is_set():
             return
         try:
@@ -248,10 +248,6 @@ class Hub:
             self._closed.set()
             for t in self._threads:
                 t.join(timeout=3.0)
-            try:
-                self.robot.close()
-            finally:
-                self.camera.close()
 
     # --- what the overlay shows ---------------------------------------------------------
 

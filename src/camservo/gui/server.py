@@ -1,10 +1,11 @@
 """Opening a GUI session (camera, robot, the simulator as a service) and serving it.
 
-Without a camera the session starts `camservo sim serve` for the deployment's room and
-camera in a child process and connects to it exactly as to a real camera and robot:
-OpenCvCamera on its MJPEG URL, ZenohRobotLink to its Zenoh port. On every way out
-(Ctrl-C, SIGTERM, an error) the running step is stopped, zero is sent, the link and
-camera are closed and the simulator ends.
+The devices are the deployment's (`devices:`, the flags on top), opened by
+`camservo.deploy.devices.open_devices`. The simulator runs as `camservo sim serve` in a
+child process, reached exactly as a real camera and robot: OpenCvCamera on its MJPEG URL,
+ZenohRobotLink to its Zenoh port. On every way out (Ctrl-C, SIGTERM, an error) the
+running step is stopped, zero is sent, the link and camera are closed and the simulator
+ends.
 """
 
 from __future__ import annotations
@@ -12,29 +13,20 @@ from __future__ import annotations
 import importlib
 import ipaddress
 import secrets
-import signal
-import socket
-import subprocess
-import sys
-import tempfile
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
+from camservo.deploy.devices import open_devices, override_devices
 from camservo.deployment import Deployment, open_deployment
 from camservo.errors import CamservoError
 from camservo.gui.app import create_app
 from camservo.gui.hub import Hub
 from camservo.gui.steps import PerceptionFactory, StepRunner
 from camservo.io.base import FrameSource, RobotLink
-from camservo.sim.config import SimConfig
-
-CLI = "from camservo.cli.main import main; main()"
+from camservo.io.devices import Devices, Operator
 
 
 def is_loopback(host: str) -> bool:
@@ -54,59 +46,6 @@ def resolve_token(host: str, token: str | None) -> str | None:
     return None if is_loopback(host) else secrets.token_urlsafe(24)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class SimService:
-    """`camservo sim serve` with the deployment's simulator settings, in a child process."""
-
-    def __init__(self, sim: SimConfig, ready_timeout_s: float = 120.0) -> None:
-        self.http_port, zenoh_port = _free_port(), _free_port()
-        self.zenoh_endpoint = f"tcp/127.0.0.1:{zenoh_port}"
-        self.camera_url = f"http://127.0.0.1:{self.http_port}/stream.mjpg"
-        self._dir = tempfile.TemporaryDirectory(prefix="camservo-gui-sim-")
-        cfg_file = Path(self._dir.name) / "sim.yaml"
-        cfg_file.write_text(yaml.safe_dump(sim.model_dump(mode="json")))
-        args = ["sim", "serve", "--config", str(cfg_file), "--port", str(self.http_port)]
-        args += ["--zenoh-listen", self.zenoh_endpoint]
-        self.proc = subprocess.Popen(
-            [sys.executable, "-c", CLI, *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            start_new_session=True,  # Ctrl-C at the terminal reaches us; we end it
-        )
-        self.lines: deque[str] = deque(maxlen=50)
-        self._ready = threading.Event()
-        threading.Thread(target=self._read, name="gui-sim-output", daemon=True).start()
-        deadline = time.monotonic() + ready_timeout_s
-        while not self._ready.wait(0.1):
-            if self.proc.poll() is not None or time.monotonic() > deadline:
-                last = self.lines[-1] if self.lines else "no output"
-                self.close()
-                raise CamservoError(f"the simulator did not start serving: {last}")
-
-    def _read(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.lines.append(line.rstrip())
-            if line.startswith("camera http"):
-                self._ready.set()
-
-    def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self._dir.cleanup()
-
-
 @dataclass
 class GuiSession:
     deploy: Deployment
@@ -114,7 +53,7 @@ class GuiSession:
     runner: StepRunner
     app: object
     token: str | None
-    sim: SimService | None = None
+    devices: Devices
     _closed: bool = field(default=False, repr=False)
 
     def close(self) -> None:
@@ -128,45 +67,53 @@ class GuiSession:
             try:
                 self.hub.close()
             finally:
-                self.app.state.spins.close()  # type: ignore[attr-defined]
-                if self.sim is not None:
-                    self.sim.close()
+                try:
+                    self.app.state.spins.close()  # type: ignore[attr-defined]
+                finally:
+                    self.devices.close()
+
+
+class _NoOperator(Operator):
+    """The session's own devices have no operator: each step gets the page's."""
+
+    def robot_placed(self, place: int, places: int) -> bool:
+        return False
+
+    def spin_finished(self, elapsed_s: float) -> bool:
+        return True
 
 
 def open_session(
     deployment: Path,
     camera: str | None = None,
     zenoh_connect: list[str] | None = None,
-    key: str = "cmd_vel",
+    key: str | None = None,
     token: str | None = None,
     perception: PerceptionFactory | None = None,
     devices: tuple[FrameSource, RobotLink] | None = None,
 ) -> GuiSession:
-    """A session on a real camera and robot, on given devices, or (neither) the simulator."""
-    from camservo.io.camera import CameraConfig
-    from camservo.io.real import open_camera_and_robot
-    from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig
+    """A session on the deployment's devices (the flags on top), or on devices given.
 
+    The page needs a live camera: the in-process simulator runs as `camservo sim serve`."""
     deploy = open_deployment(deployment, create=True)
     cfg = deploy.load_config()
-    sim = None
-    if devices is None:
-        if camera is None:
-            sim = SimService(cfg.sim)
-            camera, zenoh_connect = sim.camera_url, [sim.zenoh_endpoint]
-        zenoh = ZenohConfig(connect=zenoh_connect or ["tcp/127.0.0.1:7447"], listen=[])
-        try:
-            devices = open_camera_and_robot(
-                CameraConfig(source=camera), ZenohLinkConfig(key=key, zenoh=zenoh)
-            )
-        except BaseException:
-            if sim is not None:
-                sim.close()
-            raise
-    hub = Hub(devices[0], devices[1], cfg.gui)
-    runner = StepRunner(hub, deploy, perception)
-    app = create_app(hub, runner, deploy, token)
-    return GuiSession(deploy, hub, runner, app, token, sim)
+    if devices is not None:
+        opened = Devices(devices[0], devices[1], _NoOperator())
+    else:
+        chosen = override_devices(cfg.devices, None, camera, zenoh_connect, key)
+        if chosen.kind == "sim":
+            chosen = chosen.model_copy(update={"kind": "sim_service"})
+        deploy.save_config(cfg.model_copy(update={"devices": chosen}))
+        cfg = deploy.load_config()
+        opened = open_devices(cfg, operator=_NoOperator())
+    try:
+        hub = Hub(opened.camera, opened.robot, cfg.gui)
+        runner = StepRunner(hub, deploy, perception)
+        app = create_app(hub, runner, deploy, token)
+    except BaseException:
+        opened.close()
+        raise
+    return GuiSession(deploy, hub, runner, app, token, opened)
 
 
 def load_perception_factory(spec: str) -> PerceptionFactory:
@@ -214,7 +161,7 @@ def run_gui(
     port: int = 8000,
     camera: str | None = None,
     zenoh_connect: list[str] | None = None,
-    key: str = "cmd_vel",
+    key: str | None = None,
     token: str | None = None,
     perception: str | None = None,
     say: Callable[[str], None] = print,
@@ -224,7 +171,10 @@ def run_gui(
 
     factory = load_perception_factory(perception) if perception else None
     token = resolve_token(host, token)
-    if camera is None:
+    if (
+        camera is None
+        and open_deployment(deployment, create=True).load_config().devices.kind != "real"
+    ):
         say("starting the simulator (camservo sim serve) for the deployment's room ...")
     session = open_session(deployment, camera, zenoh_connect, key, token, factory)
     try:

@@ -1,18 +1,17 @@
 """The deployment's steps, started from the page: one at a time, watched, stoppable.
 
-Steps that move the robot (spin, wander, follow) run in this process on the hub's
-camera and robot, so the stop button reaches their link at once. The others (labelling
-and training) only read and write files and load the CPU: they run as `camservo`
-commands in a child process, so they never hold up the live view or a control loop,
-and their progress bar is read from their output.
+Each is the library's own step function, the one the CLI and the demo run. Steps that
+move the robot (spin, wander, follow) run in this process on the hub's camera and robot
+with the page as the operator, so the stop button reaches their link at once. The others
+(labelling and training) only read and write files and load the CPU: they run as
+`camservo --events json` commands in a child process, so they never hold up the live
+view or a control loop, and the page reads their events back line by line.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -22,19 +21,23 @@ import traceback
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from camservo.config import load_json
+from camservo.control.step import FollowOptions, follow, load_path
 from camservo.deployment import Deployment
 from camservo.errors import CamservoError
-from camservo.gui.hub import ConflictError, Hub, HubCamera, HubRobot
+from camservo.events import Event, Loop, Message, Progress, Result, from_json_line
+from camservo.gui.hub import ConflictError, Hub, HubRobot
 from camservo.gui.plots import plot_detector_training, plot_loop_run
 from camservo.interrupt import StopRequest
+from camservo.io.devices import Devices, Operator
 from camservo.perception.pose import Perception, PerceptionDetector
+from camservo.spin.procedure import spin
+from camservo.types import Twist
+from camservo.wander.step import load_geofence, wander
 
 StepName = Literal[
     "spin",
@@ -53,8 +56,6 @@ CLI_ARGS: dict[str, list[str]] = {
     "train_orientation": ["train", "orientation"],
 }
 CLI = "from camservo.cli.main import main; main()"
-ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
-BAR = re.compile(r"^(?P<what>.*?)\s*[━╸╺╾╼ ]+\s+(?P<pct>\d{1,3})%")
 PLOTS_DIR = "gui"  # plots of finished steps, under the deployment
 
 PerceptionFactory = Callable[[Deployment], Perception]
@@ -64,7 +65,9 @@ class StepOptions(BaseModel):
     """What the page may set for a step; everything else comes from the deployment."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    minutes: float = Field(5.0, gt=0, le=600, description="wander: how long")
+    minutes: float | None = Field(
+        None, gt=0, le=600, description="wander: how long (the deployment's wander.minutes)"
+    )
     max_seconds: float = Field(600.0, gt=0, le=7200, description="follow: give up after")
     epochs: int | None = Field(None, ge=1, le=1000, description="training: epochs")
 
@@ -87,6 +90,7 @@ class StepRun:
     placed: threading.Event = field(default_factory=threading.Event)
     spin_done: threading.Event = field(default_factory=threading.Event)
     waiting_for: str | None = None  # "placed" or "spin_done": the spin's operator buttons
+    trace: list[tuple[float, ...]] = field(default_factory=list)  # for the step's plot
 
     def json(self) -> dict[str, object]:
         end = self.ended_s if self.ended_s is not None else time.monotonic()
@@ -196,10 +200,12 @@ class StepRunner:
         assert run.link is not None
         # follow has a stop request of its own: it ends cleanly, with its results.
         camera = self.hub.step_camera(run.link, end_on_halt=run.name != "follow")
+        turns = self.deploy.load_config().spin.turns
+        devices = Devices(camera, run.link, PageOperator(run, self.hub, turns))
         state, message = "done", ""
         try:
             {"spin": self._spin, "wander": self._wander, "follow": self._follow}[run.name](
-                run, camera, run.link, options
+                run, devices, options
             )
             if run.stop.requested or run.link.halted.is_set():
                 state, message = "stopped", "stopped on request"
@@ -217,110 +223,37 @@ class StepRunner:
                 self.hub.release_step(run.link)
                 self._finish(run, state, message)
 
-    def _spin(self, run: StepRun, camera: HubCamera, link: HubRobot, options: StepOptions):
-        from camservo.spin.real import record_spins_real
+    def _perception(self) -> Perception | None:
+        factory = self.perception_factory
+        return factory(self.deploy) if factory is not None else None
 
+    def _spin(self, run: StepRun, devices: Devices, options: StepOptions) -> None:
         cfg = self.deploy.load_config().spin
-        operator = _ButtonOperator(run, self.hub, cfg.turns)
-        session, _ = record_spins_real(camera, link, cfg, self.deploy.spin_recording, operator)
-        run.result = {"spins": len(session.spins), "image_wh": list(session.image_wh)}
-        run.message = (
-            f"recorded {len(session.spins)} spins; draw a box on each spin's first and last "
-            "frame in the Spins panel"
+        spin(self.deploy, devices, cfg, RunEvents(run, self.hub))
+
+    def _wander(self, run: StepRun, devices: Devices, options: StepOptions) -> None:
+        cfg = self.deploy.load_config().wander
+        if options.minutes is not None:
+            cfg = cfg.model_copy(update={"minutes": options.minutes})
+        perception = self._perception()
+        detector = PerceptionDetector(perception) if perception is not None else None
+        events = RunEvents(run, self.hub)
+        wander(self.deploy, devices, cfg, events, detector, run.stop)
+        fence = load_geofence(self.deploy)
+        self._plot(run, "wander", fence_px=fence.polygon_px)
+
+    def _follow(self, run: StepRun, devices: Devices, options: StepOptions) -> None:
+        cfg = self.deploy.load_config()
+        chosen = FollowOptions(
+            follow=cfg.follow, safety=cfg.safety, max_seconds=options.max_seconds
         )
+        events = RunEvents(run, self.hub)
+        follow(self.deploy, devices, chosen, events, self._perception(), run.stop)
+        self._plot(run, "follow", path_px=load_path(self.deploy).corners_px)
 
-    def _wander(self, run: StepRun, camera: HubCamera, link: HubRobot, options: StepOptions):
-        from camservo.detect.steps import load_deployment_detector
-        from camservo.wander.controller import WanderController
-        from camservo.wander.geofence import Geofence
-        from camservo.wander.real import load_rotation
-        from camservo.wander.run import run_wander
-
-        deploy, cfg = self.deploy, self.deploy.load_config()
-        fence = load_json(
-            deploy.require(deploy.geofence, "drawing the geofence"), Geofence, "geofence"
-        )
-        _same_size("geofence", fence.image_wh, self.hub.require_image_wh())
-        rotation = load_rotation(deploy)
-        if self.perception_factory is not None:
-            detector = PerceptionDetector(self.perception_factory(deploy))
-        else:
-            detector = load_deployment_detector(deploy)
-        controller = WanderController(fence, rotation, cfg.wander)
-        watch = _WanderWatch(detector, controller, self.hub, run)
-        link.on_sent = watch.sent
-        run.phase = "wandering"
-        summary = run_wander(
-            camera, link, watch, controller, deploy.wander_recording, options.minutes * 60.0
-        )
-        run.result = {
-            "frames": summary.frames,
-            "minutes": summary.seconds / 60.0,
-            "detected_share": summary.detected_share,
-            "turns": summary.turns,
-            "blind_stops": summary.blind_stops,
-            "stall_stops": summary.stall_stops,
-        }
-        run.message = f"recorded {summary.seconds / 60:.1f} min in {deploy.wander_recording}"
-        self._plot(run, watch.trace, "wander", fence_px=fence.polygon_px)
-
-    def _follow(self, run: StepRun, camera: HubCamera, link: HubRobot, options: StepOptions):
-        from camservo.control.follower import PathFollower
-        from camservo.control.path import ImagePath
-        from camservo.control.run import LoopStep, run_follow
-
-        deploy, cfg = self.deploy, self.deploy.load_config()
-        path = load_json(deploy.require(deploy.path_file, "drawing the path"), ImagePath, "path")
-        _same_size("path", path.image_wh, self.hub.require_image_wh())
-        if self.perception_factory is not None:
-            perception = self.perception_factory(deploy)
-        else:
-            from camservo.perception.load import load_perception
-
-            perception = load_perception(deploy)
-        follower = PathFollower(path, cfg.follow, path.robot_size_px)
-        trace: list[tuple[float, ...]] = []
-
-        def on_step(step: LoopStep) -> None:
-            pose = step.pose
-            target = None if follower.done else follower.segment.b_px
-            view = None if pose is None else _pose_view(pose)
-            self.hub.note_loop(
-                view, step.command, step.mode, target, step.reason, pose.t_s if pose else None
-            )
-            run.phase = f"{step.mode}, segment {follower.k + 1}/{len(follower.segments)}"
-            run.progress = follower.k / len(follower.segments) if not follower.done else 1.0
-            u, v = (pose.u_px, pose.v_px) if pose is not None else (math.nan, math.nan)
-            conf = pose.heading_confidence if pose is not None else math.nan
-            trace.append((step.t_s, u, v, step.command.v_mps, step.command.omega_radps, conf))
-
-        summary = run_follow(
-            camera,
-            link,
-            perception,
-            follower,
-            cfg.safety,
-            out=_fresh(deploy.follow_dir / "recording"),
-            max_duration_s=options.max_seconds,
-            on_step=on_step,
-            stop_request=run.stop,
-        )
-        run.result = {
-            "completed": summary.completed,
-            "frames": summary.frames,
-            "seconds": summary.seconds,
-            "fault": summary.fault,
-            "stops": summary.stops,
-        }
-        if summary.completed:
-            run.message = f"reached the last corner in {summary.seconds:.1f} s"
-        elif summary.fault:
-            run.message = f"stopped: {summary.fault}"
-        self._plot(run, trace, "follow", path_px=path.corners_px)
-
-    def _plot(self, run: StepRun, trace: list, title: str, **drawn) -> None:
+    def _plot(self, run: StepRun, title: str, **drawn) -> None:
         out = self.deploy.root / PLOTS_DIR / f"{title}.png"
-        arr = np.array(trace, dtype=float).reshape(-1, 6)
+        arr = np.array(run.trace, dtype=float).reshape(-1, 6)
         plot_loop_run(arr, self.hub.require_image_wh(), title, out, **drawn)
         run.plots = [str(out.relative_to(self.deploy.root))]
 
@@ -330,19 +263,17 @@ class StepRunner:
         args = [*CLI_ARGS[run.name], "-d", str(self.deploy.root)]
         if options.epochs is not None and run.name.startswith("train"):
             args += ["--epochs", str(options.epochs)]
-        # rich draws its progress bars only on a terminal; these make it draw them anyway.
-        env = {**os.environ, "TTY_COMPATIBLE": "1", "TTY_INTERACTIVE": "1", "COLUMNS": "100"}
-        env["PYTHONUNBUFFERED"] = "1"
         run.phase = "camservo " + " ".join(CLI_ARGS[run.name])
+        events = RunEvents(run, self.hub)
         try:
             run.proc = subprocess.Popen(
-                [sys.executable, "-c", CLI, *args],
+                [sys.executable, "-c", CLI, "--events", "json", *args],
                 stdout=subprocess.PIPE,
                 stderr=subprocess.STDOUT,
-                env=env,
+                env={**os.environ, "PYTHONUNBUFFERED": "1"},
                 start_new_session=True,  # its own group: a cancel reaches its workers too
             )
-            _read_progress(run)
+            _read_events(run, events)
             code = run.proc.wait()
         except Exception as err:
             self._finish(run, "failed", f"{type(err).__name__}: {err}")
@@ -354,27 +285,59 @@ class StepRunner:
             self._finish(run, "failed", last or f"exited with {code}")
         else:
             run.progress = 1.0
-            self._results_of(run)
-            self._finish(run, "done", last)
+            self._plots_of(run)
+            self._finish(run, "done")
 
-    def _results_of(self, run: StepRun) -> None:
-        """Key figures and plots of a finished step, from the files it wrote."""
+    def _plots_of(self, run: StepRun) -> None:
+        if run.name != "train_detector":
+            return
         d = self.deploy
+        out = d.root / PLOTS_DIR / "train_detector.png"
         try:
-            if run.name == "label_spins":
-                run.result = json.loads(d.rotation_calibration.read_text())
-            elif run.name == "train_detector":
-                run.result = json.loads((d.detector_dir / "metrics.json").read_text())
-                out = d.root / PLOTS_DIR / "train_detector.png"
-                if plot_detector_training(d.detector_dir / "train" / "results.csv", out):
-                    run.plots = [str(out.relative_to(d.root))]
-            elif run.name == "train_orientation":
-                run.result = json.loads((d.orient_dir / "model" / "metrics.json").read_text())
+            if plot_detector_training(d.detector_dir / "train" / "results.csv", out):
+                run.plots = [str(out.relative_to(d.root))]
         except (OSError, ValueError, KeyError) as err:
-            run.log.append(f"(results not readable: {err})")
+            run.log.append(f"(training plot not made: {err})")
 
 
-class _ButtonOperator:
+class RunEvents:
+    """A step's events on the page: its phase, progress, log and result, and each loop
+    pass on the live view's overlay."""
+
+    def __init__(self, run: StepRun, hub: Hub) -> None:
+        self.run, self.hub = run, hub
+
+    def __call__(self, event: Event) -> None:
+        run = self.run
+        if isinstance(event, Progress):
+            run.progress = event.fraction
+            run.phase = f"{event.what}: {event.done:.0f}" + (
+                f" of {event.total:.0f}" if event.total else ""
+            )
+        elif isinstance(event, Message):
+            run.log.append(event.text)
+            run.message = event.text
+        elif isinstance(event, Result):
+            run.result = dict(event.figures)
+            run.message = event.message or run.message
+        elif isinstance(event, Loop):
+            self._loop(event)
+
+    def _loop(self, event: Loop) -> None:
+        run = self.run
+        view = _pose_view(event)
+        command = Twist(event.v_mps, event.omega_radps)
+        self.hub.note_loop(
+            view, command, event.mode, event.target_px, event.reason, event.frame_t_s
+        )
+        run.phase = event.phase or run.phase
+        run.progress = event.progress if event.progress is not None else run.progress
+        u, v = event.point_px if event.point_px is not None else (math.nan, math.nan)
+        conf = event.heading_confidence if event.heading_confidence is not None else math.nan
+        run.trace.append((event.t_s, u, v, event.v_mps, event.omega_radps, conf))
+
+
+class PageOperator(Operator):
     """The spin procedure's operator: the page's buttons, with teleop between spins."""
 
     def __init__(self, run: StepRun, hub: Hub, turns: int) -> None:
@@ -405,93 +368,27 @@ class _ButtonOperator:
         return self.run.stop.requested
 
 
-class _WanderWatch:
-    """The wander's detector, watched: the overlay gets each frame's box and mode."""
-
-    def __init__(self, detector, controller, hub: Hub, run: StepRun) -> None:
-        from camservo.detect.detector import RobotTracker
-
-        self.detector, self.controller, self.hub, self.run = detector, controller, hub, run
-        self.tracker = RobotTracker()  # the same choice as the loop's own tracker
-        self.box = None
-        self.frame_t_s: float | None = None
-        self.trace: list[tuple[float, ...]] = []
-
-    def reset(self) -> None:
-        self.detector.reset()
-
-    def detect(self, frame):
-        detections = self.detector.detect(frame)
-        chosen = self.tracker.choose(detections)
-        self.box = chosen.box if chosen is not None else None
-        self.frame_t_s = frame.t_s
-        return detections
-
-    def sent(self, command) -> None:
-        view = None
-        u = v = math.nan
-        if self.box is not None:
-            view = {"box_xyxy_px": [float(x) for x in self.box.xyxy_px], "t_s": self.frame_t_s}
-            u, v = self.box.centre_px
-        self.hub.note_loop(view, command, self.controller.mode, None, None, self.frame_t_s)
-        self.run.phase = f"wandering: {self.controller.mode}"
-        t = self.frame_t_s or 0.0
-        self.trace.append((t, u, v, command.v_mps, command.omega_radps, math.nan))
+def _pose_view(event: Loop) -> dict[str, object] | None:
+    """The overlay's pose: the box, the robot's point and, with a heading, the arrow."""
+    if event.box_xyxy_px is None:
+        return None
+    view: dict[str, object] = {"box_xyxy_px": list(event.box_xyxy_px), "t_s": event.frame_t_s}
+    if event.point_px is not None:
+        view["u_px"], view["v_px"] = event.point_px
+    if event.phi_rad is not None:
+        view["phi_rad"] = event.phi_rad
+        view["heading_confidence"] = event.heading_confidence
+        view["detection_score"] = event.detection_score
+    return view
 
 
-def _pose_view(pose) -> dict[str, object]:
-    # Estimators give numpy scalars; the page gets plain floats.
-    return {
-        "box_xyxy_px": [float(x) for x in pose.box.xyxy_px],
-        "u_px": float(pose.u_px),
-        "v_px": float(pose.v_px),
-        "phi_rad": float(pose.phi_rad),
-        "heading_confidence": float(pose.heading_confidence),
-        "detection_score": float(pose.detection_score),
-        "t_s": float(pose.t_s),
-    }
-
-
-def _same_size(what: str, wh: tuple[int, int], camera_wh: tuple[int, int]) -> None:
-    if tuple(wh) != tuple(camera_wh):
-        raise CamservoError(
-            f"the {what} was drawn on a {wh[0]}x{wh[1]} picture; the camera's is "
-            f"{camera_wh[0]}x{camera_wh[1]}: draw it again"
-        )
-
-
-def _fresh(path: Path) -> Path:
-    """path, or path with a number when a run is recorded there already."""
-    k, out = 1, path
-    while out.exists():
-        k += 1
-        out = path.with_name(f"{path.name}_{k}")
-    return out
-
-
-def _read_progress(run: StepRun) -> None:
-    """Lines of the child's output into the log; its progress bar into progress."""
+def _read_events(run: StepRun, events: RunEvents) -> None:
+    """The child's output, line by line: its events to the page, other lines to the log."""
     assert run.proc is not None and run.proc.stdout is not None
-    buf = ""
-    while True:
-        chunk = run.proc.stdout.read1(4096) if hasattr(run.proc.stdout, "read1") else b""
-        if not chunk:
-            break
-        buf += chunk.decode("utf-8", "replace")
-        *pieces, buf = re.split(r"[\r\n]", buf)
-        for piece in pieces:
-            _take_line(run, ANSI.sub("", piece).rstrip())
-    if buf.strip():
-        _take_line(run, ANSI.sub("", buf).rstrip())
-
-
-def _take_line(run: StepRun, line: str) -> None:
-    if not line:
-        return
-    bar = BAR.match(line)
-    if bar is not None:
-        run.progress = min(1.0, int(bar["pct"]) / 100.0)
-        run.phase = bar["what"].strip() or run.phase
-        return
-    if not run.log or run.log[-1] != line:
-        run.log.append(line)
+    for raw in run.proc.stdout:
+        line = raw.decode("utf-8", "replace").rstrip()
+        event = from_json_line(line) if line.startswith("{") else None
+        if event is not None:
+            events(event)
+        elif line and (not run.log or run.log[-1] != line):
+            run.log.append(line)

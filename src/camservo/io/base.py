@@ -51,6 +51,11 @@ class FrameSource(ClosedOnExit, abc.ABC):
         """Now, on the clock that stamps this source's frames."""
         return time.monotonic()
 
+    def write_extras(self, recorder) -> None:
+        """Record what this source knows of its last frame beyond the picture (a
+        `camservo.io.recording.Recorder`); the simulator adds its ground truth there, for
+        evaluation. Nothing for a real camera."""
+
     def __iter__(self) -> Iterator[Frame]:
         while True:
             try:

@@ -8,11 +8,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from rich.progress import Progress, track
 
 from camservo.config import write_config
-from camservo.deployment import Deployment
 from camservo.errors import CamservoError
+from camservo.events import EventSink, Progress, Result, ignore
 from camservo.io.recording import Recording
 from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
 from camservo.orient.crops import square_crop
@@ -21,7 +20,10 @@ from camservo.orient.labels import box_track_labels
 from camservo.orient.metrics import error_summary
 from camservo.orient.splits import time_splits
 from camservo.orient.train import CropDataset, plain_transform, predict, train_orientation
+from camservo.paths import DeploymentPaths as Deployment
 from camservo.types import Box
+
+STEP = "train_orientation"
 
 
 @dataclass(frozen=True)
@@ -102,7 +104,10 @@ def read_wander_track(deploy: Deployment) -> WanderTrack:
 
 
 def label_orientation(
-    deploy: Deployment, cfg: OrientLabelConfig, track: WanderTrack | None = None
+    deploy: Deployment,
+    cfg: OrientLabelConfig,
+    track: WanderTrack | None = None,
+    events: EventSink = ignore,
 ) -> OrientationLabels:
     """Label the deployment's wander and save the labels; track: the wander, if read already."""
     track = track or read_wander_track(deploy)
@@ -110,11 +115,22 @@ def label_orientation(
     if labels.labelled.size == 0:
         raise CamservoError(f"wander recording {str(track.path)!r} gave no labelled frames")
     labels.save(deploy.orientation_labels)
+    message = (
+        f"labelled {labels.labelled.size} of {len(labels.times_s)} frames (interval "
+        f"{cfg.interval_s:g} s, at least {cfg.min_move_px:g} px of motion): "
+        f"{deploy.orientation_labels}"
+    )
+    figures = {"labelled_frames": int(labels.labelled.size), "frames": len(labels.times_s)}
+    events(Result("label_orientation", figures, message))
     return labels
 
 
 def crop_cache(
-    deploy: Deployment, labels: OrientationLabels, crop_px: int, margin: float
+    deploy: Deployment,
+    labels: OrientationLabels,
+    crop_px: int,
+    margin: float,
+    events: EventSink = ignore,
 ) -> np.ndarray:
     """Crops of every labelled frame, decoded and cropped once, cached on disk.
 
@@ -130,7 +146,9 @@ def crop_cache(
             return np.asarray(crops)
     crops = np.empty((len(idx), crop_px, crop_px, 3), np.uint8)
     with Recording(deploy.wander_recording) as rec:
-        for k, i in enumerate(track(idx, description="Cropping frames")):
+        for k, i in enumerate(idx):
+            if k % 200 == 0:
+                events(Progress(STEP, "frames cropped", k, len(idx)))
             crops[k] = square_crop(
                 rec.frame(int(i)).image_bgr, Box.from_xyxy(labels.boxes_xyxy_px[i]), margin, crop_px
             )
@@ -146,27 +164,22 @@ def train_orientation_step(
     cfg: OrientTrainConfig,
     name: str = "model",
     labels: OrientationLabels | None = None,
+    events: EventSink = ignore,
 ) -> dict[str, object]:
     """Train one model on the deployment's labels (or on labels given); returns its metrics."""
     labels = labels or OrientationLabels.load(deploy.orientation_labels)
-    crops = crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
+    crops = crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin, events)
     phi = labels.phi_rad[labels.labelled]
     times = labels.times_s[labels.labelled]
     splits = time_splits(times, cfg.test_minutes, cfg.val_share, cfg.scarce_minutes)
     out = deploy.orient_dir / name
-    with Progress() as progress:
-        task = progress.add_task(f"Training {name}", total=cfg.epochs)
+    events(Progress(STEP, f"epochs of {name}", 0, cfg.epochs))
 
-        def on_epoch(epoch: int, epochs: int, val: dict[str, float]) -> None:
-            median = val.get("median_deg", float("nan"))
-            progress.update(
-                task,
-                completed=epoch,
-                total=epochs,
-                description=f"Training {name} (val {median:.2f} deg)",
-            )
+    def on_epoch(epoch: int, epochs: int, val: dict[str, float]) -> None:
+        median = val.get("median_deg", float("nan"))
+        events(Progress(STEP, f"epochs of {name} (val {median:.2f} deg)", epoch, epochs))
 
-        result = train_orientation(crops, phi, splits.train, splits.val, cfg, out, on_epoch)
+    result = train_orientation(crops, phi, splits.train, splits.val, cfg, out, on_epoch)
     onnx = export_onnx(result.checkpoint, out / "orientation.onnx")
     test = {}
     if len(splits.test):
@@ -192,4 +205,10 @@ def train_orientation_step(
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
     write_config(cfg, out / "orient_config.yaml")
+    median = (test or {}).get("median_deg", float("nan"))
+    message = (
+        f"orientation model {name}: test median {median:.2f} deg against the labels, "
+        f"trained in {metrics['train_min']:.1f} min: {onnx}"
+    )
+    events(Result(STEP, metrics, message))
     return metrics

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from camservo.deployment import Deployment
 from camservo.detect.steps import load_deployment_detector
 from camservo.orient.estimator import (
     OnnxOrientationEstimator,
     OrientationEstimator,
     TorchOrientationEstimator,
 )
+from camservo.paths import DeploymentPaths as Deployment
 from camservo.perception.pose import Perception
 
 ORIENT_MODEL_NAME = "model"  # `camservo train orientation` writes orient/model/
@@ -24,7 +24,9 @@ def load_estimator(model_dir: Path) -> OrientationEstimator:
     return TorchOrientationEstimator(Path(model_dir) / "orientation.pt")
 
 
-def load_perception(deploy: Deployment, model_name: str = ORIENT_MODEL_NAME) -> Perception:
+def load_perception(
+    deploy: Deployment, point: str = "centre", model_name: str = ORIENT_MODEL_NAME
+) -> Perception:
+    """point: the box's point that stands for the robot (the follower's `point`)."""
     model_dir = deploy.require(deploy.orient_dir / model_name, "camservo train orientation")
-    point = deploy.load_config().follow.point
     return Perception(load_deployment_detector(deploy), load_estimator(model_dir), point=point)

@@ -1,12 +1,17 @@
-"""The simulator behind the world interfaces: a camera (FrameSource) and a robot (RobotLink).
+"""The simulator behind the world interfaces: a camera (FrameSource), a robot (RobotLink)
+and, in `camservo.sim.operator`, the person who runs the steps.
 
 Ground truth of each captured frame is kept on the camera, under a name that says what it
-is, for evaluation code; nothing that trains or controls may read it.
+is, and goes into recordings on its own topic, for evaluation; nothing that trains or
+controls may read it.
 """
 
 from __future__ import annotations
 
 from camservo.io.base import FrameSource, RobotLink
+from camservo.io.devices import Devices, Operator
+from camservo.sim.config import SimConfig
+from camservo.sim.operator import SimOperator
 from camservo.sim.world import Simulation
 from camservo.truth import GroundTruth
 from camservo.types import STOP, Frame, Twist
@@ -18,6 +23,8 @@ class SimCamera(FrameSource):
         self.max_frames = max_frames
         self._count = 0
         self.last_truth_for_evaluation: GroundTruth | None = None
+        # Set to a list, it collects the truth of every frame captured from then on.
+        self.truth_log_for_evaluation: list[GroundTruth] | None = None
 
     def read(self) -> Frame:
         if self.max_frames is not None and self._count >= self.max_frames:
@@ -25,10 +32,16 @@ class SimCamera(FrameSource):
         index, render = self.sim.capture()
         self._count += 1
         self.last_truth_for_evaluation = render.truth
+        if self.truth_log_for_evaluation is not None:
+            self.truth_log_for_evaluation.append(render.truth)
         return Frame(render.image_bgr, self.sim.t_s, index)
 
     def now_s(self) -> float:
         return self.sim.now_s()
+
+    def write_extras(self, recorder) -> None:
+        if self.last_truth_for_evaluation is not None:
+            recorder.write_truth(self.last_truth_for_evaluation)
 
 
 class SimRobot(RobotLink):
@@ -41,3 +54,29 @@ class SimRobot(RobotLink):
     def send(self, twist: Twist) -> Twist:
         self.last_sent = self.sim.command(twist)
         return self.last_sent
+
+
+class SimDevices(Devices):
+    """The in-process simulator's camera, robot and operator; closing ends the simulator."""
+
+    def __init__(self, sim: Simulation, camera: SimCamera, operator: Operator) -> None:
+        super().__init__(camera, SimRobot(sim), operator, kind="sim")
+        self.sim = sim
+
+    def close(self) -> None:
+        try:
+            super().close()
+        finally:
+            self.sim.close()
+
+
+def open_sim_devices(config: SimConfig, **operator: object) -> SimDevices:
+    """A new simulation and its devices, with the simulated person of
+    `camservo.sim.operator` as the operator (`operator`: its settings)."""
+    sim = Simulation(config)
+    try:
+        camera = SimCamera(sim)
+        return SimDevices(sim, camera, SimOperator(sim, camera, **operator))
+    except BaseException:
+        sim.close()
+        raise

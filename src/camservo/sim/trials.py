@@ -1,9 +1,9 @@
-"""The paper's autonomy trials in the simulator (section V-B): taped corners, 8 runs.
+"""The paper's autonomy trials in the simulator (section V-B): the follow step, measured.
 
-A person tapes the track's corners on the floor, carries the robot to each, and reads
-its detected box: those image points are the path. Then the robot follows the path on
-the learned detector and orientation estimator alone; ground truth measures the
-cross-track error in metres against the taped track, for evaluation only.
+Each run is the `follow` step itself on the in-process simulator, with the simulated
+operator putting the robot down on the first taped corner, a little off the first
+segment, and measuring the run on the floor against the taped track (ground truth, for
+evaluation only).
 """
 
 from __future__ import annotations
@@ -11,133 +11,41 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
-from camservo.control.config import FollowerConfig, SafetyConfig
-from camservo.control.follower import PathFollower
-from camservo.control.path import ImagePath
-from camservo.control.run import FollowSummary, LoopStep, run_follow
-from camservo.detect.detector import Detector, RobotTracker
+from camservo.control.run import FollowSummary
+from camservo.control.step import FollowOptions, follow
 from camservo.errors import CamservoError
-from camservo.geometry import box_size_px, distance_to_polyline, robot_point_px
+from camservo.events import EventSink, ignore
+from camservo.paths import DeploymentPaths
 from camservo.perception.pose import Perception
 from camservo.sim.config import SimConfig
-from camservo.sim.devices import SimCamera, SimRobot
-from camservo.sim.world import Simulation
-from camservo.types import Frame
-
-Point = tuple[float, float]
-
-
-def taped_track(
-    drive_area: tuple[float, float, float, float], inset: float = 0.15, depth: float = 1.0
-) -> list[Point]:
-    """A U of three straight segments inside the drive area: the trials' ground corners.
-
-    depth < 1 keeps the U's far side that share of the way from its near side to the
-    inset far edge (the camera looks along +y), for rooms whose far field the heading
-    network does not know well enough."""
-    x_lo, y_lo, x_hi, y_hi = drive_area
-    mx, my = inset * (x_hi - x_lo), inset * (y_hi - y_lo)
-    near, far = y_lo + my, y_hi - my
-    far = near + depth * (far - near)
-    return [(x_lo + mx, near), (x_hi - mx, near), (x_hi - mx, far), (x_lo + mx, far)]
-
-
-def _yaw_towards(a: Point, b: Point) -> float:
-    return math.atan2(b[1] - a[1], b[0] - a[0])
-
-
-def path_from_taped_corners(
-    sim: Simulation, detector: Detector, corners_m: list[Point], point: str
-) -> ImagePath:
-    """The robot put on each corner and its detected box read: facing along the segment
-    it arrives by, and at the inner corners also facing the one it leaves by (the box
-    moves when the robot turns on the spot; ImagePath.leaving_px). The path keeps the
-    mean box size of these readings (the plain controller's one scale) as robot_size_px."""
-    camera = SimCamera(sim)
-    sizes: list[float] = []
-
-    def read(k: int, towards: Point, away_from: Point) -> tuple[float, float]:
-        corner = corners_m[k]
-        sim.place_robot(corner[0], corner[1], _yaw_towards(away_from, towards))
-        frame: Frame = camera.read()
-        chosen = RobotTracker().choose(detector.detect(frame))
-        if chosen is None:
-            raise CamservoError(f"the detector does not see the robot on taped corner {k} {corner}")
-        sizes.append(box_size_px(chosen.box))
-        return robot_point_px(chosen.box, point)
-
-    n = len(corners_m)
-    arriving = [read(0, corners_m[1], corners_m[0])]
-    arriving += [read(k, corners_m[k], corners_m[k - 1]) for k in range(1, n)]
-    leaving = [read(k, corners_m[k + 1], corners_m[k]) for k in range(1, n - 1)]
-    w, h = sim.camera.width_px, sim.camera.height_px
-    return ImagePath(
-        image_wh=(w, h),
-        corners_px=arriving,
-        leaving_px=leaving,
-        robot_size_px=float(np.mean(sizes)),
-    )
-
-
-def ground_cross_track_m(x_m: float, y_m: float, corners_m: list[Point]) -> float:
-    """Distance on the floor from the robot to the nearest point of the taped track."""
-    return distance_to_polyline((x_m, y_m), corners_m)
+from camservo.sim.devices import open_sim_devices
+from camservo.sim.tape import TrackRun
 
 
 @dataclass(frozen=True)
-class TrialRun:
-    summary: FollowSummary
-    t_s: np.ndarray  # per frame
-    xy_m: np.ndarray  # (N, 2) the robot's true ground position, for evaluation
-    xte_m: np.ndarray  # per frame, against the taped track
-    end_error_m: float  # from the last taped corner, where it stopped
-
-    @property
-    def max_xte_m(self) -> float:
-        return float(self.xte_m.max()) if self.xte_m.size else math.nan
-
-    @property
-    def mean_xte_m(self) -> float:
-        return float(self.xte_m.mean()) if self.xte_m.size else math.nan
+class TrialRun(TrackRun):
+    summary: FollowSummary | None = None
 
 
 def run_trial(
+    deploy: DeploymentPaths,
     sim_cfg: SimConfig,
-    perception: Perception,
-    path: ImagePath,
-    corners_m: list[Point],
-    follow_cfg: FollowerConfig,
-    safety_cfg: SafetyConfig,
+    options: FollowOptions,
     start_yaw_offset_rad: float,
-    max_duration_s: float = 300.0,
+    perception: Perception | None = None,
+    track_depth: float = 1.0,
+    events: EventSink = ignore,
 ) -> TrialRun:
-    """One autonomous run from the first taped corner; truth only scores it."""
-    times, xy = [], []
-    with Simulation(sim_cfg) as sim:
-        yaw = _yaw_towards(corners_m[0], corners_m[1]) + start_yaw_offset_rad
-        sim.place_robot(corners_m[0][0], corners_m[0][1], yaw)
-        camera = SimCamera(sim)
-
-        def record_truth(step: LoopStep) -> None:
-            truth = camera.last_truth_for_evaluation
-            if truth is not None:
-                times.append(step.t_s)
-                xy.append((truth.x_m, truth.y_m))
-
-        follower = PathFollower(path, follow_cfg, path.robot_size_px)
-        perception.reset()
-        summary = run_follow(
-            camera,
-            SimRobot(sim),
-            perception,
-            follower,
-            safety_cfg,
-            max_duration_s=max_duration_s,
-            on_step=record_truth,
-        )
-        end = (sim.state.x_m, sim.state.y_m)
-    xy_m = np.array(xy).reshape(-1, 2)
-    xte = np.array([ground_cross_track_m(x, y, corners_m) for x, y in xy_m])
-    return TrialRun(summary, np.array(times), xy_m, xte, math.dist(end, corners_m[-1]))
+    """One autonomous run of the follow step from the first taped corner; the simulated
+    operator tapes the track and reads the path first when the deployment has none."""
+    operator = {
+        "point": options.follow.point,
+        "track_depth": track_depth,
+        "start_yaw_offset_deg": math.degrees(start_yaw_offset_rad),
+    }
+    with open_sim_devices(sim_cfg, **operator) as devices:
+        summary = follow(deploy, devices, options, events, perception)
+        track = devices.operator.last_run
+    if track is None:
+        raise CamservoError(f"no taped track in {deploy.follow_dir} to measure the run against")
+    return TrialRun(track.t_s, track.xy_m, track.xte_m, track.end_error_m, summary)

@@ -5,9 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from camservo.config import load_json, write_json
-from camservo.deployment import Deployment
 from camservo.errors import CamservoError
+from camservo.events import EventSink, Result, ignore
 from camservo.io.recording import Recording
+from camservo.paths import DeploymentPaths as Deployment
 from camservo.spin.calibrate import calibrate_rotation
 from camservo.spin.interpolate import interpolate_spins
 from camservo.spin.schema import (
@@ -36,7 +37,7 @@ class LabelSummary:
     fallbacks: int
 
 
-def label_spins(deploy: Deployment, method: str) -> LabelSummary:
+def label_spins(deploy: Deployment, method: str, events: EventSink = ignore) -> LabelSummary:
     """Interpolate a box for every spin frame and calibrate the rotation model."""
     deploy.require(deploy.spin_recording, "camservo spin")
     session = load_session(deploy)
@@ -67,4 +68,11 @@ def label_spins(deploy: Deployment, method: str) -> LabelSummary:
     )
     write_json(labels, deploy.spin_labels)
     write_json(rotation, deploy.rotation_calibration)
+    message = (
+        f"labelled {len(labels.frames)} frames ({labels.method}, {fallbacks} kept the linear "
+        f"box); turn model {rotation.s_per_rad:.3f} s/rad +- {rotation.s_per_rad_std:.3f} at "
+        f"{rotation.commanded_omega_radps:g} rad/s commanded"
+    )
+    figures = {"frames": len(labels.frames), "fallbacks": fallbacks, **rotation.model_dump()}
+    events(Result("label_spins", figures, message))
     return LabelSummary(labels, rotation, fallbacks)

@@ -1,23 +1,27 @@
 """The wander loop: camera -> detector -> wander controller -> robot, all of it recorded.
 
 Works on any FrameSource and RobotLink; the robot is stopped on every way out (end,
-fault, Ctrl-C). `also_record` lets the simulator add its ground truth of each frame to the
-recording, for evaluation only; this loop never looks at it.
+fault, Ctrl-C, SIGTERM, a stop request). The camera adds what it knows beyond the picture
+to the recording (the simulator: its ground truth, for evaluation only); this loop never
+looks at it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from rich.progress import Progress
-
 from camservo.detect.detector import Detector, RobotTracker
-from camservo.interrupt import stop_on_signals
+from camservo.errors import CamservoError
+from camservo.events import EventSink, Loop, Progress, ignore
+from camservo.interrupt import StopRequest, stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.recording import Recorder
+from camservo.types import Frame, Twist
 from camservo.wander.controller import WanderController
+
+STEP = "wander"
+PROGRESS_EVERY_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -31,6 +35,15 @@ class WanderSummary:
     interrupted: bool
 
 
+def _check_size(frame: Frame, fence_wh: tuple[int, int]) -> None:
+    if tuple(frame.size_wh) != tuple(fence_wh):
+        w, h = frame.size_wh
+        raise CamservoError(
+            f"the geofence was drawn on a {fence_wh[0]}x{fence_wh[1]} picture; the camera's "
+            f"is {w}x{h}: draw it again"
+        )
+
+
 def run_wander(
     camera: FrameSource,
     robot: RobotLink,
@@ -38,34 +51,40 @@ def run_wander(
     controller: WanderController,
     out: Path,
     duration_s: float,
-    also_record: Callable[[Recorder], None] | None = None,
+    events: EventSink = ignore,
+    stop_request: StopRequest | None = None,
 ) -> WanderSummary:
     tracker = RobotTracker()
     frames = detected = turns = 0
     t_first: float | None = None
-    t_s = 0.0
-    with stop_on_signals() as stop, Recorder(out) as rec, robot, camera, Progress() as progress:
-        task = progress.add_task("Wandering", total=duration_s)
-        for frame in camera:
-            t_s = frame.t_s
-            t_first = t_s if t_first is None else t_first
-            chosen = tracker.choose(detector.detect(frame))
-            was_turning = controller.mode == "turn"
-            sent = robot.send(controller.step(t_s, chosen.box if chosen else None))
-            turns += int(controller.mode == "turn" and not was_turning)
-            rec.write_frame(frame)
-            rec.write_detection(
-                t_s, chosen.box if chosen else None, chosen.score if chosen else 0.0
-            )
-            rec.write_command(t_s, sent)
-            if also_record is not None:
-                also_record(rec)
-            frames += 1
-            detected += int(chosen is not None)
-            progress.update(task, completed=t_s - t_first)
-            if stop.requested or t_s - t_first >= duration_s:
-                break
-        rec.write_command(t_s, robot.stop())
+    t_s, last_progress_s = 0.0, -PROGRESS_EVERY_S
+    with stop_on_signals() as signals, Recorder(out) as rec:
+        requests = [r for r in (signals, stop_request) if r is not None]
+        try:
+            for frame in camera:
+                if t_first is None:
+                    _check_size(frame, controller.fence.image_wh)
+                t_s = frame.t_s
+                t_first = t_s if t_first is None else t_first
+                chosen = tracker.choose(detector.detect(frame))
+                box = chosen.box if chosen else None
+                was_turning = controller.mode == "turn"
+                sent = robot.send(controller.step(t_s, box))
+                turns += int(controller.mode == "turn" and not was_turning)
+                rec.write_frame(frame)
+                camera.write_extras(rec)
+                rec.write_detection(t_s, box, chosen.score if chosen else 0.0)
+                rec.write_command(t_s, sent)
+                frames += 1
+                detected += int(chosen is not None)
+                events(_loop_event(frame, chosen, sent, controller.mode, camera.now_s()))
+                if t_s - last_progress_s >= PROGRESS_EVERY_S:
+                    events(Progress(STEP, "seconds wandered", t_s - t_first, duration_s))
+                    last_progress_s = t_s
+                if any(r.requested for r in requests) or t_s - t_first >= duration_s:
+                    break
+        finally:
+            rec.write_command(t_s, robot.stop())
     return WanderSummary(
         frames=frames,
         seconds=t_s - (t_first or 0.0),
@@ -73,5 +92,23 @@ def run_wander(
         turns=turns,
         blind_stops=controller.blind_stops,
         stall_stops=controller.stall_stops,
-        interrupted=stop.requested,
+        interrupted=any(r.requested for r in requests),
+    )
+
+
+def _loop_event(frame: Frame, chosen, sent: Twist, mode: str, now_s: float) -> Loop:
+    box = chosen.box if chosen is not None else None
+    return Loop(
+        step=STEP,
+        t_s=now_s,
+        frame_t_s=frame.t_s,
+        box_xyxy_px=tuple(float(x) for x in box.xyxy_px) if box is not None else None,
+        point_px=tuple(float(x) for x in box.centre_px) if box is not None else None,
+        detection_score=float(chosen.score) if chosen is not None else None,
+        phi_rad=None,
+        heading_confidence=None,
+        v_mps=sent.v_mps,
+        omega_radps=sent.omega_radps,
+        mode=mode,
+        phase=f"wandering: {mode}",
     )

@@ -9,17 +9,25 @@ on the files the step before wrote, so any of them can be rerun alone.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
+from camservo.control.step import FollowOptions
+from camservo.deploy.devices import open_devices
 from camservo.deployment import Deployment, DeploymentConfig, open_deployment
+from camservo.detect.steps import train_detector
 from camservo.errors import CamservoError
-
-if TYPE_CHECKING:
-    from camservo.sim.trials import TrialRun
+from camservo.events import EventSink, Result, ignore
+from camservo.orient.steps import label_orientation, train_orientation_step
+from camservo.sim.operator import TAPED_CORNERS_FILE
+from camservo.sim.trials import TrialRun, run_trial
+from camservo.spin.procedure import spin
+from camservo.spin.steps import label_spins
+from camservo.wander.step import wander
 
 Profile = Literal["default", "small"]
 
@@ -32,14 +40,14 @@ Profile = Literal["default", "small"]
 PROFILES: dict[str, dict] = {
     "default": {
         "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
-        "wander_minutes": 6.0,
+        "wander": {"minutes": 6.0},
         "wander_fps": 5,
         "orient": {"epochs": 6, "min_steps": 450, "test_minutes": 1.0},
     },
     "small": {
         "sim": {"camera": {"width_px": 320, "height_px": 240, "fps": 10}},
         "detector": {"window_px": 128},
-        "wander_minutes": 3.0,
+        "wander": {"minutes": 3.0},
         "wander_fps": 10,
         "orient_labels": {"min_move_px": 4.0},
         "orient": {
@@ -73,18 +81,15 @@ def _merge(base: dict, over: dict) -> dict:
 def demo_config(room: str, robot: str, profile: Profile, seed: int) -> DeploymentConfig:
     prof = PROFILES[profile]
     base = DeploymentConfig().model_dump()
-    over = {k: prof[k] for k in ("sim", "spin", "detector", "orient_labels") if k in prof}
+    over = {k: prof[k] for k in ("sim", "spin", "detector", "wander", "orient_labels") if k in prof}
     over["sim"] = _merge(over.get("sim", {}), {"room": room, "robot": robot, "seed": seed})
     over["orient"] = prof["orient"]
     return DeploymentConfig.model_validate(_merge(base, over))
 
 
-def _with_fps(deploy: Deployment, fps: float) -> None:
-    cfg = deploy.load_config()
+def _with_fps(cfg: DeploymentConfig, fps: float) -> DeploymentConfig:
     camera = cfg.sim.camera.model_copy(update={"fps": fps})
-    deploy.save_config(
-        cfg.model_copy(update={"sim": cfg.sim.model_copy(update={"camera": camera})})
-    )
+    return cfg.model_copy(update={"sim": cfg.sim.model_copy(update={"camera": camera})})
 
 
 def run_demo(
@@ -93,16 +98,12 @@ def run_demo(
     robot: str = "turtlebot2",
     profile: Profile = "default",
     seed: int = 0,
-    on_step: Callable[[str, float], None] | None = None,
+    events: EventSink = ignore,
 ) -> DemoReport:
-    """Every deployment step in order in a new folder; returns the times and figures."""
-    from camservo.detect.steps import train_detector
-    from camservo.orient.steps import label_orientation, train_orientation_step
-    from camservo.sim.follow_sim import follow_in_sim
-    from camservo.sim.spin_operator import spin_in_sim
-    from camservo.sim.wander_sim import wander_in_sim
-    from camservo.spin.steps import label_spins
+    """Every deployment step in order in a new folder; returns the times and figures.
 
+    Each step is the one its CLI command and the page run, on the in-process simulator
+    with the simulated operator; a Result event closes each step with its time."""
     if profile not in PROFILES:
         raise CamservoError(f"demo profile {profile!r} is not one of {sorted(PROFILES)}")
     root = Path(root)
@@ -118,44 +119,56 @@ def run_demo(
         t0 = time.monotonic()
         out = fn()
         report.step_s[name] = time.monotonic() - t0
-        if on_step is not None:
-            on_step(name, report.step_s[name])
+        events(Result("demo", {"step": name, "seconds": report.step_s[name]}, ""))
         return out
 
-    spins = step("spin", lambda: spin_in_sim(deploy))
-    labels = step("label spins", lambda: label_spins(deploy, cfg.spin.interpolation))
-    detector = step("train detector", lambda: train_detector(deploy, cfg.detector))
-    wander_fps = prof["wander_fps"]
-    _with_fps(deploy, wander_fps)
-    wander = step("wander", lambda: wander_in_sim(deploy, prof["wander_minutes"]))
-    _with_fps(deploy, cfg.sim.camera.fps)
+    spins = step("spin", lambda: _moving(spin, deploy, cfg, cfg.spin, events))
+    labels = step("label spins", lambda: label_spins(deploy, cfg.spin.interpolation, events))
+    detector = step("train detector", lambda: train_detector(deploy, cfg.detector, events))
+    wander_cfg = _with_fps(cfg, prof["wander_fps"])
+    wandered = step("wander", lambda: _moving(wander, deploy, wander_cfg, cfg.wander, events))
     heading = step("label orientation", lambda: label_orientation(deploy, cfg.orient_labels))
-    orient = step("train orientation", lambda: train_orientation_step(deploy, cfg.orient))
-    follow = step("follow", lambda: follow_in_sim(deploy, seed=seed))
+    orient = step(
+        "train orientation", lambda: train_orientation_step(deploy, cfg.orient, events=events)
+    )
+    options = FollowOptions(follow=cfg.follow, safety=cfg.safety, max_seconds=300.0)
+    run = step("follow", lambda: _follow_run(deploy, cfg, options, events))
     report.figures = {
         "room": room,
         "robot": robot,
         "profile": profile,
-        "spins": len(spins.spins),
+        "spins": len(spins.session.spins),
         "turn_model_s_per_rad": labels.rotation.s_per_rad,
         "detector_map50": detector.map50,
-        "wander_minutes": wander.seconds / 60.0,
-        "wander_detected_share": wander.detected_share,
+        "wander_minutes": wandered.seconds / 60.0,
+        "wander_detected_share": wandered.detected_share,
         "labelled_frames": int(heading.labelled.size),
         "orientation_test_median_deg": orient["test_vs_labels"].get("median_deg"),
-        "follow_completed": follow.summary.completed,
-        "follow_fault": follow.summary.fault,
-        "follow_max_xte_m": follow.max_xte_m,
-        "follow_mean_xte_m": follow.mean_xte_m,
-        "follow_end_error_m": follow.end_error_m,
+        "follow_completed": run.summary.completed,
+        "follow_fault": run.summary.fault,
+        "follow_max_xte_m": run.max_xte_m,
+        "follow_mean_xte_m": run.mean_xte_m,
+        "follow_end_error_m": run.end_error_m,
     }
-    write_report(report, follow, deploy)
+    write_report(report, run, deploy)
     return report
+
+
+def _moving(step_fn, deploy: Deployment, cfg: DeploymentConfig, options, events: EventSink):
+    """A step that moves the robot, on the simulator's devices opened for it alone."""
+    with open_devices(cfg, events) as devices:
+        return step_fn(deploy, devices, options, events)
+
+
+def _follow_run(
+    deploy: Deployment, cfg: DeploymentConfig, options: FollowOptions, events: EventSink
+) -> TrialRun:
+    """The follow step as one of the trials: put down 20 degrees off the first segment."""
+    return run_trial(deploy, cfg.sim, options, math.radians(20.0), events=events)
 
 
 def write_report(report: DemoReport, run: TrialRun, deploy: Deployment) -> Path:
     """report.md, summary.json and the run's plot in the demo folder."""
-    from camservo.sim.follow_sim import TAPED_CORNERS_FILE
     from camservo.sim.plots import plot_runs
 
     corners = json.loads((deploy.follow_dir / TAPED_CORNERS_FILE).read_text())["corners_m"]

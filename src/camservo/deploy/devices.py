@@ -1,0 +1,171 @@
+"""Opening a deployment's devices: the `devices:` block, with the command line's on top.
+
+`open_devices` is the one place that turns the block into a camera, a robot link and an
+operator; every caller of a step (the CLI, the page, the demo, the trials, benchmarks)
+opens them here. On every way out the robot is stopped, the link and the camera are
+closed, and a simulator started for the purpose ends.
+"""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+import yaml
+
+from camservo.deployment import DeploymentConfig
+from camservo.errors import CamservoError
+from camservo.events import EventSink, ignore
+from camservo.io.camera import CameraConfig, OpenCvCamera
+from camservo.io.devices import ConsoleOperator, DeviceKind, Devices, DevicesConfig, Operator
+from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink
+from camservo.sim.config import SimConfig
+from camservo.sim.devices import open_sim_devices
+
+CLI = "from camservo.cli.main import main; main()"
+
+
+def override_devices(
+    cfg: DevicesConfig,
+    kind: DeviceKind | None = None,
+    camera: str | None = None,
+    zenoh_connect: list[str] | None = None,
+    key: str | None = None,
+) -> DevicesConfig:
+    """The block with the command line's choices on top; a camera means a real one."""
+    data = cfg.model_dump()
+    if camera is not None:
+        data["kind"] = "real"
+        data["camera"] = {**(data["camera"] or {}), "source": camera}
+    if kind is not None:
+        data["kind"] = kind
+    if zenoh_connect:
+        data["robot"]["zenoh"]["connect"] = list(zenoh_connect)
+    if key is not None:
+        data["robot"]["key"] = key
+    return DevicesConfig.model_validate(data)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class SimService:
+    """`camservo sim serve` with the deployment's simulator settings, in a child process."""
+
+    def __init__(self, sim: SimConfig, ready_timeout_s: float = 120.0) -> None:
+        self.http_port, zenoh_port = _free_port(), _free_port()
+        self.zenoh_endpoint = f"tcp/127.0.0.1:{zenoh_port}"
+        self.camera_url = f"http://127.0.0.1:{self.http_port}/stream.mjpg"
+        self._dir = tempfile.TemporaryDirectory(prefix="camservo-sim-service-")
+        cfg_file = Path(self._dir.name) / "sim.yaml"
+        cfg_file.write_text(yaml.safe_dump(sim.model_dump(mode="json")))
+        args = ["sim", "serve", "--config", str(cfg_file), "--port", str(self.http_port)]
+        args += ["--zenoh-listen", self.zenoh_endpoint]
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", CLI, *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,  # Ctrl-C at the terminal reaches us; we end it
+        )
+        self.lines: deque[str] = deque(maxlen=50)
+        self._ready = threading.Event()
+        threading.Thread(target=self._read, name="sim-service-output", daemon=True).start()
+        deadline = time.monotonic() + ready_timeout_s
+        while not self._ready.wait(0.1):
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                last = self.lines[-1] if self.lines else "no output"
+                self.close()
+                raise CamservoError(f"the simulator did not start serving: {last}")
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip())
+            if line.startswith("camera http"):
+                self._ready.set()
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._dir.cleanup()
+
+
+class ServiceDevices(Devices):
+    """A real-world pair of devices on a simulator service, which ends with them."""
+
+    def __init__(self, devices: Devices, service: SimService) -> None:
+        super().__init__(devices.camera, devices.robot, devices.operator, "sim_service")
+        self.service = service
+
+    def close(self) -> None:
+        try:
+            super().close()
+        finally:
+            self.service.close()
+
+
+def open_real(
+    camera: CameraConfig, link: ZenohLinkConfig, operator: Operator, kind: DeviceKind = "real"
+) -> Devices:
+    """A camera and a robot link, opened together: neither is left open if the other fails."""
+    source = OpenCvCamera(camera)
+    try:
+        return Devices(source, ZenohRobotLink(link), operator, kind)
+    except BaseException:
+        source.close()
+        raise
+
+
+def open_devices(
+    cfg: DeploymentConfig,
+    events: EventSink = ignore,
+    operator: Operator | None = None,
+    **sim_operator: object,
+) -> Devices:
+    """The devices of cfg.devices, as a context manager that leaves the robot stopped.
+
+    operator: who runs the steps; by default the simulated operator in the in-process
+    simulator (`sim_operator`: its settings) and the person at the console elsewhere."""
+    kind = cfg.devices.kind
+    if kind == "sim":
+        settings = {
+            "turns": cfg.spin.turns,
+            "noise_px": cfg.spin.operator_noise_px,
+            "seed": cfg.sim.seed,
+            "point": cfg.follow.point,
+            **sim_operator,
+        }
+        devices = open_sim_devices(cfg.sim, **settings)
+        if operator is not None:
+            devices.operator = operator
+        return devices
+    operator = operator if operator is not None else ConsoleOperator(cfg.spin.turns, events)
+    link = cfg.devices.robot
+    if kind == "real":
+        assert cfg.devices.camera is not None  # DevicesConfig checks it
+        return open_real(cfg.devices.camera, link, operator)
+    service = SimService(cfg.sim)  # it runs in real time
+    try:
+        zenoh = ZenohConfig(connect=[service.zenoh_endpoint], listen=[])
+        link = link.model_copy(update={"zenoh": zenoh})
+        devices = open_real(CameraConfig(source=service.camera_url), link, operator, kind)
+    except BaseException:
+        service.close()
+        raise
+    return ServiceDevices(devices, service)

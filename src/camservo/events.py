@@ -1,0 +1,130 @@
+"""What a running step tells the world: progress, messages, each loop pass, its result.
+
+Every step takes one `EventSink` (a callable) and reports through it, whatever calls it:
+the CLI renders the events with rich, the operator's page shows them, a step in a child
+process writes them as JSON lines (`to_json_line`) that the parent reads back
+(`from_json_line`), and tests and benchmarks collect them. Nothing parses printed
+progress bars.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Literal
+
+
+@dataclass(frozen=True)
+class Progress:
+    """`done` of `total` units of `what`; total None when it is not known."""
+
+    step: str
+    what: str
+    done: float
+    total: float | None = None
+
+    @property
+    def fraction(self) -> float | None:
+        if not self.total:
+            return None
+        return min(1.0, max(0.0, self.done / self.total))
+
+
+@dataclass(frozen=True)
+class Message:
+    """A line for the operator; `level` warn for something they should act on."""
+
+    step: str
+    text: str
+    level: Literal["info", "warn"] = "info"
+
+
+@dataclass(frozen=True)
+class Loop:
+    """One pass of a loop that drives the robot: what it saw and what it sent.
+
+    box_xyxy_px, point_px (the point that stands for the robot) and phi_rad are None when
+    the robot was not seen (phi_rad also when the step has no heading); frame_t_s is the
+    capture time of the frame it answered."""
+
+    step: str
+    t_s: float
+    frame_t_s: float | None
+    box_xyxy_px: tuple[float, float, float, float] | None
+    point_px: tuple[float, float] | None
+    detection_score: float | None
+    phi_rad: float | None
+    heading_confidence: float | None
+    v_mps: float
+    omega_radps: float
+    mode: str
+    reason: str | None = None
+    target_px: tuple[float, float] | None = None
+    phase: str = ""
+    progress: float | None = None
+
+
+@dataclass(frozen=True)
+class Result:
+    """A finished step's figures (JSON-safe values)."""
+
+    step: str
+    figures: dict[str, object] = field(default_factory=dict)
+    message: str = ""
+
+
+Event = Progress | Message | Loop | Result
+EventSink = Callable[[Event], None]
+KINDS: dict[str, type] = {"progress": Progress, "message": Message, "loop": Loop, "result": Result}
+_KIND_OF = {cls: name for name, cls in KINDS.items()}
+
+
+def ignore(event: Event) -> None:
+    """The sink of a caller that wants no events."""
+
+
+def fan_out(*sinks: EventSink | None) -> EventSink:
+    """One sink that hands each event to every sink given (None ones are left out)."""
+    chosen = [s for s in sinks if s is not None]
+
+    def send(event: Event) -> None:
+        for sink in chosen:
+            sink(event)
+
+    return send
+
+
+def _plain(value: object) -> object:
+    """JSON has no NaN or infinity: they travel as null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def to_json_line(event: Event) -> str:
+    """One line of JSON: {"event": kind, ...fields}."""
+    return json.dumps({"event": _KIND_OF[type(event)], **_plain(asdict(event))})
+
+
+def from_json_line(line: str) -> Event | None:
+    """The event a line holds, or None for a line that is not one (other output)."""
+    try:
+        data = json.loads(line)
+    except ValueError:
+        return None
+    if not isinstance(data, dict) or data.get("event") not in KINDS:
+        return None
+    cls = KINDS[data.pop("event")]
+    for key in ("box_xyxy_px", "point_px", "target_px"):
+        if isinstance(data.get(key), list):
+            data[key] = tuple(data[key])
+    try:
+        return cls(**data)
+    except TypeError:
+        return None

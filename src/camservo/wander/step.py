@@ -1,0 +1,79 @@
+"""`wander`, the second step that moves the robot: geofenced wandering, recorded.
+
+The robot drives straight on the trained detector alone until its box reaches the
+geofence, turns by a random angle open loop (the spins' turn model) and goes on. The
+recording's box-to-box motion then labels the heading (`camservo label orientation`).
+"""
+
+from __future__ import annotations
+
+from camservo.config import load_json
+from camservo.detect.detector import Detector
+from camservo.detect.steps import load_deployment_detector
+from camservo.events import EventSink, Result, ignore
+from camservo.interrupt import StopRequest
+from camservo.io.devices import Devices
+from camservo.paths import DeploymentPaths
+from camservo.spin.schema import RotationCalibration
+from camservo.wander.controller import WanderConfig, WanderController
+from camservo.wander.geofence import Geofence
+from camservo.wander.run import STEP, WanderSummary, run_wander
+
+
+def load_rotation(deploy: DeploymentPaths) -> RotationCalibration:
+    """The open-loop turn model the spins measured (`camservo label spins`)."""
+    return load_json(
+        deploy.require(deploy.rotation_calibration, "camservo label spins"),
+        RotationCalibration,
+        "rotation calibration",
+    )
+
+
+def load_geofence(deploy: DeploymentPaths) -> Geofence:
+    return load_json(deploy.require(deploy.geofence, "drawing the geofence"), Geofence, "geofence")
+
+
+def wander(
+    deploy: DeploymentPaths,
+    devices: Devices,
+    cfg: WanderConfig,
+    events: EventSink = ignore,
+    detector: Detector | None = None,
+    stop_request: StopRequest | None = None,
+) -> WanderSummary:
+    """Wander cfg.minutes inside the deployment's geofence (the operator draws it when
+    there is none) into deploy.wander_recording; the robot is left stopped.
+
+    detector: the deployment's trained one unless given (a stand-in for tests)."""
+    rotation = load_rotation(deploy)
+    detector = detector if detector is not None else load_deployment_detector(deploy)
+    if not deploy.geofence.exists():
+        devices.operator.draw_geofence(deploy)
+    fence = load_geofence(deploy)
+    controller = WanderController(fence, rotation, cfg)
+    summary = run_wander(
+        devices.camera,
+        devices.robot,
+        detector,
+        controller,
+        deploy.wander_recording,
+        cfg.minutes * 60.0,
+        events,
+        stop_request,
+    )
+    state = "interrupted, kept" if summary.interrupted else "recorded"
+    message = (
+        f"{state} {summary.seconds / 60:.1f} min of wandering in {deploy.wander_recording}: "
+        f"{summary.turns} turns, robot detected in {100 * summary.detected_share:.1f} % of "
+        f"frames, {summary.blind_stops} stops for lack of detection"
+    )
+    figures = {
+        "frames": summary.frames,
+        "minutes": summary.seconds / 60.0,
+        "detected_share": summary.detected_share,
+        "turns": summary.turns,
+        "blind_stops": summary.blind_stops,
+        "stall_stops": summary.stall_stops,
+    }
+    events(Result(STEP, figures, message))
+    return summary
