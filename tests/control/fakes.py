@@ -34,9 +34,11 @@ class TopDownWorld:
 class WorldCamera(FrameSource):
     """Each read advances the world one step; freeze_from_s on, the frames stop coming."""
 
-    def __init__(self, world, max_frames=2000, freeze=(None, None)):
+    def __init__(self, world, max_frames=2000, freeze=(None, None), image_wh=(400, 400)):
         self.world, self.max_frames, self.freeze = world, max_frames, freeze
         self.count = 0
+        # The picture the paths are drawn on; one blank image serves every frame.
+        self.image = np.zeros((image_wh[1], image_wh[0], 3), np.uint8)
 
     def read_within(self, timeout_s):
         if self.count >= self.max_frames:
@@ -46,7 +48,7 @@ class WorldCamera(FrameSource):
         lo, hi = self.freeze
         if lo is not None and lo <= self.world.t < hi:
             return None
-        return Frame(np.zeros((4, 4, 3), np.uint8), self.world.t, self.count)
+        return Frame(self.image, self.world.t, self.count)
 
     def read(self):
         return self.read_within(1.0)

@@ -40,7 +40,7 @@ def run(network_factory, cfg=WITH_FILTER):
     world = TopDownWorld(u=50.0, v=200.0)
     steps = []
     summary = run_follow(
-        WorldCamera(world),
+        WorldCamera(world, image_wh=PATH.image_wh),
         WorldRobot(world),
         network_factory(world),
         PathFollower(PATH, cfg, reference_size_px=30.0),

@@ -5,10 +5,13 @@ import math
 import os
 import signal
 
+import pytest
+
 from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.control.follower import PathFollower
 from camservo.control.path import ImagePath, distance_to_path_px
 from camservo.control.run import run_follow
+from camservo.errors import CamservoError
 from camservo.interrupt import StopRequest
 from camservo.types import Box
 from control.fakes import TopDownWorld, WorldCamera, WorldPerception, WorldRobot
@@ -39,7 +42,8 @@ def test_follows_the_path_to_the_last_corner_and_stops():
     assert summary.completed and summary.fault is None
     assert abs(world.u - 300) < 8 and abs(world.v - 60) < 8
     assert max(distance_to_path_px(PATH, s.pose.u_px, s.pose.v_px) for s in steps if s.pose) < 12
-    assert world.sent[-1][1].is_zero and robot.closed
+    # Stopped, and the link left open: whoever opened the devices closes them.
+    assert world.sent[-1][1].is_zero and not robot.closed
 
 
 def test_missed_detections_stop_the_robot_within_the_lost_timeout():
@@ -193,9 +197,9 @@ def test_turning_on_the_spot_is_no_stall_and_the_check_turns_off():
 
 def test_link_failure_ends_the_run_with_the_reason():
     world = TopDownWorld()
-    summary, world, _, robot = follow(world, robot=WorldRobot(world, fail_from_s=2.0))
-    assert "robot link failed" in summary.fault and robot.closed
-    assert world.cmd.is_zero  # closing the link stopped the robot
+    summary, world, _, _ = follow(world, robot=WorldRobot(world, fail_from_s=2.0))
+    assert "robot link failed" in summary.fault
+    assert world.cmd.is_zero  # the loop's last word to the robot was zero
 
 
 def follow_until(world, t_s, act, **kw):
@@ -256,3 +260,11 @@ def test_the_integral_term_removes_the_offset_a_biased_heading_leaves():
     pid = offset_at_end_of_first_segment_px(NO_FILTER)
     # PD alone settles k_heading / k_cross x 8 degrees = 0.05 sizes = 1.6 px off the line.
     assert pd_only > 1.2 and pid < 0.2 * pd_only
+
+
+def test_a_path_drawn_on_another_picture_is_refused_before_the_robot_moves():
+    world = TopDownWorld()
+    camera = WorldCamera(world, image_wh=(320, 240))
+    with pytest.raises(CamservoError, match="drawn on a 400x400 picture; the camera's is 320x240"):
+        follow(world, camera=camera)
+    assert all(twist.is_zero for _, twist in world.sent)

@@ -93,7 +93,7 @@ def sim_session(deployment):
     )
     holder = {}
     session = open_session(deployment, perception=lambda d: TruthPerception(holder["truth"]))
-    truth = holder["truth"] = SimTruth(session.sim.zenoh_endpoint)
+    truth = holder["truth"] = SimTruth(session.devices.service.zenoh_endpoint)
     server = ServerThread(session.app)
     try:
         assert wait_for(lambda: truth.latest() is not None and session.hub.image_wh, 60)
@@ -102,4 +102,4 @@ def sim_session(deployment):
         server.close()
         truth.close()
         session.close()
-    assert session.sim.proc.poll() is not None  # the simulator ended with the session
+    assert session.devices.service.proc.poll() is not None  # the simulator ended with the session

@@ -73,6 +73,9 @@ class StillPerception:
     def __init__(self, u=30.0, v=60.0, phi=0.0):
         self.u, self.v, self.phi = u, v, phi
 
+    def reset(self):
+        pass
+
     def observe(self, frame):
         box = Box(self.u - 6, self.v - 6, self.u + 6, self.v + 6)
         return RobotPose(self.u, self.v, self.phi, box, frame.t_s, 0.9, 0.95)

@@ -45,6 +45,9 @@ class TruthPerception:
     def __init__(self, truth: SimTruth) -> None:
         self.truth = truth
 
+    def reset(self) -> None:
+        pass
+
     def observe(self, frame):
         d = self.truth.latest()
         if d is None or d["box_xyxy_px"] is None:

@@ -1,25 +1,24 @@
-"""The trials' geometry, and following a taped track in the simulator on a perfect eye.
+"""The taped track's geometry, and the follow step on a taped track on a perfect eye.
 
 The stand-in perception reads ground truth (test code only): it checks the controller
 against the simulator's lag, latency, slip and perspective, apart from the networks.
 """
 
-import math
+import json
 
 import numpy as np
 import pytest
 
-from camservo.control.config import FollowerConfig, SafetyConfig
+from camservo.config import write_json
+from camservo.control.config import FollowerConfig
+from camservo.control.step import FollowOptions, follow
 from camservo.detect.detector import Detection, Detector
+from camservo.paths import DeploymentPaths
 from camservo.sim.config import CameraConfig, SimConfig
+from camservo.sim.devices import open_sim_devices
+from camservo.sim.operator import TAPED_CORNERS_FILE
 from camservo.sim.rooms import get_room
-from camservo.sim.trials import (
-    ground_cross_track_m,
-    path_from_taped_corners,
-    run_trial,
-    taped_track,
-)
-from camservo.sim.world import Simulation
+from camservo.sim.tape import ground_cross_track_m, path_from_taped_corners, taped_track
 from camservo.types import RobotPose
 
 
@@ -45,8 +44,8 @@ class TruthDetector(Detector):
 
 
 class TruthPerception:
-    def __init__(self):
-        self.camera = None
+    def __init__(self, camera):
+        self.camera = camera
 
     def reset(self):
         pass
@@ -61,32 +60,23 @@ class TruthPerception:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("compensate", [False, True])
-def test_following_a_taped_track_on_a_perfect_eye(monkeypatch, compensate):
-    import camservo.sim.trials as trials
-
+def test_following_a_taped_track_on_a_perfect_eye(tmp_path, compensate):
     cfg = SimConfig(
         room="office_1", actors=False, camera=CameraConfig(width_px=320, height_px=240, fps=10)
     )
+    deploy = DeploymentPaths(tmp_path)
     corners = taped_track(get_room("office_1").drive_area)
-    with Simulation(cfg) as sim:
-        path = path_from_taped_corners(sim, TruthDetector(sim), corners, "centre")
-    perception = TruthPerception()
-    real_camera = trials.SimCamera
-
-    def camera_seen_by_perception(sim):
-        perception.camera = real_camera(sim)
-        return perception.camera
-
-    monkeypatch.setattr(trials, "SimCamera", camera_seen_by_perception)
-    run = run_trial(
-        cfg,
-        perception,
-        path,
-        corners,
-        FollowerConfig(compensate_projection=compensate),
-        SafetyConfig(),
-        math.radians(25),
-    )
-    assert run.summary.completed, run.summary
+    options = FollowOptions(follow=FollowerConfig(compensate_projection=compensate), record=False)
+    with open_sim_devices(cfg, start_yaw_offset_deg=25.0) as devices:
+        sim, camera = devices.sim, devices.camera
+        write_json(
+            path_from_taped_corners(sim, camera, TruthDetector(sim), corners, "centre"),
+            deploy.path_file,
+        )
+        (deploy.follow_dir / TAPED_CORNERS_FILE).write_text(json.dumps({"corners_m": corners}))
+        summary = follow(deploy, devices, options, perception=TruthPerception(camera))
+        run = devices.operator.last_run
+    assert summary.completed, summary
+    assert summary.measured["max_xte_m"] == pytest.approx(run.max_xte_m)
     assert run.end_error_m < 0.15
     assert np.max(run.xte_m) < 0.08, np.max(run.xte_m)  # measured 0.04-0.05 m

@@ -1,7 +1,8 @@
-"""Geofenced wandering in the simulator, with a detector that reads the true box.
+"""The wander step in the simulator, with a detector that reads the true box.
 
-The stand-in detector is test code (it reads ground truth); the controller and the loop
-are what run with the trained detector in a deployment.
+The stand-in detector is test code (it reads ground truth); the step, the controller and
+the loop are what run with the trained detector in a deployment. The simulated operator
+draws the geofence.
 """
 
 import math
@@ -9,15 +10,16 @@ import math
 import numpy as np
 import pytest
 
+from camservo.config import write_json
 from camservo.detect.detector import Detection, Detector
+from camservo.events import Result
 from camservo.io.recording import Recording
+from camservo.paths import DeploymentPaths
 from camservo.sim.config import CameraConfig, SimConfig
-from camservo.sim.devices import SimCamera, SimRobot
-from camservo.sim.operator import drive_area_geofence
-from camservo.sim.world import Simulation
+from camservo.sim.devices import SimCamera, open_sim_devices
 from camservo.spin.schema import RotationCalibration
-from camservo.wander.controller import WanderConfig, WanderController
-from camservo.wander.run import run_wander
+from camservo.wander.controller import WanderConfig
+from camservo.wander.step import wander
 
 ROTATION = RotationCalibration(
     commanded_omega_radps=1.5,
@@ -47,33 +49,28 @@ class TruthDetector(Detector):
         return [Detection(truth.box, 0.9)]
 
 
-def wander_in(room, seconds, tmp_path, blind=(None, None), latch_s=None):
+def wander_in(room, seconds, tmp_path, blind=(None, None), latch_s=None, events=None):
     cfg = SimConfig(
         room=room, actors=False, camera=CameraConfig(width_px=320, height_px=240, fps=10)
     )
-    sim = Simulation(cfg)
-    fence = drive_area_geofence(sim.room, sim.camera)
-    camera = SimCamera(sim)
-    controller = WanderController(fence, ROTATION, WanderConfig(seed=1))
-    with sim:
-        summary = run_wander(
-            camera,
-            SimRobot(sim),
-            TruthDetector(camera, *blind, latch_s=latch_s),
-            controller,
-            tmp_path / "wander",
-            seconds,
-            lambda rec: rec.write_truth(camera.last_truth_for_evaluation),
-        )
-    return summary, sim
+    deploy = DeploymentPaths(tmp_path)
+    write_json(ROTATION, deploy.rotation_calibration)
+    with open_sim_devices(cfg) as devices:
+        detector = TruthDetector(devices.camera, *blind, latch_s=latch_s)
+        options = WanderConfig(seed=1, minutes=seconds / 60.0)
+        summary = wander(deploy, devices, options, events or (lambda e: None), detector)
+        area = devices.sim.room.drive_area
+    return summary, area, deploy.wander_recording
 
 
 @pytest.mark.slow
 def test_wandering_stays_inside_the_drawn_fence(tmp_path):
-    summary, sim = wander_in("empty_room", 90.0, tmp_path)
+    events = []
+    summary, area, recording = wander_in("empty_room", 90.0, tmp_path, events=events.append)
     assert summary.turns >= 3 and summary.detected_share == 1.0
-    x_lo, y_lo, x_hi, y_hi = sim.room.drive_area
-    with Recording(tmp_path / "wander") as rec:
+    assert isinstance(events[-1], Result) and events[-1].figures["turns"] == summary.turns
+    x_lo, y_lo, x_hi, y_hi = area
+    with Recording(recording) as rec:
         truths = rec.truths()
         commands = rec.commands()
     xy = np.array([(t.x_m, t.y_m) for t in truths])
@@ -88,8 +85,8 @@ def test_wandering_stays_inside_the_drawn_fence(tmp_path):
 
 @pytest.mark.slow
 def test_no_detection_stops_the_robot_within_the_timeout(tmp_path):
-    summary, _ = wander_in("empty_room", 12.0, tmp_path, blind=(5.0, 8.0))
-    with Recording(tmp_path / "wander") as rec:
+    summary, _, recording = wander_in("empty_room", 12.0, tmp_path, blind=(5.0, 8.0))
+    with Recording(recording) as rec:
         commands = rec.commands()
     # Commands from 5.0 + blind_timeout (0.5 s) until sight returns at 8.0 are all zero.
     blind = [tw for t, tw in commands if 5.0 + 0.5 + 1e-6 <= t < 8.0]
@@ -101,8 +98,8 @@ def test_no_detection_stops_the_robot_within_the_timeout(tmp_path):
 
 @pytest.mark.slow
 def test_a_box_that_stands_still_while_the_robot_drives_stops_it(tmp_path):
-    summary, _ = wander_in("empty_room", 14.0, tmp_path, latch_s=3.0)
-    with Recording(tmp_path / "wander") as rec:
+    summary, _, recording = wander_in("empty_room", 14.0, tmp_path, latch_s=3.0)
+    with Recording(recording) as rec:
         commands, truths = rec.commands(), rec.truths()
     # Latched at 3 s; at worst a 270 degree turn (3.3 s) and 2 s of driving before the stop.
     assert all(tw.is_zero for t, tw in commands if t > 9.0)

@@ -57,11 +57,11 @@ def with_devices(
     return cfg
 
 
-def _updated(model, **chosen):
-    """model with the options given (not None) on top, validated."""
+def _updated(config, **chosen):
+    """config with the options given (not None) on top, validated."""
     updates = {k: v for k, v in chosen.items() if v is not None}
     try:
-        return model.model_validate({**model.model_dump(), **updates})
+        return config.model_validate({**config.model_dump(), **updates})
     except ValidationError as err:
         raise CamservoError(describe_validation_error(err)) from err
 

@@ -10,7 +10,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from camservo.errors import CamservoError
 from camservo.onnx import cpu_session
 from camservo.types import Box, Frame
 
@@ -96,18 +95,6 @@ class OnnxDetector(Detector):
             if clipped is not None:
                 detections.append(Detection(clipped, float(kept_scores[i])))
         return sorted(detections, key=lambda d: -d.score)
-
-
-def load_detector(path: Path, imgsz: int = 640, conf: float = 0.25, iou: float = 0.5) -> Detector:
-    """ONNX Runtime for .onnx files, Ultralytics (PyTorch) for .pt files."""
-    path = Path(path)
-    if path.suffix == ".onnx":
-        return OnnxDetector(path, conf, iou)
-    if path.suffix == ".pt":
-        from camservo.detect.yolo import YoloDetector
-
-        return YoloDetector(path, imgsz, conf, iou)
-    raise CamservoError(f"detector model {str(path)!r} must be a .onnx or .pt file")
 
 
 class RobotTracker:

@@ -11,8 +11,9 @@ from pathlib import Path
 from camservo.config import load_json, write_config
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.dataset import build_dataset
-from camservo.detect.detector import Detector, load_detector
+from camservo.detect.detector import Detector, OnnxDetector
 from camservo.detect.window import WindowedDetector
+from camservo.errors import CamservoError
 from camservo.events import EventSink, Progress, Result, ignore
 from camservo.paths import DeploymentPaths as Deployment
 from camservo.spin.schema import SpinLabels
@@ -102,6 +103,18 @@ def export_window_model(deploy: Deployment) -> Path:
     cfg = deploy.section("detector", DetectorTrainConfig)
     weights = deploy.require(deploy.detector_dir / WEIGHTS_FILE, "camservo train detector")
     return export_onnx(weights, (cfg.window_px,) * 2, deploy.detector_dir / WINDOW_ONNX_FILE)
+
+
+def load_detector(path: Path, imgsz: int = 640, conf: float = 0.25, iou: float = 0.5) -> Detector:
+    """ONNX Runtime for .onnx files, Ultralytics (PyTorch) for .pt files."""
+    path = Path(path)
+    if path.suffix == ".onnx":
+        return OnnxDetector(path, conf, iou)
+    if path.suffix == ".pt":
+        from camservo.detect.yolo import YoloDetector
+
+        return YoloDetector(path, imgsz, conf, iou)
+    raise CamservoError(f"detector model {str(path)!r} must be a .onnx or .pt file")
 
 
 def load_deployment_detector(deploy: Deployment) -> Detector:

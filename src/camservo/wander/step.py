@@ -45,11 +45,11 @@ def wander(
     there is none) into deploy.wander_recording; the robot is left stopped.
 
     detector: the deployment's trained one unless given (a stand-in for tests)."""
-    rotation = load_rotation(deploy)
-    detector = detector if detector is not None else load_deployment_detector(deploy)
     if not deploy.geofence.exists():
         devices.operator.draw_geofence(deploy)
     fence = load_geofence(deploy)
+    rotation = load_rotation(deploy)
+    detector = detector if detector is not None else load_deployment_detector(deploy)
     controller = WanderController(fence, rotation, cfg)
     summary = run_wander(
         devices.camera,

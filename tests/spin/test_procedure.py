@@ -1,4 +1,4 @@
-"""The spin procedure on any camera and robot: spans, stops, and what survives a fault."""
+"""The spin step on any camera and robot: spans, stops, and what survives a fault."""
 
 import math
 
@@ -6,9 +6,12 @@ import pytest
 
 from camservo.config import load_json
 from camservo.errors import CamservoError
+from camservo.events import Message, Result
+from camservo.io.devices import Devices, TimedOperator
 from camservo.io.recording import Recording
+from camservo.paths import DeploymentPaths
 from camservo.spin.config import SpinConfig
-from camservo.spin.real import TimedOperator, record_spins_real
+from camservo.spin.procedure import spin
 from camservo.spin.schema import SPINS_FILE, SpinSession
 from control.fakes import TopDownWorld, WorldCamera, WorldRobot
 
@@ -27,12 +30,18 @@ class ScriptedOperator(TimedOperator):
         return place < self.places
 
 
+def record(tmp_path, world, operator, camera=None, events=None):
+    deploy = DeploymentPaths(tmp_path)
+    devices = Devices(camera or WorldCamera(world), WorldRobot(world), operator)
+    result = spin(deploy, devices, CFG, events or (lambda e: None))
+    return result.session, result.interrupted
+
+
 def test_each_spin_is_one_span_of_turning_between_still_moments(tmp_path):
     world = TopDownWorld()
-    out = tmp_path / "spins"
-    session, interrupted = record_spins_real(
-        WorldCamera(world), WorldRobot(world), CFG, out, TimedOperator(ONE_TURN_S)
-    )
+    out = DeploymentPaths(tmp_path).spin_recording
+    events = []
+    session, interrupted = record(tmp_path, world, TimedOperator(ONE_TURN_S), events=events.append)
     assert not interrupted and len(session.spins) == 2
     with Recording(out) as rec:
         commands = [twist for _, twist in rec.commands()]
@@ -44,13 +53,14 @@ def test_each_spin_is_one_span_of_turning_between_still_moments(tmp_path):
         assert span.t_last_s - span.t_first_s == pytest.approx(ONE_TURN_S, abs=world.dt)
     assert commands[-1].is_zero and world.cmd.is_zero
     assert load_json(out / SPINS_FILE, SpinSession, "spins") == session
+    # A person draws the boxes: the step says where, and ends with its figures.
+    assert any(isinstance(e, Message) and "annotations.json" in e.text for e in events)
+    assert isinstance(events[-1], Result) and events[-1].figures["spins"] == 2
 
 
 def test_the_operator_can_finish_early(tmp_path):
     world = TopDownWorld()
-    session, _ = record_spins_real(
-        WorldCamera(world), WorldRobot(world), CFG, tmp_path / "s", ScriptedOperator(1.0, 1)
-    )
+    session, _ = record(tmp_path, world, ScriptedOperator(1.0, 1))
     assert len(session.spins) == 1
 
 
@@ -58,9 +68,9 @@ def test_a_camera_stall_stops_the_robot_and_keeps_the_finished_spins(tmp_path):
     world = TopDownWorld()
     stall_from_s = ONE_TURN_S + 2 * CFG.settle_s + 1.5  # in the second spin
     camera = WorldCamera(world, freeze=(stall_from_s, 1e9))
-    out = tmp_path / "s"
+    out = DeploymentPaths(tmp_path).spin_recording
     with pytest.raises(CamservoError, match="camera: no frame"):
-        record_spins_real(camera, WorldRobot(world), CFG, out, TimedOperator(ONE_TURN_S))
+        record(tmp_path, world, TimedOperator(ONE_TURN_S), camera)
     assert world.cmd.is_zero
     kept = load_json(out / SPINS_FILE, SpinSession, "spins")
     assert len(kept.spins) == 1
@@ -70,15 +80,19 @@ def test_a_spin_that_never_ends_is_a_fault_that_stops_the_robot(tmp_path):
     world = TopDownWorld()
     never = TimedOperator(1e9)
     with pytest.raises(CamservoError, match="still turning"):
-        record_spins_real(WorldCamera(world), WorldRobot(world), CFG, tmp_path / "s", never)
+        record(tmp_path, world, never)
     assert world.cmd.is_zero
     assert world.t < 3.5 * ONE_TURN_S + 1.0
 
 
 def test_an_existing_recording_is_never_overwritten(tmp_path):
-    (tmp_path / "s").mkdir()
+    DeploymentPaths(tmp_path).spin_recording.mkdir(parents=True)
     world = TopDownWorld()
     with pytest.raises(CamservoError, match="already exists"):
-        record_spins_real(
-            WorldCamera(world), WorldRobot(world), CFG, tmp_path / "s", TimedOperator(1.0)
-        )
+        record(tmp_path, world, TimedOperator(1.0))
+
+
+@pytest.mark.parametrize("spin_s", [0.0, -1.0, float("nan"), float("inf")])
+def test_a_timed_operator_needs_a_positive_finite_time(spin_s):
+    with pytest.raises(CamservoError, match="spin time"):
+        TimedOperator(spin_s)

@@ -2,8 +2,8 @@
 
 import pytest
 
+from camservo.deploy.demo import demo_config, run_demo
 from camservo.errors import CamservoError
-from camservo.sim.demo import demo_config, run_demo
 
 
 def test_demo_config_takes_the_room_robot_and_profile():

@@ -1,0 +1,60 @@
+"""The wander step on any camera and robot: its inputs, checked before the robot moves."""
+
+import pytest
+
+from camservo.config import write_json
+from camservo.detect.detector import Detection, Detector
+from camservo.errors import CamservoError
+from camservo.io.devices import Devices, TimedOperator
+from camservo.paths import DeploymentPaths
+from camservo.spin.schema import RotationCalibration
+from camservo.wander.controller import WanderConfig
+from camservo.wander.geofence import Geofence
+from camservo.wander.step import wander
+from control.fakes import TopDownWorld, WorldCamera, WorldRobot
+
+ROTATION = RotationCalibration(
+    commanded_omega_radps=1.5,
+    s_per_rad=0.7,
+    s_per_rad_std=0.01,
+    effective_omega_radps=1 / 0.7,
+    per_spin_s_per_rad=[0.7],
+)
+FENCE = Geofence(image_wh=(400, 400), polygon_px=[(10, 10), (390, 10), (390, 390), (10, 390)])
+
+
+class WorldDetector(Detector):
+    def __init__(self, world):
+        self.world = world
+
+    def detect(self, frame):
+        return [Detection(self.world.pose().box, 0.9)]
+
+
+def wander_on(tmp_path, image_wh, fence=FENCE, world=None):
+    deploy = DeploymentPaths(tmp_path)
+    write_json(ROTATION, deploy.rotation_calibration)
+    if fence is not None:
+        write_json(fence, deploy.geofence)
+    world = world or TopDownWorld(u=200.0, v=200.0)
+    devices = Devices(WorldCamera(world, image_wh=image_wh), WorldRobot(world), TimedOperator(1))
+    summary = wander(deploy, devices, WanderConfig(minutes=0.1), detector=WorldDetector(world))
+    return summary, world
+
+
+def test_wanders_for_its_minutes_and_leaves_the_robot_stopped(tmp_path):
+    summary, world = wander_on(tmp_path, (400, 400))
+    assert summary.seconds == pytest.approx(6.0, abs=0.2) and summary.detected_share == 1.0
+    assert any(not twist.is_zero for _, twist in world.sent) and world.cmd.is_zero
+
+
+def test_a_geofence_drawn_on_another_picture_is_refused_before_the_robot_moves(tmp_path):
+    world = TopDownWorld(u=200.0, v=200.0)
+    with pytest.raises(CamservoError, match="drawn on a 400x400 picture; the camera's is 640x480"):
+        wander_on(tmp_path, (640, 480), world=world)
+    assert world.sent and all(twist.is_zero for _, twist in world.sent)
+
+
+def test_without_a_geofence_a_person_is_told_to_draw_one(tmp_path):
+    with pytest.raises(CamservoError, match=r"geofence.json' does not exist; run `drawing"):
+        wander_on(tmp_path, (400, 400), fence=None)
