@@ -10,7 +10,7 @@ from __future__ import annotations
 from camservo.config import load_json
 from camservo.detect.detector import Detector
 from camservo.detect.steps import load_deployment_detector
-from camservo.events import EventSink, Result, ignore
+from camservo.events import EventSink, Message, Result, ignore
 from camservo.interrupt import StopRequest
 from camservo.io.devices import Devices
 from camservo.paths import DeploymentPaths
@@ -75,5 +75,14 @@ def wander(
         "blind_stops": summary.blind_stops,
         "stall_stops": summary.stall_stops,
     }
+    if summary.stall_stops:
+        events(
+            Message(
+                STEP,
+                f"stopped {summary.stall_stops} times because the robot's box stood still while "
+                "it drove: the detector followed something else, or the robot was blocked",
+                "warn",
+            )
+        )
     events(Result(STEP, figures, message))
     return summary
