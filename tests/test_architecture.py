@@ -155,7 +155,7 @@ def test_the_cli_runs_the_one_step_function(tmp_path, monkeypatch, command, step
     monkeypatch.setattr(
         devices_module,
         "open_devices",
-        lambda cfg, *a, **k: FakeDevices(None, None, None, cfg.devices.kind),
+        lambda cfg, *a, **k: FakeDevices(None, None, None),
     )
     result = CliRunner().invoke(app, [command, "-d", str(tmp_path)])
     assert result.exit_code == 0, result.output

@@ -110,7 +110,7 @@ class ServiceDevices(Devices):
     """A real-world pair of devices on a simulator service, which ends with them."""
 
     def __init__(self, devices: Devices, service: SimService) -> None:
-        super().__init__(devices.camera, devices.robot, devices.operator, "sim_service")
+        super().__init__(devices.camera, devices.robot, devices.operator)
         self.service = service
 
     def close(self) -> None:
@@ -120,13 +120,11 @@ class ServiceDevices(Devices):
             self.service.close()
 
 
-def open_real(
-    camera: CameraConfig, link: ZenohLinkConfig, operator: Operator, kind: DeviceKind = "real"
-) -> Devices:
+def open_real(camera: CameraConfig, link: ZenohLinkConfig, operator: Operator) -> Devices:
     """A camera and a robot link, opened together: neither is left open if the other fails."""
     source = OpenCvCamera(camera)
     try:
-        return Devices(source, ZenohRobotLink(link), operator, kind)
+        return Devices(source, ZenohRobotLink(link), operator)
     except BaseException:
         source.close()
         raise
@@ -164,7 +162,7 @@ def open_devices(
     try:
         zenoh = ZenohConfig(connect=[service.zenoh_endpoint], listen=[])
         link = link.model_copy(update={"zenoh": zenoh})
-        devices = open_real(CameraConfig(source=service.camera_url), link, operator, kind)
+        devices = open_real(CameraConfig(source=service.camera_url), link, operator)
     except BaseException:
         service.close()
         raise

@@ -154,7 +154,6 @@ class Devices:
     camera: FrameSource
     robot: RobotLink
     operator: Operator
-    kind: DeviceKind = "real"
 
     def close(self) -> None:
         try:

@@ -60,7 +60,7 @@ class SimDevices(Devices):
     """The in-process simulator's camera, robot and operator; closing ends the simulator."""
 
     def __init__(self, sim: Simulation, camera: SimCamera, operator: Operator) -> None:
-        super().__init__(camera, SimRobot(sim), operator, kind="sim")
+        super().__init__(camera, SimRobot(sim), operator)
         self.sim = sim
 
     def close(self) -> None:

@@ -73,6 +73,10 @@ def label_spins(deploy: Deployment, method: str, events: EventSink = ignore) -> 
         f"box); turn model {rotation.s_per_rad:.3f} s/rad +- {rotation.s_per_rad_std:.3f} at "
         f"{rotation.commanded_omega_radps:g} rad/s commanded"
     )
-    figures = {"frames": len(labels.frames), "fallbacks": fallbacks, **rotation.model_dump(mode="json", by_alias=True)}
+    figures = {
+        "frames": len(labels.frames),
+        "fallbacks": fallbacks,
+        **rotation.model_dump(mode="json", by_alias=True),
+    }
     events(Result("label_spins", figures, message))
     return LabelSummary(labels, rotation, fallbacks)
