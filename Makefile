@@ -7,7 +7,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.camservo-installed
 
-.PHONY: demo rooms test bench bench-detector setup clean
+.PHONY: demo rooms test test-fast bench bench-detector setup clean
 
 setup: $(STAMP)
 
@@ -32,6 +32,13 @@ test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/python -m pytest
+
+# The inner loop, at most 2 minutes on 2 cores: the same checks without the tests marked
+# slow (those train real networks or run for seconds in real time; make test runs them).
+test-fast: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/python -m pytest -m "not slow" -q --durations=10
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/sim_render.py

@@ -1,11 +1,13 @@
-"""A synthetic spin recording: a still background and a dark box that turns on the spot.
+"""Set-up shared by all tests: one torch thread, and a synthetic spin recording.
 
-The box's width changes with its "heading" as a spinning robot's silhouette does, so the
+The spin recording has a still background and a dark box that turns on the spot. The
+box's width changes with its "heading" as a spinning robot's silhouette does, so the
 linear interpolation between its first and last box is wrong in between, and the true box
 of every frame is known exactly.
 """
 
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -13,6 +15,20 @@ import pytest
 from camservo.io.recording import Recorder
 from camservo.spin.schema import SpinAnnotation, SpinAnnotations
 from camservo.types import Box, Frame
+
+
+def pytest_runtest_setup(item):
+    """One torch thread in the test process, whichever test ran first.
+
+    Ultralytics sets one thread when it trains in a process, so without this a test's
+    speed (and its float sums) would depend on the tests before it. On the two shared
+    cores one thread is also the fast choice: with two, a training step waits for a core
+    that another process holds (a tiny training took 24 s instead of 1 s so).
+    """
+    torch = sys.modules.get("torch")
+    if torch is not None and torch.get_num_threads() != 1:
+        torch.set_num_threads(1)
+
 
 W, H = 160, 120
 PLACES = [(40, 40), (120, 80), (40, 90)]
@@ -26,10 +42,17 @@ def true_box(place, k):
     return Box(cu - half_w, cv - 8, cu + half_w, cv + 8)
 
 
-def render(box, rng):
+def _floor():
     yy, xx = np.mgrid[0:H, 0:W]
-    floor = (120 + 30 * np.sin(xx / 7.0) * np.cos(yy / 5.0)).astype(np.uint8)
-    image = np.repeat(floor[:, :, None], 3, axis=2)
+    grey = (120 + 30 * np.sin(xx / 7.0) * np.cos(yy / 5.0)).astype(np.uint8)
+    return np.repeat(grey[:, :, None], 3, axis=2)
+
+
+FLOOR = _floor()  # the same in every frame: made once
+
+
+def render(box, rng):
+    image = FLOOR.copy()
     if box is not None:
         image[int(box.v1) : int(box.v2), int(box.u1) : int(box.u2)] = (25, 25, 30)
     noise = rng.normal(0, 2, image.shape)

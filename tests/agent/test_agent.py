@@ -1,5 +1,6 @@
 import io
 import os
+import threading
 import time
 
 import pytest
@@ -109,6 +110,15 @@ def test_serial_port_that_does_not_exist_is_one_line():
         SerialDriver("/dev/no-such-tty")
 
 
+def first_line(stream, timeout_s):
+    """The stream's first line, or "" if none comes in time."""
+    lines = []
+    reader = threading.Thread(target=lambda: lines.append(stream.readline()), daemon=True)
+    reader.start()
+    reader.join(timeout_s)
+    return lines[0] if lines else ""
+
+
 def test_robot_agent_command_runs_and_stops_on_sigterm():
     import signal
     import subprocess
@@ -123,7 +133,7 @@ def test_robot_agent_command_runs_and_stops_on_sigterm():
         text=True,
     )
     try:
-        time.sleep(2.0)
+        assert first_line(proc.stdout, timeout_s=30).startswith("robot agent:")  # it listens
         with controller_link(port) as link:
             time.sleep(0.5)
             link.send(Twist(0.2, 0.0))

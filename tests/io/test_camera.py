@@ -88,10 +88,10 @@ def test_http_mjpeg_stream_reconnects_after_it_drops():
     cam = OpenCvCamera(CameraConfig(source=streamer.server.url, give_up_s=10.0, backoff_s=0.1))
     try:
         assert cam.read().image_bgr.shape == (72, 96, 3)
-        time.sleep(2.5)
+        time.sleep(1.0)  # the rate needs more than 0.5 s of frames
         assert 15 < cam.rate_hz < 45
         streamer.close()  # the camera goes away ...
-        time.sleep(1.0)
+        time.sleep(0.5)
         streamer = Streamer(port=port)  # ... and comes back on the same address
         deadline = time.monotonic() + 8
         while cam.reconnects == 0 and time.monotonic() < deadline:
@@ -105,12 +105,12 @@ def test_http_mjpeg_stream_reconnects_after_it_drops():
 
 def test_a_stream_that_stops_for_good_fails_reading_in_one_line():
     streamer = Streamer()
-    cam = OpenCvCamera(CameraConfig(source=streamer.server.url, give_up_s=1.5, backoff_s=0.1))
+    cam = OpenCvCamera(CameraConfig(source=streamer.server.url, give_up_s=0.8, backoff_s=0.1))
     try:
         cam.read()
         streamer.close()
         time.sleep(0.3)
-        with pytest.raises(CamservoError, match=r"no frame for 1.5 s \(stream stopped\)"):
+        with pytest.raises(CamservoError, match=r"no frame for 0.8 s \(stream stopped\)"):
             for _ in range(100):
                 cam.read()
     finally:

@@ -87,7 +87,6 @@ def test_missing_recording_names_the_step(tmp_path):
         OrientationLabels.load(d.orientation_labels)
 
 
-@pytest.mark.slow
 def test_train_step_writes_model_onnx_and_metrics(tmp_path):
     deploy = open_deployment(tmp_path / "d", create=True)
     write_wander(deploy.wander_recording, seconds=30.0)

@@ -23,8 +23,7 @@ from camservo.orient.train import (
 )
 from camservo.types import Box, Frame
 
-SIZE = 32
-pytestmark = pytest.mark.slow  # trains a real EfficientNet for two epochs
+SIZE = 32  # the smallest crop OrientNetConfig allows: Lite0 trains on it in about a second
 
 
 def arrow(phi):

@@ -48,7 +48,6 @@ def test_ground_contact_projects_inside_the_true_box(make_sim):
     assert box.v1 < uv[0, 1] < box.v2 + 1
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("yaw_deg", [45, 100, 280])
 def test_straight_drive_box_vector_matches_true_image_heading(make_sim, yaw_deg):
     sim = make_sim(
@@ -57,11 +56,12 @@ def test_straight_drive_box_vector_matches_true_image_heading(make_sim, yaw_deg)
         actors=False,
         camera=CameraConfig(width_px=640, height_px=480, fps=10),
     )
-    truths = []
-    for _ in range(26):
-        sim.command(Twist(0.3, 0.0))
-        truths.append(sim.capture()[1].truth)
-    first, last = truths[10], truths[25]  # 1.5 s apart, once up to speed
+    sim.command(Twist(0.3, 0.0))  # held from frame 0 on; only the two frames compared render
+    truths = {}
+    for index in (10, 25):  # 1.5 s apart, once up to speed
+        sim.advance_to(index * sim.frame_period_s)
+        truths[index] = sim.render(index).truth
+    first, last = truths[10], truths[25]
     (u1, v1), (u2, v2) = first.box.centre_px, last.box.centre_px
     err_deg = to_deg(angle_diff(image_heading(u1, v1, u2, v2), first.phi_image_rad))
     assert abs(err_deg) < 4.0
@@ -121,6 +121,8 @@ def test_actor_occludes_the_robot(make_sim):
     fractions = []
     for _ in range(120):  # 12 s: the actor crosses the room in front of the robot
         fractions.append(sim.capture()[1].truth.visible_fraction)
+        if max(fractions) > 0.9 and min(fractions) < 0.6:
+            break  # seen, then hidden: no need to watch the rest of the crossing
     assert max(fractions) > 0.9
     assert min(fractions) < 0.6
 
