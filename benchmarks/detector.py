@@ -10,8 +10,10 @@ For each room and robot, in a fresh deployment folder:
 wall_s is steps 1 to 3 (the whole detector step on these cores). Results go to
 benchmarks/results/detector.json after every room, so a long run keeps what it measured.
 
-    .venv/bin/python benchmarks/detector.py                          # everything (hours)
-    .venv/bin/python benchmarks/detector.py --rooms office_1 --robots turtlebot2
+    .venv/bin/python -m benchmarks.detector                   # everything (hours)
+    .venv/bin/python -m benchmarks.detector --rooms office_1 --robots turtlebot2
+    .venv/bin/python -m benchmarks.detector --profile quick   # the rooms orientation quick needs
+    .venv/bin/python -m benchmarks.detector --profile tiny    # a smoke run, 320x240, 1 epoch
 """
 
 from __future__ import annotations
@@ -25,24 +27,73 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from benchmarks.common import (
+    ORIENT_ROOMS,
+    TINY_CAMERA,
+    TINY_DETECTOR,
+    add_profile_args,
+    results_file,
+    work_root,
+)
 from camservo.config import write_json
 from camservo.deployment import DeploymentConfig, open_deployment
 from camservo.detect.dataset import yolo_label
 from camservo.detect.detector import OnnxDetector, RobotTracker
 from camservo.detect.steps import train_detector
 from camservo.io.recording import Recording
-from camservo.sim.config import CameraConfig, SimConfig
+from camservo.sim.config import CameraConfig
 from camservo.sim.rooms import ROOMS
 from camservo.sim.session import record
-from camservo.sim.spin_operator import record_spins, simulated_operator_boxes
 from camservo.spin.steps import label_spins
 from camservo.types import Box
 
-RESULTS = Path(__file__).parent / "results" / "detector.json"
-CAMERA = CameraConfig(width_px=640, height_px=480, fps=15)
-TEST_CAMERA = CameraConfig(width_px=640, height_px=480, fps=10)
-TEST_SECONDS = 40.0
 MIN_VISIBLE = 0.5  # a test frame counts as showing the robot from this visible fraction
+MEASURED = {
+    "camera": {"width_px": 640, "height_px": 480, "fps": 15},
+    "test_camera": {"width_px": 640, "height_px": 480, "fps": 10},
+    "test_seconds": 40.0,
+    "spin": {},  # the deployment's defaults
+    "detector": {},
+}
+PROFILES = {
+    "full": MEASURED | {"rooms": list(ROOMS), "robots": ["turtlebot2", "husky"]},
+    # the rooms benchmarks/orientation.py --profile quick reads, with its robot
+    "quick": MEASURED | {"rooms": ORIENT_ROOMS["quick"], "robots": ["turtlebot2"]},
+    # A smoke run: two one-turn spins at 320x240 and the fewest epochs (common.py) that
+    # give the steps after it boxes on the robot.
+    "tiny": {
+        "rooms": ORIENT_ROOMS["tiny"],
+        "robots": ["turtlebot2"],
+        "camera": TINY_CAMERA,
+        "test_camera": TINY_CAMERA | {"fps": 5},
+        "test_seconds": 3.0,
+        "spin": {"places": 2, "turns": 1},
+        "detector": TINY_DETECTOR,
+    },
+}
+
+
+def outputs(work: Path, profile: str) -> list[Path]:
+    """What the benchmarks after this one read: each room's turtlebot2 detector."""
+    rooms = PROFILES[profile]["rooms"]
+    return [work / f"{room}_turtlebot2" / "detector" / "detector.onnx" for room in rooms]
+
+
+def deployment_config(room: str, robot: str, prof: dict, seed: int) -> DeploymentConfig:
+    sim = {"room": room, "robot": robot, "camera": prof["camera"], "seed": seed}
+    over = {"sim": sim, "spin": prof["spin"], "detector": prof["detector"]}
+    return DeploymentConfig.model_validate(over)  # validated: a mistyped key fails here
+
+
+def spin_step(deploy, cfg: DeploymentConfig, seed: int) -> None:
+    """The spin procedure and the simulated operator's boxes (library calls)."""
+    from camservo.sim.spin_operator import record_spins, simulated_operator_boxes
+
+    session = record_spins(cfg.sim, cfg.spin, deploy.spin_recording)
+    write_json(
+        simulated_operator_boxes(deploy.spin_recording, session, cfg.spin.operator_noise_px, seed),
+        deploy.spin_annotations,
+    )
 
 
 def score_labels(labels, truths) -> tuple[float, float]:
@@ -119,18 +170,14 @@ def runtime_path_scores(onnx: Path, recording: Path, conf: float) -> tuple[float
     return hits / max(positives, 1), float(np.median(errs)) if errs else float("nan")
 
 
-def run_one(room: str, robot: str, work: Path, seed: int) -> dict[str, float | str]:
+def run_one(room: str, robot: str, work: Path, seed: int, prof: dict) -> dict[str, float | str]:
     root = work / f"{room}_{robot}"
     shutil.rmtree(root, ignore_errors=True)
     deploy = open_deployment(root, create=True)
-    cfg = DeploymentConfig(sim=SimConfig(room=room, robot=robot, camera=CAMERA, seed=seed))
+    cfg = deployment_config(room, robot, prof, seed)
     deploy.save_config(cfg)
     t0 = time.monotonic()
-    session = record_spins(cfg.sim, cfg.spin, deploy.spin_recording)
-    write_json(
-        simulated_operator_boxes(deploy.spin_recording, session, cfg.spin.operator_noise_px, seed),
-        deploy.spin_annotations,
-    )
+    spin_step(deploy, cfg, seed)
     with Recording(deploy.spin_recording) as rec:
         truths = rec.truths()
     scores = {}
@@ -141,10 +188,11 @@ def run_one(room: str, robot: str, work: Path, seed: int) -> dict[str, float | s
     trained = train_detector(deploy, cfg.detector)
     wall_s = time.monotonic() - t0
 
-    test_cfg = cfg.sim.model_copy(update={"camera": TEST_CAMERA, "seed": seed + 1000})
+    test_camera = CameraConfig(**prof["test_camera"])
+    test_cfg = cfg.sim.model_copy(update={"camera": test_camera, "seed": seed + 1000})
     test_bag = root / "test" / "recording"
     test_bag.parent.mkdir(parents=True)
-    record(test_cfg, TEST_SECONDS, "random", test_bag)
+    record(test_cfg, prof["test_seconds"], "random", test_bag)
     data_yaml, _ = yolo_test_set(test_bag, root / "test" / "yolo")
     recall50, centre_err = runtime_path_scores(trained.onnx, test_bag, cfg.detector.conf)
     return {
@@ -162,24 +210,28 @@ def run_one(room: str, robot: str, work: Path, seed: int) -> dict[str, float | s
     }
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rooms", nargs="+", default=list(ROOMS))
-    parser.add_argument("--robots", nargs="+", default=["turtlebot2", "husky"])
-    parser.add_argument("--work", type=Path, default=Path("runs/bench_detector"))
-    parser.add_argument("--out", type=Path, default=RESULTS)
+    add_profile_args(parser)
+    parser.add_argument("--rooms", nargs="+", help="default: the profile's")
+    parser.add_argument("--robots", nargs="+", help="default: the profile's")
+    parser.add_argument("--work", type=Path, help="default: runs/bench_detector")
+    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
     parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
-    results = json.loads(args.out.read_text()) if args.out.exists() else {"rooms": {}}
-    for robot in args.robots:
-        for room in args.rooms:
+    args = parser.parse_args(argv)
+    prof = PROFILES[args.profile]
+    work = args.work or work_root(args.profile) / "bench_detector"
+    out = results_file(args, "detector")
+    results = json.loads(out.read_text()) if out.exists() else {"rooms": {}}
+    for robot in args.robots or prof["robots"]:
+        for room in args.rooms or prof["rooms"]:
             t0 = time.monotonic()
-            row = run_one(room, robot, args.work, args.seed)
+            row = run_one(room, robot, work, args.seed, prof)
             results["rooms"].setdefault(room, {})[robot] = row
-            args.out.parent.mkdir(parents=True, exist_ok=True)
-            args.out.write_text(json.dumps(results, indent=2) + "\n")
+            out.write_text(json.dumps(results, indent=2) + "\n")
             print(f"{room} {robot}: {row} ({time.monotonic() - t0:.0f} s)", flush=True)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

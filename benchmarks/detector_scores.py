@@ -5,7 +5,8 @@ box's, and as false otherwise (or when the robot is not in view). The window det
 searches the whole frame when its best box scores under detector.window_sure_score; this
 shows where that threshold falls between the two.
 
-    .venv/bin/python benchmarks/detector_scores.py runs/bench_orient/full/office_1 ...
+    .venv/bin/python -m benchmarks.detector_scores     # orientation's five full wanders
+    .venv/bin/python -m benchmarks.detector_scores runs/bench_orient/full/office_1 ...
 
 Writes benchmarks/results/detector_scores.json.
 """
@@ -18,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common import ORIENT_ROOMS, add_profile_args, orient_rooms, results_file
 from camservo.deployment import open_deployment
 from camservo.detect.config import DetectorTrainConfig
 from camservo.io.recording import Recording
 
-RESULTS = Path(__file__).parent / "results" / "detector_scores.json"
 SAME_PX = 30.0
 
 
@@ -46,11 +47,15 @@ def percentiles(x: np.ndarray, ps: list[float]) -> dict[str, float] | None:
     return {f"p{p:g}": float(np.percentile(x, p)) for p in ps} if x.size else None
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("deployments", type=Path, nargs="+")
-    parser.add_argument("--out", type=Path, default=RESULTS)
-    args = parser.parse_args()
+    add_profile_args(parser)
+    parser.add_argument("deployments", type=Path, nargs="*", help="default: the profile's rooms")
+    parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
+    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
+    args = parser.parse_args(argv)
+    args.deployments = args.deployments or orient_rooms(args, ORIENT_ROOMS[args.profile])
+    out = results_file(args, "detector_scores")
     sure = DetectorTrainConfig().window_sure_score
     rows = {}
     for deployment in args.deployments:
@@ -64,9 +69,10 @@ def main() -> None:
             "false_share_below_sure": float(np.mean(false < sure)) if false.size else None,
         }
         print(deployment, json.dumps(rows[str(deployment)]))
-    args.out.write_text(json.dumps({"window_sure_score": sure, "rows": rows}, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    out.write_text(json.dumps({"window_sure_score": sure, "rows": rows}, indent=1) + "\n")
+    print(f"wrote {out}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

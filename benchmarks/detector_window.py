@@ -1,6 +1,7 @@
 """The windowed detector against the whole-frame one, on a recorded wander, vs the true box.
 
-    .venv/bin/python benchmarks/detector_window.py --deployment runs/bench_orient/full/workshop
+    .venv/bin/python -m benchmarks.detector_window   # orientation's full workshop wander
+    .venv/bin/python -m benchmarks.detector_window --deployment runs/bench_orient/full/workshop
 
 Runs both on the first --frames frames of the deployment's wander recording (640x480)
 and writes benchmarks/results/detector_window.json: ms per frame, median IoU to the true
@@ -16,13 +17,19 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common import add_profile_args, orient_rooms, results_file
 from camservo.deployment import open_deployment
 from camservo.detect.detector import RobotTracker
 from camservo.detect.steps import load_deployment_detector
 from camservo.detect.window import WindowedDetector
 from camservo.io.recording import Recording
 
-RESULTS = Path(__file__).parent / "results"
+# the room and the first frames of its wander
+PROFILES = {
+    "full": {"room": "workshop", "frames": 600},
+    "quick": {"room": "office_1", "frames": 600},
+    "tiny": {"room": "office_1", "frames": 20},
+}
 
 
 def score(detector, frames, truths) -> dict[str, float]:
@@ -42,11 +49,16 @@ def score(detector, frames, truths) -> dict[str, float]:
     }
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--deployment", type=Path, default=Path("runs/bench_orient/full/workshop"))
-    parser.add_argument("--frames", type=int, default=600)
-    args = parser.parse_args()
+    add_profile_args(parser)
+    parser.add_argument("--deployment", type=Path, help="default: the profile's room")
+    parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
+    parser.add_argument("--frames", type=int, help="default: the profile's (full: 600)")
+    args = parser.parse_args(argv)
+    prof = PROFILES[args.profile]
+    args.deployment = args.deployment or orient_rooms(args, [prof["room"]])[0]
+    args.frames = args.frames or prof["frames"]
     deploy = open_deployment(args.deployment)
     windowed = load_deployment_detector(deploy)
     if not isinstance(windowed, WindowedDetector):
@@ -56,15 +68,16 @@ def main() -> None:
         frames = [rec.frame(i) for i in range(n)]
         truths = rec.truths()[:n]
     result = {
-        "command": f"python benchmarks/detector_window.py --deployment {args.deployment}",
+        "command": f"python -m benchmarks.detector_window --deployment {args.deployment}",
         "frames": n,
         "whole_frame": score(windowed.whole, frames, truths),
         "windowed": score(windowed, frames, truths),
         "window_fallbacks": windowed.whole_frame_runs,
     }
-    (RESULTS / "detector_window.json").write_text(json.dumps(result, indent=2) + "\n")
+    results_file(args, "detector_window").write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -10,7 +10,8 @@ Latency of a command = its arrival - the send time of the frame it answers; the 
 rate = answered frames per second. The replayed robot does not obey the commands, so
 the safety corridor and confidence checks are relaxed here: this measures time only.
 
-    .venv/bin/python benchmarks/latency.py          # 30 s, writes results/latency.json
+    .venv/bin/python -m benchmarks.latency                 # 30 s, writes results/latency.json
+    .venv/bin/python -m benchmarks.latency --profile tiny  # 3 s on orientation's tiny models
 """
 
 from __future__ import annotations
@@ -25,8 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-RESULTS = Path(__file__).parent / "results"
+from benchmarks.common import add_profile_args, orient_rooms, results_file, work_root
+
 CELL_PX, BITS = 8, 16
+FULL = {"seconds": 30.0, "frames": 300}
+PROFILES = {"full": FULL, "quick": FULL, "tiny": {"seconds": 3.0, "frames": 30}}
 
 
 def stamp_number(image: np.ndarray, k: int) -> np.ndarray:
@@ -42,8 +46,10 @@ def read_number(image: np.ndarray) -> int:
     return int(sum(1 << b for b in range(BITS) if bits[b]))
 
 
-def serve(recording: str, frames: int, fps: float, seconds: float, port_q, out: str) -> None:
-    """The IP camera: publish frame k at k / fps and note when."""
+def serve(
+    recording: str, frames: int, fps: float, seconds: float, port_q, out: str, stop=None
+) -> None:
+    """The IP camera: publish frame k at k / fps and note when, for seconds or until stop."""
     from camservo.io.mjpeg import MjpegServer
     from camservo.io.recording import Recording
     from camservo.io.recording_format import encode_jpeg
@@ -55,7 +61,7 @@ def serve(recording: str, frames: int, fps: float, seconds: float, port_q, out: 
     sent = []
     t0 = time.monotonic() + 1.0
     k = 0
-    while time.monotonic() < t0 + seconds:
+    while time.monotonic() < t0 + seconds and not (stop is not None and stop.is_set()):
         jpeg = encode_jpeg(stamp_number(images[k % frames], k), 85).tobytes()
         delay = t0 + k / fps - time.monotonic()
         if delay > 0:
@@ -131,45 +137,49 @@ class TimedLink:
         self.inner.close()
 
 
-def main() -> None:
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--deployment", type=Path, default=Path("runs/bench_orient/full/office_1"))
+    add_profile_args(parser)
+    parser.add_argument("--deployment", type=Path, help="default: ORIENT_WORK/office_1")
+    parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
     parser.add_argument("--model", default="full_AvgPool1FC")
-    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--seconds", type=float, help="default: the profile's (full: 30)")
     parser.add_argument("--fps", type=float, default=30.0)
-    parser.add_argument("--frames", type=int, default=300, help="recorded frames replayed")
+    parser.add_argument("--frames", type=int, help="recorded frames replayed (full: 300)")
     parser.add_argument("--zenoh-port", type=int, default=17447)
-    args = parser.parse_args()
+    parser.add_argument("--work", type=Path, help="default: runs/bench_latency")
+    args = parser.parse_args(argv)
+    prof = PROFILES[args.profile]
+    args.seconds = args.seconds or prof["seconds"]
+    args.frames = args.frames or prof["frames"]
+    args.deployment = args.deployment or orient_rooms(args, ["office_1"])[0]
+    args.work = args.work or work_root(args.profile) / "bench_latency"
+    return args
 
+
+def follow_step(camera, link, perception, follower, safety, seconds: float):
+    """The control loop on the camera and the link for seconds (library call)."""
+    from camservo.control.run import run_follow
+
+    return run_follow(camera, link, perception, follower, safety, max_duration_s=seconds)
+
+
+def live_run(args: argparse.Namespace, deploy, perception: NumberedPerception):
+    """The replayed camera and the robot in their processes, and the loop between them:
+    (the loop's summary, the timed link, frames the camera dropped)."""
     from camservo.control.config import SafetyConfig
     from camservo.control.follower import PathFollower
     from camservo.control.path import ImagePath
-    from camservo.control.run import run_follow
-    from camservo.deployment import open_deployment
     from camservo.io.camera import CameraConfig, OpenCvCamera
     from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink
-    from camservo.perception.load import load_perception
 
-    deploy = open_deployment(args.deployment)
-    perception = NumberedPerception(load_perception(deploy, args.model))
     ctx = mp.get_context("spawn")
-    work = Path("runs/bench_latency")
-    work.mkdir(parents=True, exist_ok=True)
     port_q, ready = ctx.Queue(), ctx.Event()
     total = args.seconds + 4.0
-    server = ctx.Process(
-        target=serve,
-        args=(
-            str(deploy.wander_recording),
-            args.frames,
-            args.fps,
-            total,
-            port_q,
-            str(work / "sent.npy"),
-        ),
-    )
+    recording, sent = str(deploy.wander_recording), str(args.work / "sent.npy")
+    server = ctx.Process(target=serve, args=(recording, args.frames, args.fps, total, port_q, sent))
     robot = ctx.Process(
-        target=subscribe, args=(args.zenoh_port, total + 3.0, ready, str(work / "got.npy"))
+        target=subscribe, args=(args.zenoh_port, total + 3.0, ready, str(args.work / "got.npy"))
     )
     server.start()
     robot.start()
@@ -182,18 +192,23 @@ def main() -> None:
         link = TimedLink(ZenohRobotLink(link_cfg), perception)
         cfg = deploy.load_config()
         # One segment along the bottom edge: the replayed robot never reaches its end.
-        path = ImagePath(image_wh=(640, 480), corners_px=[(10, 470), (630, 470)])
+        w, h = cfg.sim.camera.width_px, cfg.sim.camera.height_px
+        path = ImagePath(image_wh=(w, h), corners_px=[(10, h - 10), (w - 10, h - 10)])
         relaxed = SafetyConfig(
             corridor_sizes=1e6, min_heading_confidence=0.0, give_up_s=1e6, stall_box_widths=0.0
         )
         follower = PathFollower(path, cfg.follow, 60.0)
         time.sleep(1.0)  # the first frames: the reader connects
-        summary = run_follow(
-            camera, link, perception, follower, relaxed, max_duration_s=args.seconds
-        )
+        summary = follow_step(camera, link, perception, follower, relaxed, args.seconds)
     finally:
         server.join(timeout=total + 30)
         robot.join(timeout=total + 30)
+    return summary, link, camera.dropped
+
+
+def matched_latencies(link: TimedLink, perception: NumberedPerception, work: Path):
+    """Per answered frame that a command can be matched to: (latency in ms, whether the
+    window detector searched that frame whole)."""
     sent = np.load(work / "sent.npy")
     got = np.load(work / "got.npy")
     latencies, whole = [], []
@@ -203,30 +218,44 @@ def main() -> None:
         if match.size and k < len(sent):
             latencies.append(got[match[0], 0] - sent[k])
             whole.append(k in perception.searched_whole)
-    lat_ms, whole = 1000.0 * np.array(latencies), np.array(whole, dtype=bool)
+    return 1000.0 * np.array(latencies), np.array(whole, dtype=bool), len(sent)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    from camservo.deployment import open_deployment
+    from camservo.perception.load import load_perception
+
+    deploy = open_deployment(args.deployment)
+    perception = NumberedPerception(load_perception(deploy, args.model))
+    args.work.mkdir(parents=True, exist_ok=True)
+    summary, link, dropped = live_run(args, deploy, perception)
+    lat_ms, whole, served = matched_latencies(link, perception, args.work)
     span_s = summary.seconds
+    camera = deploy.load_config().sim.camera
     result = {
-        "command": "python benchmarks/latency.py",
-        "resolution": "640x480",
+        "command": f"python -m benchmarks.latency --profile {args.profile}",
+        "resolution": f"{camera.width_px}x{camera.height_px}",
         "fps": args.fps,
         "machine": f"{os.cpu_count()} CPU cores ({platform.machine()}), no GPU, Python "
         f"{platform.python_version()}",
         "loop_hz": len(link.sends) / span_s if span_s > 0 else 0.0,
         "answered_frames": len(link.sends),
         "matched_commands": int(lat_ms.size),
-        "frames_served": len(sent),
+        "frames_served": served,
         "p50_ms": float(np.percentile(lat_ms, 50)),
         "p99_ms": float(np.percentile(lat_ms, 99)),
         "max_ms": float(lat_ms.max()),
-        "camera_dropped": camera.dropped,
+        "camera_dropped": dropped,
         "whole_frame_searches": int(whole.sum()),
         "p50_ms_whole_frame_search": float(np.median(lat_ms[whole])) if whole.any() else None,
         "p99_ms_window_only": float(np.percentile(lat_ms[~whole], 99)) if (~whole).any() else None,
         "seconds": span_s,
     }
-    (RESULTS / "latency.json").write_text(json.dumps(result, indent=2) + "\n")
+    results_file(args, "latency").write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,9 +1,10 @@
 """How the orientation network's confidence and the box size relate to its error.
 
-    .venv/bin/python benchmarks/orient_confidence.py [--rooms workshop]  # others kept
+    .venv/bin/python -m benchmarks.orient_confidence [--rooms workshop]  # others kept
 
 For a model that benchmarks/orientation.py trained on each room's full data (the default
-model unless --model names another row), on the test minutes:
+model, in the quick profile Avg Pool - 1 FC, unless --model names another row),
+on the test minutes:
 - median error against the box-to-box labels and flip share per confidence band (the
   mean resultant length of the bins), which is what the safety's min_heading_confidence
   is chosen from;
@@ -23,26 +24,23 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
-from camservo.control.config import SafetyConfig
-from camservo.deployment import open_deployment
-from camservo.orient.metrics import heading_errors_deg
-from camservo.orient.steps import OrientationLabels
-from orientation import (
+from benchmarks.common import add_profile_args, orient_rooms, read_json, results_file
+from benchmarks.orientation import (
     MODELS,
     PROFILES,
     checkpoint_of,
     held_out_estimates,
     model_config,
 )
-from orientation_rows import DEFAULT_MODEL
+from camservo.control.config import SafetyConfig
+from camservo.deployment import open_deployment
+from camservo.orient.metrics import heading_errors_deg
+from camservo.orient.steps import OrientationLabels
 
-RESULTS = Path(__file__).parent / "results"
 BANDS = [(0.0, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 1.01)]
 COLOURS = ("green", "red", "blue")  # truth, network, label on the worst-crops sheet
 SIZE_BANDS_PX = [(0, 35), (35, 50), (50, 65), (65, 1000)]
@@ -80,9 +78,9 @@ def worst_sheet(crops_bgr, err_deg, headings: dict[str, np.ndarray], sizes_px, p
     plt.close(fig)
 
 
-def room_bands(root: Path, model: str, sheet: Path | None = None) -> dict:
+def room_bands(root: Path, model: str, profile: str, sheet: Path | None = None) -> dict:
     deploy = open_deployment(root)
-    cfg = model_config(PROFILES["full"], model, "full", 0)
+    cfg = model_config(PROFILES[profile], model, "full", 0)
     labels = OrientationLabels.load(deploy.orientation_labels)
     t = held_out_estimates(deploy, checkpoint_of(deploy, "full", model), cfg, labels)
     phi_hat, conf, true_phi = t.phi_hat_rad, t.confidence, t.true_phi_rad
@@ -133,28 +131,36 @@ def room_bands(root: Path, model: str, sheet: Path | None = None) -> dict:
     }
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--work", type=Path, default=Path("runs/bench_orient/full"))
-    parser.add_argument("--rooms", nargs="+", default=PROFILES["full"]["rooms"])
-    parser.add_argument("--model", default=DEFAULT_MODEL, choices=list(MODELS))
-    parser.add_argument("--sheets", nargs="*", default=["workshop"], help="rooms to draw")
-    args = parser.parse_args()
-    path = RESULTS / "orient_confidence.json"
-    old = json.loads(path.read_text()) if path.is_file() else {}
+    add_profile_args(parser)
+    parser.add_argument(
+        "--orient-work", "--work", type=Path, help="default: runs/bench_orient/PROFILE"
+    )
+    parser.add_argument("--rooms", nargs="+", help="default: the profile's")
+    parser.add_argument("--model", choices=list(MODELS), help="default: the profile's analysed")
+    parser.add_argument("--sheets", nargs="*", help="rooms to draw (default: workshop; tiny: all)")
+    args = parser.parse_args(argv)
+    args.rooms = args.rooms or PROFILES[args.profile]["rooms"]
+    args.model = args.model or PROFILES[args.profile]["analysed_model"]
+    if args.sheets is None:
+        args.sheets = args.rooms if args.profile == "tiny" else ["workshop"]
+    path = results_file(args, "orient_confidence")
+    old = read_json(path)
     # a run on some rooms keeps the other rooms' figures for the same model
     rooms = old.get("rooms", {}) if old.get("model") == args.model else {}
-    for room in args.rooms:
-        sheet = RESULTS / f"orient_worst_{room}.png" if room in args.sheets else None
-        rooms[room] = room_bands(args.work / room, args.model, sheet)
+    for room, root in zip(args.rooms, orient_rooms(args, args.rooms), strict=True):
+        sheet = results_file(args, f"orient_worst_{room}", ".png") if room in args.sheets else None
+        rooms[room] = room_bands(root, args.model, args.profile, sheet)
     result = {
-        "command": f"python benchmarks/orient_confidence.py --model {args.model!r} --rooms ...",
+        "command": f"python -m benchmarks.orient_confidence --model {args.model!r} --rooms ...",
         "model": args.model,
         "rooms": rooms,
     }
     path.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -5,7 +5,7 @@ frames (the size check) or label others (a longer interval) is scored on another
 set. This scores each model named on every model's test set, and on the test frames all
 of them label, against the true heading:
 
-    .venv/bin/python benchmarks/orient_label_check.py --room workshop \\
+    .venv/bin/python -m benchmarks.orient_label_check --room workshop \\
         --models "Avg Pool - 1 FC, mirrored" "Avg Pool - 1 FC, mirrored, 1.5 s labels"
 
 Needs the rows trained on full data by benchmarks/orientation.py. Adds the room to
@@ -16,15 +16,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
-from camservo.deployment import open_deployment
-from camservo.orient.steps import OrientationLabels, read_wander_track
-from orientation import (
+from benchmarks.common import add_profile_args, orient_rooms, read_json, results_file
+from benchmarks.orientation import (
     MODELS,
     PROFILES,
     checkpoint_of,
@@ -32,10 +29,11 @@ from orientation import (
     row_label_config,
     score_vs_truth,
 )
-from orientation_rows import DEFAULT_MODEL
+from benchmarks.orientation_rows import CHECKED_MODEL
+from camservo.deployment import open_deployment
+from camservo.orient.steps import OrientationLabels, read_wander_track
 
-RESULTS = Path(__file__).parent / "results" / "orient_label_check.json"
-CHECKED = "Avg Pool - 1 FC, mirrored, size-checked labels"
+ROOMS = {"full": "workshop", "quick": "office_1", "tiny": "office_1"}  # the default room
 
 
 def labelled_by_all(sets: list[OrientationLabels]) -> OrientationLabels:
@@ -47,16 +45,21 @@ def labelled_by_all(sets: list[OrientationLabels]) -> OrientationLabels:
     )
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--room", default="workshop")
-    parser.add_argument("--models", nargs="+", default=[DEFAULT_MODEL, CHECKED])
-    parser.add_argument("--work", type=Path, default=Path("runs/bench_orient/full"))
-    args = parser.parse_args()
+    add_profile_args(parser)
+    parser.add_argument("--room", help="default: workshop (quick, tiny: office_1)")
+    parser.add_argument("--models", nargs="+", help="default: the analysed and size-checked")
+    parser.add_argument(
+        "--orient-work", "--work", type=Path, help="default: runs/bench_orient/PROFILE"
+    )
+    args = parser.parse_args(argv)
+    args.room = args.room or ROOMS[args.profile]
+    args.models = args.models or [PROFILES[args.profile]["analysed_model"], CHECKED_MODEL]
     unknown = [m for m in args.models if m not in MODELS]
     if unknown:
         raise SystemExit(f"unknown model {unknown[0]!r}; one of {', '.join(MODELS)}")
-    deploy = open_deployment(args.work / args.room)
+    deploy = open_deployment(orient_rooms(args, [args.room])[0])
     track = read_wander_track(deploy)
     base = deploy.load_config().orient_labels
     label_sets = {"default labels": track.labels(base)}
@@ -68,19 +71,20 @@ def main() -> None:
         label_sets["frames all of them label"] = labelled_by_all(list(label_sets.values()))
     rows = {}
     for model in args.models:
-        cfg = model_config(PROFILES["full"], model, "full", 0)
+        cfg = model_config(PROFILES[args.profile], model, "full", 0)
         checkpoint = checkpoint_of(deploy, "full", model)
         for test_name, labels in label_sets.items():
             truth = score_vs_truth(deploy, {"checkpoint": str(checkpoint)}, cfg, labels)
             rows[f"{model} | test on {test_name}"] = truth
             print(f"{model:50s} test on {test_name:30s} {json.dumps(truth)}")
-    old = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {}
-    rooms = old.get("rooms", {})
+    out = results_file(args, "orient_label_check")
+    rooms = read_json(out).get("rooms", {})
     rooms[args.room] = {"models": args.models, "rows": rows}
-    command = "python benchmarks/orient_label_check.py --room ROOM --models MODEL ..."
-    RESULTS.write_text(json.dumps({"command": command, "rooms": rooms}, indent=1) + "\n")
-    print(f"wrote {RESULTS}")
+    command = "python -m benchmarks.orient_label_check --room ROOM --models MODEL ..."
+    out.write_text(json.dumps({"command": command, "rooms": rooms}, indent=1) + "\n")
+    print(f"wrote {out}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

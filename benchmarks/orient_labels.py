@@ -3,7 +3,8 @@
 Needs deployments whose wander recordings came from the simulator (they hold truth), for
 example the 45-minute wanders of benchmarks/orientation.py:
 
-    .venv/bin/python benchmarks/orient_labels.py \\
+    .venv/bin/python -m benchmarks.orient_labels    # orientation's five full wanders
+    .venv/bin/python -m benchmarks.orient_labels \\
         -d runs/bench_orient/full/office_1 runs/bench_orient/full/workshop
 
 Each recording is read once; the sweeps relabel it in memory, so the deployments' own
@@ -19,13 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common import ORIENT_ROOMS, add_profile_args, orient_rooms, results_file
 from camservo.deployment import open_deployment
 from camservo.io.recording import Recording
 from camservo.orient.config import OrientLabelConfig
 from camservo.orient.metrics import error_summary
 from camservo.orient.steps import read_wander_track
-
-RESULTS = Path(__file__).parent / "results" / "orient_labels.json"
 
 
 def label_row(track, true_phi: np.ndarray, cfg: OrientLabelConfig) -> dict:
@@ -69,9 +69,11 @@ def sweep_room(deployment: Path, intervals, moves, ratios, size_intervals) -> tu
     return room, {"wander_minutes": minutes, "rows": rows, "size_rows": size_rows}
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("-d", "--deployments", type=Path, nargs="+", required=True)
+    add_profile_args(parser)
+    parser.add_argument("-d", "--deployments", type=Path, nargs="+", help="default: the rooms")
+    parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
     parser.add_argument("--intervals", type=float, nargs="+", default=[0.3, 0.5, 1.0, 1.5])
     parser.add_argument("--moves", type=float, nargs="+", default=[4.0, 8.0, 16.0])
     parser.add_argument("--size-ratios", type=float, nargs="+", default=[1.1, 1.15, 1.2, 1.3, 1.5])
@@ -82,16 +84,18 @@ def main() -> None:
         default=[1.0, 1.5],
         help="intervals at which the size ratios are swept",
     )
-    parser.add_argument("--out", type=Path, default=RESULTS)
-    args = parser.parse_args()
+    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
+    args = parser.parse_args(argv)
+    args.deployments = args.deployments or orient_rooms(args, ORIENT_ROOMS[args.profile])
     rooms = dict(
         sweep_room(d, args.intervals, args.moves, args.size_ratios, args.size_intervals)
         for d in args.deployments
     )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"rooms": rooms}, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    out = results_file(args, "orient_labels")
+    out.write_text(json.dumps({"rooms": rooms}, indent=1) + "\n")
+    print(f"wrote {out}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

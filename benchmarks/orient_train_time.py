@@ -4,12 +4,13 @@ Table I's training minutes were measured with other jobs on the cores. This trai
 shipped default (the deployment's `orient` settings, as `camservo train orientation` uses
 them: all torch threads, its DataLoader workers) on one room's full 45-minute wander, alone:
 
-    .venv/bin/python benchmarks/orient_train_time.py --room office_1
+    .venv/bin/python -m benchmarks.orient_train_time --room office_1
 
 It times the two parts a first training pays: decoding and cropping every labelled frame
 (the crop cache is set aside for this, and put back if anything fails), then the training
 itself with the ONNX export and the test pass. Needs the room's recording from
 benchmarks/orientation.py --profile full. Writes benchmarks/results/orient_train_time.json.
+The tiny profile trains one epoch of small crops instead, on orientation's tiny wander.
 """
 
 from __future__ import annotations
@@ -18,20 +19,28 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).parent))
+from benchmarks.common import add_profile_args, orient_rooms, results_file
+from benchmarks.orientation_rows import DEFAULT_MODEL
 from camservo.deployment import open_deployment
 from camservo.orient.config import OrientTrainConfig
 from camservo.orient.steps import OrientationLabels, crop_cache, train_orientation_step
-from orientation_rows import DEFAULT_MODEL
 
-RESULTS = Path(__file__).parent / "results" / "orient_train_time.json"
 RUN_NAME = "timing_default"
+# changes to the deployment's own settings: none but in the smoke run
+TINY = {
+    "epochs": 1,
+    "min_steps": 0,
+    "test_minutes": 0.1,
+    "batch": 16,
+    "workers": 0,
+    "net": {"crop_px": 48},
+}
+PROFILES = {"full": {}, "quick": {}, "tiny": TINY}
 
 
 def timed_crops(deploy, labels: OrientationLabels, cfg: OrientTrainConfig) -> float:
@@ -51,20 +60,33 @@ def timed_crops(deploy, labels: OrientationLabels, cfg: OrientTrainConfig) -> fl
                 p.rename(original)
 
 
-def main() -> None:
+def train_config(deploy, profile: str) -> OrientTrainConfig:
+    """What `camservo train orientation` trains with (in the smoke run: one small epoch)."""
+    cfg = deploy.load_config().orient
+    over = PROFILES[profile]
+    if not over:
+        return cfg
+    net = cfg.net.model_dump() | over.get("net", {})
+    return OrientTrainConfig.model_validate(cfg.model_dump() | over | {"net": net})
+
+
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_profile_args(parser)
     parser.add_argument("--room", default="office_1")
-    parser.add_argument("--work", type=Path, default=Path("runs/bench_orient/full"))
-    args = parser.parse_args()
-    deploy = open_deployment(args.work / args.room)
+    parser.add_argument(
+        "--orient-work", "--work", type=Path, help="default: runs/bench_orient/PROFILE"
+    )
+    args = parser.parse_args(argv)
+    deploy = open_deployment(orient_rooms(args, [args.room])[0])
     labels = OrientationLabels.load(deploy.orientation_labels)
-    cfg = deploy.load_config().orient  # what `camservo train orientation` trains with
+    cfg = train_config(deploy, args.profile)
     crop_s = timed_crops(deploy, labels, cfg)
     t0 = time.monotonic()
     metrics = train_orientation_step(deploy, cfg, RUN_NAME, labels)
     step_s = time.monotonic() - t0
     result = {
-        "command": f"python benchmarks/orient_train_time.py --room {args.room}",
+        "command": f"python -m benchmarks.orient_train_time --room {args.room}",
         "model": DEFAULT_MODEL,
         "room": args.room,
         "machine": {
@@ -81,9 +103,10 @@ def main() -> None:
         "first_training_min": (crop_s + step_s) / 60.0,
         "test_vs_labels": metrics["test_vs_labels"],
     }
-    RESULTS.write_text(json.dumps(result, indent=1) + "\n")
+    results_file(args, "orient_train_time").write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps(result, indent=1))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -12,11 +12,13 @@ recording labels the same number of frames (the lockstep wander is seeded). The 
 (MODELS): the paper's five models, a (sin, cos) baseline plain and mirrored, the shipped
 default (mirrored) and three variants of it tried on the workshop's misses.
 
-    .venv/bin/python benchmarks/orientation.py --profile quick   # 2 rooms, 8 min, 3 models
-    .venv/bin/python benchmarks/orientation.py --profile full    # 5 rooms, 45 min, 11 rows
-    .venv/bin/python benchmarks/orientation.py --profile quick --report-only  # tables only
+    .venv/bin/python -m benchmarks.orientation --profile quick   # 2 rooms, 8 min, 3 models
+    .venv/bin/python -m benchmarks.orientation --profile full    # 5 rooms, 45 min, 11 rows
+    .venv/bin/python -m benchmarks.orientation --profile quick --report-only  # tables only
+    .venv/bin/python -m benchmarks.orientation --profile tiny    # a smoke run, 320x240
 
-Writes benchmarks/results/orientation_table[_quick].{md,csv} and orientation[_quick].json.
+Writes benchmarks/results/orientation_table[_quick].{md,csv} and orientation[_quick].json
+(the tiny profile: runs/bench-tiny/results/..._tiny).
 """
 
 from __future__ import annotations
@@ -33,6 +35,10 @@ from pathlib import Path
 import numpy as np
 from torch.utils.data import DataLoader
 
+from benchmarks.common import add_profile_args, results_dir, suffix_of, work_root
+from benchmarks.orientation_profiles import CAMERA, MODELS, PROFILES, run_name
+from benchmarks.orientation_report import summary, write_tables
+from benchmarks.orientation_rows import room_state, save_state, set_aside_other_recordings_rows
 from camservo.deployment import DeploymentConfig, open_deployment
 from camservo.detect.steps import WINDOW_ONNX_FILE, export_window_model
 from camservo.io.recording import Recording
@@ -48,93 +54,18 @@ from camservo.orient.steps import (
     train_orientation_step,
 )
 from camservo.orient.train import CropDataset, plain_transform, predict_with_confidence
-from camservo.sim.config import CameraConfig, SimConfig
 from camservo.sim.rooms import get_room
-from camservo.sim.wander_sim import wander_in_sim
-from orientation_report import summary, write_tables
-from orientation_rows import (
-    RESULTS,
-    room_state,
-    save_state,
-    set_aside_other_recordings_rows,
-    suffix_of,
-)
 
-MODELS = {
-    "Pure Regression": {"head": "regression", "pooling": "avg", "fc_layers": 1},
-    "Avg Pool - 1 FC": {"head": "bins", "pooling": "avg", "fc_layers": 1},
-    "Max Pool - 1 FC": {"head": "bins", "pooling": "max", "fc_layers": 1},
-    "Avg Pool - 5 FC": {"head": "bins", "pooling": "avg", "fc_layers": 5},
-    "Max Pool - 5 FC": {"head": "bins", "pooling": "max", "fc_layers": 5},
-    "(sin, cos)": {"head": "sincos", "pooling": "avg", "fc_layers": 1},
-    # Not in the paper: its augmentations plus left-right mirrored crops and headings (the
-    # shipped default). The rows above are the paper's: no mirroring.
-    "Avg Pool - 1 FC, mirrored": {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True},
-    # The (sin, cos) baseline with the default's mirrored crops: on scarce data the plain
-    # (sin, cos) matched the default in three rooms and flipped 12.5 % in empty_room.
-    "(sin, cos), mirrored": {"head": "sincos", "pooling": "avg", "fc_layers": 1, "mirror": True},
-    # Labels only where the box kept its size within 20 % (orient_labels.max_size_ratio).
-    "Avg Pool - 1 FC, mirrored, size-checked labels": {
-        "head": "bins",
-        "pooling": "avg",
-        "fc_layers": 1,
-        "mirror": True,
-        "labels": {"max_size_ratio": 1.2},
-    },
-    # Labels over 1.5 s instead of 1 s: closer to the truth in all five rooms
-    # (benchmarks/orient_labels.py), for a tenth fewer labelled frames in four of them.
-    "Avg Pool - 1 FC, mirrored, 1.5 s labels": {
-        "head": "bins",
-        "pooling": "avg",
-        "fc_layers": 1,
-        "mirror": True,
-        "labels": {"interval_s": 1.5},
-    },
-    # Crops shifted and scaled as a detector's box errs, and partly hidden under noise as
-    # a passer-by hides the robot: the workshop's misses (benchmarks/orient_confidence.py).
-    "Avg Pool - 1 FC, mirrored, box jitter and erasing": {
-        "head": "bins",
-        "pooling": "avg",
-        "fc_layers": 1,
-        "mirror": True,
-        "box_jitter": 0.15,
-        "erase_p": 0.5,
-    },
-}
 ROBOT_SIZE_M = 0.35  # the turtlebot2's Kobuki base
-# The full 40 minutes give ~220 batches of 32 an epoch, the scarce 5 minutes ~28: with
-# min_steps the scarce runs get more epochs, for a comparable number of steps.
-PROFILES = {
-    "quick": {
-        "rooms": ["office_1", "empty_room"],
-        "minutes": 8.0,
-        "test_minutes": 2.0,
-        "scarce_minutes": 3.0,
-        "epochs": {"full": 3, "scarce": 3},
-        "min_steps": 150,
-        "models": ["Pure Regression", "Avg Pool - 1 FC", "(sin, cos)"],
-        "timing": "one thread each, rooms two at a time",
-    },
-    "full": {
-        "rooms": ["office_1", "workshop", "meeting_room", "empty_room", "office_2"],
-        "minutes": 45.0,
-        "test_minutes": 5.0,
-        "scarce_minutes": 5.0,
-        "epochs": {"full": 6, "scarce": 6},
-        "min_steps": 800,
-        "models": list(MODELS),
-        "timing": "one thread each, with one to three other jobs: not a clean timing",
-    },
-}
 
 
-def room_deployment(room: str, work: Path, detector_work: Path, fps: float):
+def room_deployment(room: str, work: Path, detector_work: Path, fps: float, prof: dict):
     """A deployment with a trained detector and spin calibration for the room."""
     deploy = open_deployment(work / room, create=True)
     source = detector_work / f"{room}_turtlebot2"
     if not (deploy.detector_dir / "detector.onnx").exists():
         if not (source / "detector" / "detector.onnx").exists():
-            raise SystemExit(f"no trained detector for {room}: run benchmarks/detector.py first")
+            raise SystemExit(f"no trained detector for {room}: run benchmarks.detector first")
         shutil.copytree(source / "spin", deploy.root / "spin", dirs_exist_ok=True)
         shutil.copytree(
             source / "detector",
@@ -142,8 +73,9 @@ def room_deployment(room: str, work: Path, detector_work: Path, fps: float):
             dirs_exist_ok=True,
             ignore=shutil.ignore_patterns("dataset", "train"),
         )
-    sim = SimConfig(room=room, camera=CameraConfig(width_px=640, height_px=480, fps=fps))
-    deploy.save_config(DeploymentConfig(sim=sim))
+    camera = prof.get("camera", CAMERA) | {"fps": fps}
+    over = prof.get("deployment", {}) | {"sim": {"room": room, "camera": camera}}
+    deploy.save_config(DeploymentConfig.model_validate(over))
     if not (deploy.detector_dir / WINDOW_ONNX_FILE).exists():
         export_window_model(deploy)
     return deploy
@@ -235,10 +167,13 @@ def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrain
     net = {k: v for k, v in spec.items() if k in OrientNetConfig.model_fields}
     # The paper's rows train without mirroring; any other key is a training setting.
     train = {"mirror": False, **{k: v for k, v in spec.items() if k not in net}}
+    prof_train = dict(prof.get("train", {}))  # the profile's own settings (tiny)
+    prof_net = prof_train.pop("net", {})
     return OrientTrainConfig.model_validate(  # validated: a mistyped key fails here
         {
             **base.model_dump(),
-            "net": {**base.net.model_dump(), **net},
+            "net": {**base.net.model_dump(), **prof_net, **net},
+            **prof_train,
             **train,
             "test_minutes": prof["test_minutes"],
             "scarce_minutes": prof["scarce_minutes"] if data == "scarce" else None,
@@ -256,16 +191,19 @@ def row_label_config(base: OrientLabelConfig, model: str) -> OrientLabelConfig |
     return OrientLabelConfig.model_validate(base.model_dump() | MODELS[model]["labels"])
 
 
-def run_name(data: str, model: str) -> str:
-    return "".join(c for c in f"{data}_{model}" if c.isalnum() or c == "_")
-
-
 def checkpoint_of(deploy, data: str, model: str) -> Path:
     """The checkpoint this benchmark trained for the row; a one-line exit if there is none."""
     path = deploy.orient_dir / run_name(data, model) / "orientation.pt"
     if not path.is_file():
-        raise SystemExit(f"{data}|{model} is not trained in {deploy.root}: run orientation.py")
+        raise SystemExit(f"{data}|{model} is not trained in {deploy.root}: run orientation")
     return path
+
+
+def wander_step(deploy, minutes: float) -> None:
+    """The geofenced wander in the simulator on the deployment's detector (library call)."""
+    from camservo.sim.wander_sim import wander_in_sim
+
+    wander_in_sim(deploy, minutes)
 
 
 def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace) -> dict:
@@ -273,12 +211,13 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
     import torch
 
     torch.set_num_threads(args.threads)
-    deploy = room_deployment(room, args.work / args.profile, args.detector_work, args.fps)
+    work = args.work / args.profile
+    deploy = room_deployment(room, work, args.detector_work, args.fps, prof)
     state_path = deploy.root / "rows.json"
-    state = room_state(state_path, room, args.profile)
+    state = room_state(state_path, room, args.profile, args.results)
     if not deploy.wander_recording.exists():
         t0 = time.monotonic()
-        wander_in_sim(deploy, prof["minutes"])
+        wander_step(deploy, prof["minutes"])
         state["wander_wall_s"] = time.monotonic() - t0
     state["wander"] = wander_stats(deploy)
     label_cfg = deploy.load_config().orient_labels
@@ -314,9 +253,9 @@ def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace)
     return save_state(state_path, state)
 
 
-def main() -> None:
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--profile", choices=list(PROFILES), default="quick")
+    add_profile_args(parser, default="quick")
     parser.add_argument("--rooms", nargs="+", help="a subset of the profile's rooms")
     parser.add_argument("--models", nargs="+", help="a subset of the profile's models")
     parser.add_argument("--fps", type=float, default=5.0, help="camera rate of the wanders")
@@ -329,13 +268,23 @@ def main() -> None:
     )
     parser.add_argument("--jobs", type=int, default=2, help="rooms in parallel")
     parser.add_argument("--threads", type=int, default=1, help="torch threads per room")
-    parser.add_argument("--workers", type=int, default=1, help="DataLoader workers per room")
-    parser.add_argument("--work", type=Path, default=Path("runs/bench_orient"))
-    parser.add_argument("--detector-work", type=Path, default=Path("runs/bench_detector"))
+    parser.add_argument("--workers", type=int, help="DataLoader workers per room (full: 1)")
+    parser.add_argument("--work", type=Path, help="default: runs/bench_orient")
+    parser.add_argument("--detector-work", type=Path, help="default: runs/bench_detector")
     parser.add_argument(
         "--report-only", action="store_true", help="rewrite the tables from the cached rows"
     )
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
+    args.results = results_dir(args)
+    if args.workers is None:
+        args.workers = PROFILES[args.profile]["workers"]
+    args.work = args.work or work_root(args.profile) / "bench_orient"
+    args.detector_work = args.detector_work or work_root(args.profile) / "bench_detector"
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
     prof = PROFILES[args.profile]
     rooms = args.rooms or prof["rooms"]
     models = args.models or prof["models"]
@@ -343,7 +292,7 @@ def main() -> None:
         if name not in prof["rooms"] and name not in MODELS:
             raise SystemExit(f"unknown room or model {name!r}")
     suffix = suffix_of(args.profile)
-    out = RESULTS / f"orientation{suffix}.json"
+    out = args.results / f"orientation{suffix}.json"
     if not args.report_only:
         t0 = time.monotonic()
         with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
@@ -355,15 +304,17 @@ def main() -> None:
         wall_s = json.loads(out.read_text()).get("wall_s_this_run") if out.exists() else None
     states = {}
     for room in prof["rooms"]:
-        state = room_state(args.work / args.profile / room / "rows.json", room, args.profile)
+        rows_file = args.work / args.profile / room / "rows.json"
+        state = room_state(rows_file, room, args.profile, args.results)
         if state.get("wander") is not None:
             states[room] = state
-    command = f"python benchmarks/orientation.py --profile {args.profile} --fps {args.fps:g}"
-    write_tables(states, prof, suffix, command)
+    command = f"python -m benchmarks.orientation --profile {args.profile} --fps {args.fps:g}"
+    write_tables(states, prof, suffix, command, args.results)
     result = summary(states, prof, args.profile) | {"wall_s_this_run": wall_s}
     out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

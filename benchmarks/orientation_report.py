@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import csv
+from pathlib import Path
 
-from orientation_rows import COUNT_KEYS, DATA, DEFAULT_MODEL, RESULTS, ROW_KEYS, all_rows, find_row
+from benchmarks.orientation_rows import (
+    COUNT_KEYS,
+    DATA,
+    DEFAULT_MODEL,
+    ROW_KEYS,
+    all_rows,
+    find_row,
+)
 
 BARS = {"full_labels_deg": 2.5, "scarce_labels_deg": 6.0, "true_deg": 3.5, "flip_rate": 0.01}
 # The paper's Table I: median degrees per room (PAPER_ROOMS), full (top) and scarce (bottom).
@@ -32,9 +40,9 @@ def paper_median(data: str, model: str, room: str) -> float | None:
     return paper[PAPER_ROOMS.index(room)] if paper else None
 
 
-def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
+def write_tables(states: dict, prof: dict, suffix: str, command: str, results: Path) -> None:
     rooms, models = prof["rooms"], prof["models"]
-    with (RESULTS / f"orientation_table{suffix}.csv").open("w", newline="") as f:
+    with (results / f"orientation_table{suffix}.csv").open("w", newline="") as f:
         w = csv.writer(f)
         header = [*ROW_KEYS, *COUNT_KEYS, "labelled_frames", "paper_median_deg"]
         w.writerow(["data", "model", "room", *header])
@@ -85,7 +93,7 @@ def write_tables(states: dict, prof: dict, suffix: str, command: str) -> None:
             lines.append(f"| {model} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += earlier_recording_notes(states)
-    (RESULTS / f"orientation_table{suffix}.md").write_text("\n".join(lines))
+    (results / f"orientation_table{suffix}.md").write_text("\n".join(lines))
 
 
 def earlier_recording_notes(states: dict) -> list[str]:

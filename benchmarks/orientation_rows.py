@@ -13,8 +13,10 @@ import fcntl
 import json
 from pathlib import Path
 
-RESULTS = Path(__file__).parent / "results"
+from benchmarks.common import RESULTS, suffix_of
+
 DEFAULT_MODEL = "Avg Pool - 1 FC, mirrored"  # the shipped OrientTrainConfig
+CHECKED_MODEL = "Avg Pool - 1 FC, mirrored, size-checked labels"  # labels of its own
 DATA = ("full", "scarce")
 ROW_KEYS = [
     "median_deg_labels",
@@ -28,29 +30,29 @@ ROW_KEYS = [
 COUNT_KEYS = ["train_frames", "test_frames", "best_epoch"]
 
 
-def room_state(path: Path, room: str, profile: str) -> dict:
-    """The room's cached state; where the work folder lost it, the committed results' rows."""
+def room_state(path: Path, room: str, profile: str, results: Path = RESULTS) -> dict:
+    """The room's cached state; where the work folder lost it, the results files' rows."""
     if path.exists():
         return json.loads(path.read_text())
-    return committed_state(room, profile) or {"rows": {}}
+    return committed_state(room, profile, results) or {"rows": {}}
 
 
-def committed_state(room: str, profile: str) -> dict | None:
+def committed_state(room: str, profile: str, results: Path = RESULTS) -> dict | None:
     """The room's rows and wander figures as the results files last gave them.
 
     Work folders do not outlive a machine; the results do. A rerun keeps these rows only
     while its labels count the same frames (set_aside_other_recordings_rows).
     """
-    summary_path = RESULTS / f"orientation{suffix_of(profile)}.json"
-    table_path = RESULTS / f"orientation_table{suffix_of(profile)}.csv"
+    summary_path = results / f"orientation{suffix_of(profile)}.json"
+    table_path = results / f"orientation_table{suffix_of(profile)}.csv"
     if not summary_path.exists() or not table_path.exists():
         return None
-    results = json.loads(summary_path.read_text())
-    room_summary = results.get("rooms", {}).get(room)
+    written = json.loads(summary_path.read_text())
+    room_summary = written.get("rooms", {}).get(room)
     if room_summary is None:
         return None
     # the default the summary was written for: an older file's may not be today's
-    default_model = results.get("default_model", DEFAULT_MODEL)
+    default_model = written.get("default_model", DEFAULT_MODEL)
     labelled = room_summary["labelled_frames"]
     by_recording: dict[int, dict] = {}  # labelled frames -> rows trained on that recording
     with table_path.open(newline="") as f:
@@ -116,10 +118,6 @@ def set_aside_other_recordings_rows(state: dict, labelled_frames: int, room: str
         )
         state["rows"] = {}
     state["labelled_frames"] = labelled_frames
-
-
-def suffix_of(profile: str) -> str:
-    return "" if profile == "full" else f"_{profile}"
 
 
 def save_state(path: Path, state: dict) -> dict:

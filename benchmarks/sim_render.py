@@ -5,8 +5,9 @@ actors by one frame period (at the default 120 Hz motion substeps), render the c
 with TinyRenderer, and compute the ground truth (mask box and the silhouette render for
 the visible fraction). The robot drives, so the scene changes between frames.
 
-    .venv/bin/python benchmarks/sim_render.py            # writes benchmarks/results/sim_render.json
-    .venv/bin/python benchmarks/sim_render.py --frames 10
+    .venv/bin/python -m benchmarks.sim_render            # writes benchmarks/results/sim_render.json
+    .venv/bin/python -m benchmarks.sim_render --frames 10
+    .venv/bin/python -m benchmarks.sim_render --profile tiny   # one room, 2 frames a size
 """
 
 from __future__ import annotations
@@ -22,13 +23,18 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
+from benchmarks.common import add_profile_args, results_file
 from camservo.sim.config import CameraConfig, SimConfig
 from camservo.sim.rooms import ROOMS
 from camservo.sim.world import Simulation
 from camservo.types import Twist
 
 RESOLUTIONS = {"ms_320x240": (320, 240), "ms_640x480": (640, 480)}
-RESULTS = Path(__file__).parent / "results" / "sim_render.json"
+PROFILES = {
+    "full": {"rooms": list(ROOMS), "frames": 40, "warmup": 3},
+    "quick": {"rooms": list(ROOMS), "frames": 10, "warmup": 3},
+    "tiny": {"rooms": ["office_1"], "frames": 2, "warmup": 1},
+}
 
 
 def machine_description() -> str:
@@ -65,17 +71,20 @@ def median_frame_ms(
         sim.close()
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=40, help="timed frames per room and size")
-    parser.add_argument("--out", type=Path, default=RESULTS)
-    args = parser.parse_args()
+    add_profile_args(parser)
+    parser.add_argument("--frames", type=int, help="timed frames per room and size (full: 40)")
+    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
+    args = parser.parse_args(argv)
+    prof = PROFILES[args.profile]
+    frames = args.frames or prof["frames"]
 
     machine = machine_description()
     results: dict[str, dict[str, float]] = {}
-    for room in ROOMS:
+    for room in prof["rooms"]:
         results[room] = {
-            key: round(median_frame_ms(room, w, h, args.frames), 1)
+            key: round(median_frame_ms(room, w, h, frames, prof["warmup"]), 1)
             for key, (w, h) in RESOLUTIONS.items()
         }
 
@@ -87,10 +96,11 @@ def main() -> None:
         table.add_row(room, *(f"{row[k]:.1f}" for k in RESOLUTIONS))
     Console().print(table)
 
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"machine": machine, "rooms": results}, indent=2) + "\n")
-    print(f"wrote {args.out}")
+    out = results_file(args, "sim_render")
+    out.write_text(json.dumps({"machine": machine, "rooms": results}, indent=2) + "\n")
+    print(f"wrote {out}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,14 +1,15 @@
 """Print the README's result tables (Markdown) from benchmarks/results/*.json.
 
-.venv/bin/python benchmarks/tables.py
+.venv/bin/python -m benchmarks.tables [--results DIR]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
-RESULTS = Path(__file__).parent / "results"
+from benchmarks.common import RESULTS
 
 
 def sim_render_table(data: dict) -> str:
@@ -34,12 +35,16 @@ def detector_table(data: dict) -> str:
     return "\n".join(rows)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", type=Path, default=RESULTS, help="the results folder")
+    args = parser.parse_args(argv)
     for name, table in (("sim_render", sim_render_table), ("detector", detector_table)):
-        path = RESULTS / f"{name}.json"
+        path = args.results / f"{name}.json"
         if path.exists():
             print(f"{name}:\n\n{table(json.loads(path.read_text()))}\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

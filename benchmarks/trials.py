@@ -7,8 +7,9 @@ U-shaped track and reads the robot's box on each corner, and the robot follows t
 image path 8 times from the first corner (seeded start headings 20 to 40 degrees off).
 Cross-track error is measured on the floor against the taped track with ground truth.
 
-    .venv/bin/python benchmarks/trials.py            # office_1 and workshop, 8 runs each
-    .venv/bin/python benchmarks/trials.py --modes compensated_with_filter   # the filter on
+    .venv/bin/python -m benchmarks.trials            # office_1 and workshop, 8 runs each
+    .venv/bin/python -m benchmarks.trials --modes compensated_with_filter   # the filter on
+    .venv/bin/python -m benchmarks.trials --profile tiny   # one short run per mode, a smoke run
 
 Writes benchmarks/results/trials.json and trials_{room}.png. Runs are cached.
 """
@@ -26,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-RESULTS = Path(__file__).parent / "results"
+from benchmarks.common import add_profile_args, orient_work, results_file, work_root
+
 # The trial modes as follow-config changes; the first two are the Fig. 6 comparison, the
 # third measures the heading filter (run it with --modes compensated_with_filter).
 MODES: dict[str, dict] = {
@@ -40,6 +42,13 @@ FIG6_MODES = ("plain", "compensated")
 # at about 20 px, is unsure or confidently flipped: every run gave up there (README).
 TRACK_DEPTH = {"office_1": 1.0, "workshop": 0.5}
 MODEL_RUN = "full_AvgPool1FC"  # benchmarks/orientation.py's folder of the default model
+FULL = {"rooms": ["office_1", "workshop"], "runs": 8, "fps": 10.0, "max_run_s": 300.0}
+PROFILES = {
+    "full": FULL,
+    "quick": FULL | {"rooms": ["office_1"], "runs": 2},  # on orientation's quick profile
+    # one run per mode, stopped after 8 simulated seconds, on orientation's tiny models
+    "tiny": {"rooms": ["office_1"], "runs": 1, "fps": 5.0, "max_run_s": 8.0},
+}
 
 
 def trial_deployment(room: str, work: Path, orient_work: Path, fps: float):
@@ -49,7 +58,7 @@ def trial_deployment(room: str, work: Path, orient_work: Path, fps: float):
     source = orient_work / room
     model = source / "orient" / MODEL_RUN
     if not (model / "orientation.onnx").exists():
-        raise SystemExit(f"no trained orientation model in {model}: run benchmarks/orientation.py")
+        raise SystemExit(f"no trained orientation model in {model}: run benchmarks.orientation")
     deploy = open_deployment(work / room, create=True)
     if not (deploy.orient_dir / "model" / "orientation.onnx").exists():
         shutil.copytree(source / "spin", deploy.root / "spin", dirs_exist_ok=True)
@@ -64,17 +73,32 @@ def trial_deployment(room: str, work: Path, orient_work: Path, fps: float):
     return deploy
 
 
+def taped_path(deploy, room: str):
+    """The image path from taped corners, and the corners on the floor (library call)."""
+    from camservo.sim.follow_sim import ensure_sim_path
+
+    return ensure_sim_path(deploy, TRACK_DEPTH.get(room, 1.0))
+
+
+def one_trial(cfg, perception, path, corners_m, follow_cfg, offset_rad: float, seed: int, s: float):
+    """One run from the first taped corner, scored on the floor (library call)."""
+    from camservo.sim.trials import run_trial
+
+    sim_cfg = cfg.sim.model_copy(update={"seed": seed})
+    return run_trial(
+        sim_cfg, perception, path, corners_m, follow_cfg, cfg.safety, offset_rad, max_duration_s=s
+    )
+
+
 def run_room(room: str, args: argparse.Namespace) -> None:
     import torch
 
     from camservo.perception.load import load_perception
-    from camservo.sim.follow_sim import ensure_sim_path
-    from camservo.sim.trials import run_trial
 
     torch.set_num_threads(1)
     deploy = trial_deployment(room, args.work, args.orient_work, args.fps)
     cfg = deploy.load_config()
-    path, corners_m = ensure_sim_path(deploy, TRACK_DEPTH.get(room, 1.0))
+    path, corners_m = taped_path(deploy, room)
     perception = load_perception(deploy)
     for mode in args.modes:
         follow_cfg = type(cfg.follow).model_validate(cfg.follow.model_dump() | MODES[mode])
@@ -85,14 +109,8 @@ def run_room(room: str, args: argparse.Namespace) -> None:
             rng = np.random.default_rng(i)
             offset = math.radians(rng.choice([-1, 1]) * rng.uniform(20, 40))
             t0 = time.monotonic()
-            run = run_trial(
-                cfg.sim.model_copy(update={"seed": 100 + i}),
-                perception,
-                path,
-                corners_m,
-                follow_cfg,
-                cfg.safety,
-                offset,
+            run = one_trial(
+                cfg, perception, path, corners_m, follow_cfg, offset, 100 + i, args.max_run_s
             )
             if run.summary.interrupted:
                 raise SystemExit(f"{room} {mode} run {i} interrupted; not cached")
@@ -137,34 +155,47 @@ def stats(runs: list[dict]) -> dict:
     }
 
 
-def plot_room(room: str, corners_m: list, by_mode: dict[str, list[dict]]) -> Path:
+def plot_room(room: str, corners_m: list, by_mode: dict[str, list[dict]], out: Path) -> Path:
     from camservo.sim.plots import plot_runs
 
     rows = {
         f"{room}, {mode}: {len(runs)} runs": [(r["t_s"], r["xy_m"], r["xte_m"]) for r in runs]
         for mode, runs in by_mode.items()
     }
-    return plot_runs(corners_m, rows, RESULTS / f"trials_{room}.png")
+    return plot_runs(corners_m, rows, out)
 
 
-def main() -> None:
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rooms", nargs="+", default=["office_1", "workshop"])
-    parser.add_argument("--runs", type=int, default=8)
+    add_profile_args(parser)
+    parser.add_argument("--rooms", nargs="+", help="default: the profile's")
+    parser.add_argument("--runs", type=int, help="runs per room and mode (default: the profile's)")
     parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(FIG6_MODES))
-    parser.add_argument("--fps", type=float, default=10.0, help="camera rate in the trials")
+    parser.add_argument("--fps", type=float, help="camera rate in the trials (full: 10)")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument(
         "--report-only", action="store_true", help="only tabulate and plot the cached runs"
     )
-    parser.add_argument("--work", type=Path, default=Path("runs/bench_trials"))
-    parser.add_argument("--orient-work", type=Path, default=Path("runs/bench_orient/full"))
-    args = parser.parse_args()
+    parser.add_argument("--work", type=Path, help="default: runs/bench_trials")
+    parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
+    args = parser.parse_args(argv)
+    prof = PROFILES[args.profile]
+    args.rooms = args.rooms or prof["rooms"]
+    args.runs = args.runs or prof["runs"]
+    args.fps = args.fps or prof["fps"]
+    args.max_run_s = prof["max_run_s"]
+    args.work = args.work or work_root(args.profile) / "bench_trials"
+    args.orient_work = args.orient_work or orient_work(args.profile)
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
     if not args.report_only:
         with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
             for f in [pool.submit(run_room, room, args) for room in args.rooms]:
                 f.result()
-    result_path = RESULTS / "trials.json"
+    result_path = results_file(args, "trials")
     result = json.loads(result_path.read_text()) if result_path.exists() else {}
     result.setdefault("rooms", {})
     for room in args.rooms:
@@ -173,14 +204,16 @@ def main() -> None:
         result["rooms"][room] = {m: stats(r) for m, r in by_mode.items() if r}
         result["rooms"][room]["track_corners_m"] = corners["corners_m"]
         result["rooms"][room]["track_depth"] = TRACK_DEPTH.get(room, 1.0)
-        plot_room(room, corners["corners_m"], {m: by_mode[m] for m in FIG6_MODES})
+        png = results_file(args, f"trials_{room}", ".png")
+        plot_room(room, corners["corners_m"], {m: by_mode[m] for m in FIG6_MODES}, png)
     # The committed example of `make demo` (camservo demo, default profile, fresh clone).
     demo = Path(__file__).parent.parent / "docs" / "demo_example" / "summary.json"
     result["demo_wall_s"] = json.loads(demo.read_text())["total_s"] if demo.exists() else None
-    result["command"] = "python benchmarks/trials.py"
+    result["command"] = f"python -m benchmarks.trials --profile {args.profile}"
     result_path.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

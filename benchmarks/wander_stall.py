@@ -8,7 +8,8 @@ false box, where it must fall below. The follow loop's stop (safety.stall_travel
 commanded travel) is measured on the same wanders, as the straight driving that covers
 that travel at the wander's speed ("follow" in the results).
 
-    .venv/bin/python benchmarks/wander_stall.py \\
+    .venv/bin/python -m benchmarks.wander_stall     # orientation's five full wanders
+    .venv/bin/python -m benchmarks.wander_stall \\
         runs/bench_orient/full/office_1 runs/bench_orient/full/workshop
 
 Writes benchmarks/results/wander_stall.json.
@@ -22,12 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common import ORIENT_ROOMS, add_profile_args, orient_rooms, results_file
 from camservo.control.config import SafetyConfig
 from camservo.deployment import open_deployment
 from camservo.io.recording import Recording
 from camservo.wander.controller import WanderConfig
-
-RESULTS = Path(__file__).parent / "results" / "wander_stall.json"
 
 
 def still_box_widths(deployment: Path, stall_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -63,11 +63,15 @@ def still_box_widths(deployment: Path, stall_s: float) -> tuple[np.ndarray, np.n
     return np.array(moved), np.array(robot, bool)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("deployments", type=Path, nargs="+")
-    parser.add_argument("--out", type=Path, default=RESULTS)
-    args = parser.parse_args()
+    add_profile_args(parser)
+    parser.add_argument("deployments", type=Path, nargs="*", help="default: the profile's rooms")
+    parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
+    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
+    args = parser.parse_args(argv)
+    args.deployments = args.deployments or orient_rooms(args, ORIENT_ROOMS[args.profile])
+    out = results_file(args, "wander_stall")
     cfg, safety = WanderConfig(), SafetyConfig()
     windows_s = {
         "wander": cfg.stall_s,
@@ -103,9 +107,10 @@ def main() -> None:
         "stall_box_widths": cfg.stall_box_widths,
         "rows": rows,
     }
-    args.out.write_text(json.dumps(result, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    out.write_text(json.dumps(result, indent=1) + "\n")
+    print(f"wrote {out}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

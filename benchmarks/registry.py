@@ -1,0 +1,236 @@
+"""Every benchmark: what it measures, what it reads, what it writes, and the order.
+
+A benchmark reads the work folders of the benchmarks it depends on (the detector
+benchmark's deployments before orientation's, orientation's before the trials and the
+analyses of its wanders) and writes its results files. This module imports no benchmark
+script: `list` stays fast; a script is imported only to run it or to ask whether its work
+is there (`outputs(work, profile)`, for the scripts others depend on).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from benchmarks.common import suffix_of
+
+
+@dataclass(frozen=True)
+class Context:
+    """One harness run: the profile, the work root (runs/ by default) and the results folder."""
+
+    profile: str
+    work: Path
+    results: Path
+
+    @property
+    def orient_work(self) -> Path:
+        return self.work / "bench_orient" / self.profile
+
+
+@dataclass(frozen=True)
+class Benchmark:
+    name: str
+    description: str
+    results: tuple[str, ...]  # file names for the full profile; others add _quick / _tiny
+    keys: tuple[str, ...]  # the top-level keys of the first results file
+    args: Callable[[Context], list[str]]  # beyond --profile and --results
+    deps: tuple[str, ...] = ()
+    work: str | None = None  # its own folder under the work root, for those after it
+    outputs_in: str | None = None  # the module whose outputs(work, profile) lists them
+    reads: str = "nothing"
+
+    @property
+    def module(self) -> str:
+        return f"benchmarks.{self.name}"
+
+    def results_paths(self, results: Path, profile: str) -> list[Path]:
+        suffix = suffix_of(profile)
+        return [results / f"{Path(f).stem}{suffix}{Path(f).suffix}" for f in self.results]
+
+    def argv(self, ctx: Context) -> list[str]:
+        return ["--profile", ctx.profile, "--results", str(ctx.results), *self.args(ctx)]
+
+    def missing_work(self, ctx: Context) -> list[Path]:
+        """Files of its work folder that the benchmarks after it read and that are missing."""
+        if self.work is None:
+            return []
+        outputs = importlib.import_module(self.outputs_in or self.module).outputs
+        return [p for p in outputs(ctx.work / self.work, ctx.profile) if not p.exists()]
+
+    def main(self) -> Callable[[list[str] | None], int]:
+        return importlib.import_module(self.module).main
+
+
+def _orient(ctx: Context) -> list[str]:
+    return ["--orient-work", str(ctx.orient_work)]
+
+
+BENCHMARKS: dict[str, Benchmark] = {
+    b.name: b
+    for b in [
+        Benchmark(
+            "architecture",
+            "issue 22's figures measured from the tree: README lines, step functions, "
+            "upward imports, test lane times",
+            ("architecture.json",),
+            ("readme_lines", "step_functions", "upward_imports", "test_fast_s", "test_all_s"),
+            lambda ctx: [],
+            reads="the source tree",
+        ),
+        Benchmark(
+            "sim_render",
+            "rendering plus stepping cost per simulated frame, every room, two resolutions",
+            ("sim_render.json",),
+            ("machine", "rooms"),
+            lambda ctx: [],
+        ),
+        Benchmark(
+            "orient_step_cost",
+            "seconds per training step of the orientation network at 64, 96 and 128 px",
+            ("orient_step_cost.json",),
+            ("command", "threads", "s_per_step_batch32", "ratio_128_to_96"),
+            lambda ctx: [],
+        ),
+        Benchmark(
+            "detector",
+            "the detector step per room and robot: spins, box interpolation, YOLO, "
+            "mAP50 and recall on another recording",
+            ("detector.json",),
+            ("rooms",),
+            lambda ctx: ["--work", str(ctx.work / "bench_detector")],
+            work="bench_detector",
+            reads="the simulator",
+        ),
+        Benchmark(
+            "orientation",
+            "the paper's Table I: orientation models on full and scarce data per room",
+            ("orientation.json", "orientation_table.md", "orientation_table.csv"),
+            ("profile", "default_model", "bars", "rooms", "wander", "wall_s_this_run"),
+            lambda ctx: [
+                "--work",
+                str(ctx.work / "bench_orient"),
+                "--detector-work",
+                str(ctx.work / "bench_detector"),
+            ],
+            deps=("detector",),
+            work="bench_orient",
+            outputs_in="benchmarks.orientation_profiles",  # no torch: the plan stays quick
+            reads="detector's deployments (bench_detector/ROOM_turtlebot2)",
+        ),
+        Benchmark(
+            "trials",
+            "the paper's autonomy trials (Fig. 6): runs along taped tracks, plain and compensated",
+            ("trials.json",),
+            ("rooms", "demo_wall_s", "command"),
+            lambda ctx: ["--work", str(ctx.work / "bench_trials"), *_orient(ctx)],
+            deps=("orientation",),
+            reads="orientation's deployments (detector, full_AvgPool1FC model)",
+        ),
+        Benchmark(
+            "latency",
+            "frame-to-command latency through MJPEG over HTTP in and Zenoh cmd_vel out",
+            ("latency.json",),
+            ("loop_hz", "p50_ms", "p99_ms", "seconds"),
+            lambda ctx: ["--work", str(ctx.work / "bench_latency"), *_orient(ctx)],
+            deps=("orientation",),
+            reads="orientation's office_1 deployment (wander recording, models)",
+        ),
+        Benchmark(
+            "gui_viewer",
+            "the control loop's rate without and with a browser on the live view",
+            ("gui.json",),
+            ("loop_hz_without_viewer", "loop_hz_with_viewer", "view_fps"),
+            _orient,
+            deps=("orientation",),
+            reads="orientation's office_1 deployment; Debian's chromium",
+        ),
+        Benchmark(
+            "detector_window",
+            "the windowed detector against the whole-frame one on a recorded wander",
+            ("detector_window.json",),
+            ("command", "frames", "whole_frame", "windowed", "window_fallbacks"),
+            _orient,
+            deps=("orientation",),
+            reads="orientation's wander recordings",
+        ),
+        Benchmark(
+            "detector_scores",
+            "detector scores of the robot and of false boxes on the recorded wanders",
+            ("detector_scores.json",),
+            ("window_sure_score", "rows"),
+            _orient,
+            deps=("orientation",),
+            reads="orientation's wander recordings",
+        ),
+        Benchmark(
+            "wander_stall",
+            "how far the robot's box moves over the stall window on the recorded wanders",
+            ("wander_stall.json",),
+            ("stall_s", "stall_travel_m", "wander_v_mps", "stall_box_widths", "rows"),
+            _orient,
+            deps=("orientation",),
+            reads="orientation's wander recordings",
+        ),
+        Benchmark(
+            "orient_labels",
+            "box-to-box heading labels against the true heading: interval, motion and size sweeps",
+            ("orient_labels.json",),
+            ("rooms",),
+            _orient,
+            deps=("orientation",),
+            reads="orientation's wander recordings",
+        ),
+        Benchmark(
+            "orient_confidence",
+            "the orientation network's confidence and box size against its error",
+            ("orient_confidence.json",),
+            ("command", "model", "rooms"),
+            _orient,
+            deps=("orientation",),
+            reads="orientation's default model trained on full data",
+        ),
+        Benchmark(
+            "orient_label_check",
+            "rows with labels of their own scored on every row's test set",
+            ("orient_label_check.json",),
+            ("command", "rooms"),
+            _orient,
+            deps=("orientation",),
+            reads="orientation's default and size-checked rows on full data",
+        ),
+        Benchmark(
+            "orient_train_time",
+            "clean training time of the default orientation model on one room's wander",
+            ("orient_train_time.json",),
+            ("command", "model", "room", "crop_min", "train_min", "first_training_min"),
+            _orient,
+            deps=("orientation",),
+            reads="orientation's wander recording and labels",
+        ),
+    ]
+}
+
+
+def order(names: list[str] | None = None) -> list[str]:
+    """The benchmarks named (all by default) with everything they depend on, each after
+    its dependencies, otherwise in the registry's order."""
+    wanted = list(BENCHMARKS) if names is None else names
+    out: list[str] = []
+
+    def visit(name: str, path: tuple[str, ...]) -> None:
+        if name in path:
+            raise ValueError(f"dependency cycle: {' -> '.join([*path, name])}")
+        if name in out:
+            return
+        if name not in BENCHMARKS:
+            raise KeyError(f"no benchmark named {name!r}; `python -m benchmarks list`")
+        for dep in BENCHMARKS[name].deps:
+            visit(dep, (*path, name))
+        out.append(name)
+
+    for name in wanted:
+        visit(name, ())
+    return out
