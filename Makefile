@@ -41,11 +41,11 @@ test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m "not slow" -q --durations=10
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/sim_render.py
+	$(BIN)/python -m benchmarks run sim_render --force
 
-# Hours on 2 cores: every room with both robots (see README, "Detector figures").
+# Hours on 2 cores: every room with both robots (docs/results/detector.md).
 bench-detector: $(STAMP)
-	$(BIN)/python benchmarks/detector.py
+	$(BIN)/python -m benchmarks run detector --force
 
 clean:
 	rm -rf $(VENV) runs test-artifacts

@@ -35,7 +35,6 @@ from benchmarks.common import (
     results_file,
     work_root,
 )
-from camservo.config import write_json
 from camservo.deployment import DeploymentConfig, open_deployment
 from camservo.detect.dataset import yolo_label
 from camservo.detect.detector import OnnxDetector, RobotTracker
@@ -86,14 +85,12 @@ def deployment_config(room: str, robot: str, prof: dict, seed: int) -> Deploymen
 
 
 def spin_step(deploy, cfg: DeploymentConfig, seed: int) -> None:
-    """The spin procedure and the simulated operator's boxes (library calls)."""
-    from camservo.sim.spin_operator import record_spins, simulated_operator_boxes
+    """The spin step in the simulator; the simulated operator draws the boxes."""
+    from camservo.deploy.devices import open_devices
+    from camservo.spin.procedure import spin
 
-    session = record_spins(cfg.sim, cfg.spin, deploy.spin_recording)
-    write_json(
-        simulated_operator_boxes(deploy.spin_recording, session, cfg.spin.operator_noise_px, seed),
-        deploy.spin_annotations,
-    )
+    with open_devices(cfg, seed=seed) as devices:
+        spin(deploy, devices, cfg.spin)
 
 
 def score_labels(labels, truths) -> tuple[float, float]:

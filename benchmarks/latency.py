@@ -104,6 +104,9 @@ class NumberedPerception:
         self.inner, self.current, self.tracker = inner, None, inner.tracker
         self.searched_whole: set[int] = set()  # frames the window detector searched whole
 
+    def reset(self) -> None:
+        self.inner.reset()
+
     def observe(self, frame):
         self.current = read_number(frame.image_bgr)
         before = getattr(self.inner.detector, "whole_frame_runs", 0)
@@ -157,20 +160,27 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def follow_step(camera, link, perception, follower, safety, seconds: float):
-    """The control loop on the camera and the link for seconds (library call)."""
-    from camservo.control.run import run_follow
+def follow_step(work: Path, devices, perception, path, follow_cfg, safety, seconds: float):
+    """The follow step on the devices for seconds, along `path` (written to a deployment
+    of its own under work: the source deployment keeps its files)."""
+    from camservo.config import write_json
+    from camservo.control.step import FollowOptions, follow
+    from camservo.paths import DeploymentPaths
 
-    return run_follow(camera, link, perception, follower, safety, max_duration_s=seconds)
+    deploy = DeploymentPaths(work / "follow_deployment")
+    write_json(path, deploy.path_file)
+    options = FollowOptions(follow=follow_cfg, safety=safety, max_seconds=seconds, record=False)
+    with devices:
+        return follow(deploy, devices, options, perception=perception)
 
 
 def live_run(args: argparse.Namespace, deploy, perception: NumberedPerception):
     """The replayed camera and the robot in their processes, and the loop between them:
     (the loop's summary, the timed link, frames the camera dropped)."""
     from camservo.control.config import SafetyConfig
-    from camservo.control.follower import PathFollower
     from camservo.control.path import ImagePath
     from camservo.io.camera import CameraConfig, OpenCvCamera
+    from camservo.io.devices import AbsentOperator, Devices
     from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink
 
     ctx = mp.get_context("spawn")
@@ -193,13 +203,16 @@ def live_run(args: argparse.Namespace, deploy, perception: NumberedPerception):
         cfg = deploy.load_config()
         # One segment along the bottom edge: the replayed robot never reaches its end.
         w, h = cfg.sim.camera.width_px, cfg.sim.camera.height_px
-        path = ImagePath(image_wh=(w, h), corners_px=[(10, h - 10), (w - 10, h - 10)])
+        corners = [(10, h - 10), (w - 10, h - 10)]
+        path = ImagePath(image_wh=(w, h), corners_px=corners, robot_size_px=60.0)
         relaxed = SafetyConfig(
             corridor_sizes=1e6, min_heading_confidence=0.0, give_up_s=1e6, stall_box_widths=0.0
         )
-        follower = PathFollower(path, cfg.follow, 60.0)
+        devices = Devices(camera, link, AbsentOperator())
         time.sleep(1.0)  # the first frames: the reader connects
-        summary = follow_step(camera, link, perception, follower, relaxed, args.seconds)
+        summary = follow_step(
+            args.work, devices, perception, path, cfg.follow, relaxed, args.seconds
+        )
     finally:
         server.join(timeout=total + 30)
         robot.join(timeout=total + 30)
@@ -227,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     from camservo.perception.load import load_perception
 
     deploy = open_deployment(args.deployment)
-    perception = NumberedPerception(load_perception(deploy, args.model))
+    perception = NumberedPerception(load_perception(deploy, model_name=args.model))
     args.work.mkdir(parents=True, exist_ok=True)
     summary, link, dropped = live_run(args, deploy, perception)
     lat_ms, whole, served = matched_latencies(link, perception, args.work)

@@ -200,10 +200,14 @@ def checkpoint_of(deploy, data: str, model: str) -> Path:
 
 
 def wander_step(deploy, minutes: float) -> None:
-    """The geofenced wander in the simulator on the deployment's detector (library call)."""
-    from camservo.sim.wander_sim import wander_in_sim
+    """The wander step in the simulator on the deployment's detector; the simulated
+    operator draws the geofence."""
+    from camservo.deploy.devices import open_devices
+    from camservo.wander.step import wander
 
-    wander_in_sim(deploy, minutes)
+    cfg = deploy.load_config()
+    with open_devices(cfg) as devices:
+        wander(deploy, devices, cfg.wander.model_copy(update={"minutes": minutes}))
 
 
 def run_room(room: str, prof: dict, models: list[str], args: argparse.Namespace) -> dict:

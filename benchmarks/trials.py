@@ -73,21 +73,15 @@ def trial_deployment(room: str, work: Path, orient_work: Path, fps: float):
     return deploy
 
 
-def taped_path(deploy, room: str):
-    """The image path from taped corners, and the corners on the floor (library call)."""
-    from camservo.sim.follow_sim import ensure_sim_path
-
-    return ensure_sim_path(deploy, TRACK_DEPTH.get(room, 1.0))
-
-
-def one_trial(cfg, perception, path, corners_m, follow_cfg, offset_rad: float, seed: int, s: float):
-    """One run from the first taped corner, scored on the floor (library call)."""
+def one_trial(deploy, cfg, perception, follow_cfg, offset_rad: float, seed: int, s: float, room):
+    """One run of the follow step from the first taped corner, measured on the floor; the
+    simulated operator tapes the track and reads the path on the first run."""
+    from camservo.control.step import FollowOptions
     from camservo.sim.trials import run_trial
 
+    options = FollowOptions(follow=follow_cfg, safety=cfg.safety, max_seconds=s, record=False)
     sim_cfg = cfg.sim.model_copy(update={"seed": seed})
-    return run_trial(
-        sim_cfg, perception, path, corners_m, follow_cfg, cfg.safety, offset_rad, max_duration_s=s
-    )
+    return run_trial(deploy, sim_cfg, options, offset_rad, perception, TRACK_DEPTH.get(room, 1.0))
 
 
 def run_room(room: str, args: argparse.Namespace) -> None:
@@ -98,8 +92,7 @@ def run_room(room: str, args: argparse.Namespace) -> None:
     torch.set_num_threads(1)
     deploy = trial_deployment(room, args.work, args.orient_work, args.fps)
     cfg = deploy.load_config()
-    path, corners_m = taped_path(deploy, room)
-    perception = load_perception(deploy)
+    perception = load_perception(deploy, cfg.follow.point)
     for mode in args.modes:
         follow_cfg = type(cfg.follow).model_validate(cfg.follow.model_dump() | MODES[mode])
         for i in range(args.runs):
@@ -110,7 +103,7 @@ def run_room(room: str, args: argparse.Namespace) -> None:
             offset = math.radians(rng.choice([-1, 1]) * rng.uniform(20, 40))
             t0 = time.monotonic()
             run = one_trial(
-                cfg, perception, path, corners_m, follow_cfg, offset, 100 + i, args.max_run_s
+                deploy, cfg, perception, follow_cfg, offset, 100 + i, args.max_run_s, room
             )
             if run.summary.interrupted:
                 raise SystemExit(f"{room} {mode} run {i} interrupted; not cached")

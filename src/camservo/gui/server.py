@@ -26,7 +26,7 @@ from camservo.gui.app import create_app
 from camservo.gui.hub import Hub
 from camservo.gui.steps import PerceptionFactory, StepRunner
 from camservo.io.base import FrameSource, RobotLink
-from camservo.io.devices import Devices, Operator
+from camservo.io.devices import AbsentOperator, Devices
 
 
 def is_loopback(host: str) -> bool:
@@ -73,16 +73,6 @@ class GuiSession:
                     self.devices.close()
 
 
-class _NoOperator(Operator):
-    """The session's own devices have no operator: each step gets the page's."""
-
-    def robot_placed(self, place: int, places: int) -> bool:
-        return False
-
-    def spin_finished(self, elapsed_s: float) -> bool:
-        return True
-
-
 def open_session(
     deployment: Path,
     camera: str | None = None,
@@ -98,14 +88,14 @@ def open_session(
     deploy = open_deployment(deployment, create=True)
     cfg = deploy.load_config()
     if devices is not None:
-        opened = Devices(devices[0], devices[1], _NoOperator())
+        opened = Devices(devices[0], devices[1], AbsentOperator())
     else:
         chosen = override_devices(cfg.devices, None, camera, zenoh_connect, key)
         if chosen.kind == "sim":
             chosen = chosen.model_copy(update={"kind": "sim_service"})
         deploy.save_config(cfg.model_copy(update={"devices": chosen}))
         cfg = deploy.load_config()
-        opened = open_devices(cfg, operator=_NoOperator())
+        opened = open_devices(cfg, operator=AbsentOperator())
     try:
         hub = Hub(opened.camera, opened.robot, cfg.gui)
         runner = StepRunner(hub, deploy, perception)

@@ -130,6 +130,17 @@ class ConsoleOperator(Operator):
         return True
 
 
+class AbsentOperator(Operator):
+    """Nobody there: the camera and the robot run unattended (a benchmark, the page's own
+    devices before a step brings its operator). No spin starts; a path must exist."""
+
+    def robot_placed(self, place: int, places: int) -> bool:
+        return False
+
+    def spin_finished(self, elapsed_s: float) -> bool:
+        return True
+
+
 @dataclass
 class TimedOperator(Operator):
     """Each spin ends after spin_s; the robot is expected to be in place already."""
