@@ -66,7 +66,7 @@ PROFILES = {
         "camera": TINY_CAMERA,
         "test_camera": TINY_CAMERA | {"fps": 5},
         "test_seconds": 3.0,
-        "spin": {"places": 2, "turns": 1},
+        "spin": {"places": 3, "turns": 1},
         "detector": TINY_DETECTOR,
     },
 }

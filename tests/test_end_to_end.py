@@ -1,15 +1,15 @@
 """The whole deployment with no human, then the steps across processes.
 
-`camservo demo --profile small` (320x240) spins, labels, trains the detector, wanders,
-labels and trains the orientation network, and runs the path follower: about 10 minutes
-on 2 cores. Then the same deployment drives `camservo sim serve` in another process,
-through its MJPEG stream and Zenoh cmd_vel over loopback, as it would a real robot:
-`camservo spin` (timed spins), `camservo wander` (detector and turn model only) and
-`camservo follow`.
+`camservo demo --profile small` (640x480, a shorter deployment than the default) spins,
+labels, trains the detector, wanders, labels and trains the orientation network, and
+runs the path follower along a taped track: the robot must reach the last corner with a
+bounded cross-track error, measured on the floor by the simulator's ground truth. Then
+the same deployment drives `camservo sim serve` in another process, through its MJPEG
+stream and Zenoh cmd_vel over loopback, as it would a real robot: `camservo spin` (timed
+spins), `camservo wander` (detector and turn model only) and `camservo follow`.
 
-The small profile's heading network is too weak to finish a path (README): the tests
-check that every step runs and that commands flow both ways across processes, and the
-follow test relaxes the heading-confidence stop so that the loop acts.
+The follow run across processes relaxes the heading-confidence stop: it checks that
+commands flow both ways, not the path (the demo's run does that).
 """
 
 import itertools
@@ -62,7 +62,9 @@ def test_demo_runs_every_step_and_reports(demo):
     assert summary["detector_map50"] > 0.9
     assert summary["wander_detected_share"] > 0.95 and summary["labelled_frames"] > 500
     assert math.isfinite(summary["orientation_test_median_deg"])
-    assert summary["follow_completed"] or summary["follow_fault"]
+    # The robot reached the end of the taped track, near it all the way (measured 6.0 cm).
+    assert summary["follow_completed"], summary["follow_fault"]
+    assert summary["follow_max_xte_m"] < 0.15 and summary["follow_end_error_m"] < 0.15
     assert "detector_map50" in stdout  # the summary table on the terminal
 
 
@@ -72,10 +74,13 @@ class Served:
     def __init__(self, root, tmp_path):
         corners = json.loads((root / "follow" / "taped_corners_m.json").read_text())["corners_m"]
         (x0, y0), (x1, y1) = corners[0], corners[1]
+        camera = yaml.safe_load((root / "deployment.yaml").read_text())["sim"]["camera"]
+        self.image_wh = [camera["width_px"], camera["height_px"]]
         cfg = tmp_path / "serve.yaml"
         yaw_deg = math.degrees(math.atan2(y1 - y0, x1 - x0))
         cfg.write_text(
-            "room: office_1\ncamera: {width_px: 320, height_px: 240, fps: 10}\n"
+            f"room: office_1\ncamera: {{width_px: {self.image_wh[0]}, "
+            f"height_px: {self.image_wh[1]}, fps: 10}}\n"
             f"start_xy_m: [{x0}, {y0}]\nstart_yaw_deg: {yaw_deg}\n"
         )
         self.http_port, self.zenoh_port = free_port(), free_port()
@@ -184,7 +189,7 @@ def test_spin_drives_the_served_simulator_over_loopback(served, tmp_path):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     t_end = time.monotonic()
     session = json.loads((root / "spin" / "recording" / "spins.json").read_text())
-    assert len(session["spins"]) == 2 and session["image_wh"] == [320, 240]
+    assert len(session["spins"]) == 2 and session["image_wh"] == served.image_wh
     yaws = [p[2] for p in served.poses()]
     turned = sum(abs(math.remainder(b - a, math.tau)) for a, b in itertools.pairwise(yaws))
     assert turned > 1.5 * math.pi  # two spins of about a turn each reached the robot

@@ -20,7 +20,7 @@ def demo(
     robot: Annotated[str, typer.Option(help="built-in robot name or URDF path")] = "turtlebot2",
     profile: Annotated[
         Literal["default", "small"],
-        typer.Option(help="default: 640x480, about 20 min; small: 320x240 smoke test, 10 min"),
+        typer.Option(help="default: 640x480, about 16 min; small: the end-to-end test's, shorter"),
     ] = "default",
     seed: Annotated[int, typer.Option(help="the simulator's seed")] = 0,
 ) -> None:

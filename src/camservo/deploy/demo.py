@@ -31,12 +31,12 @@ from camservo.wander.step import wander
 
 Profile = Literal["default", "small"]
 
-# default: 640x480 as in the benchmarks, sized to finish in about 20 minutes on 2 cores.
-# small: 320x240 and a 3-minute wander, about 10 minutes: a smoke test of every step, run
-# by the end-to-end test. Its detector works (mAP50 0.995) but its heading network does
-# not (median 22 degrees at 48 px from 3 minutes; 64 px from 5 minutes was no better),
-# so its path-following run stops for low heading confidence.
-# (Smaller still does not work: a YOLO trained on 160x120 spins in a minute finds nothing.)
+# default: 640x480 as in the benchmarks, sized to finish in about 16 minutes on 2 cores.
+# small: the end-to-end test's, 640x480 with fewer detector epochs, a 4-minute wander and
+# fewer training steps: in office_1 its heading network erred by a median of 6.0 degrees
+# and its run reached the last corner with 6.0 cm of cross-track error at most. At
+# 320x240 the heading network does not get there (a median of 16 to 22 degrees at 48 px
+# crops; 64 px from 5 minutes was no better): its run stops for low heading confidence.
 PROFILES: dict[str, dict] = {
     "default": {
         "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
@@ -45,17 +45,11 @@ PROFILES: dict[str, dict] = {
         "orient": {"epochs": 6, "min_steps": 450, "test_minutes": 1.0},
     },
     "small": {
-        "sim": {"camera": {"width_px": 320, "height_px": 240, "fps": 10}},
-        "detector": {"window_px": 128},
-        "wander": {"minutes": 3.0},
-        "wander_fps": 10,
-        "orient_labels": {"min_move_px": 4.0},
-        "orient": {
-            "epochs": 6,
-            "min_steps": 300,
-            "test_minutes": 0.5,
-            "net": {"crop_px": 48},
-        },
+        "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
+        "detector": {"epochs": 15},
+        "wander": {"minutes": 4.0},
+        "wander_fps": 5,
+        "orient": {"epochs": 6, "min_steps": 300, "test_minutes": 0.5},
     },
 }
 
