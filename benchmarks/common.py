@@ -30,7 +30,7 @@ ORIENT_ROOMS = {
 # where this detector is unsure.
 TINY_CAMERA = {"width_px": 320, "height_px": 240, "fps": 10}
 TINY_DETECTOR = {
-    "epochs": 25,
+    "epochs": 40,
     "frame_stride": 1,
     "batch": 8,
     "crop_px": 64,
@@ -59,6 +59,19 @@ def orient_rooms(args: argparse.Namespace, rooms: list[str]) -> list[Path]:
     """The rooms' deployments in --orient-work, by default orientation's for the profile."""
     root = getattr(args, "orient_work", None) or orient_work(args.profile)
     return [root / room for room in rooms]
+
+
+def wander_analysis_args(description: str, argv: list[str] | None) -> argparse.Namespace:
+    """The arguments of a script that reads orientation's wanders: the deployments (the
+    profile's rooms by default), --orient-work and --out besides --profile and --results."""
+    parser = argparse.ArgumentParser(description=description)
+    add_profile_args(parser)
+    parser.add_argument("deployments", type=Path, nargs="*", help="default: the profile's rooms")
+    parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
+    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
+    args = parser.parse_args(argv)
+    args.deployments = args.deployments or orient_rooms(args, ORIENT_ROOMS[args.profile])
+    return args
 
 
 def add_profile_args(parser: argparse.ArgumentParser, default: str = "full") -> None:

@@ -17,13 +17,12 @@ Writes benchmarks/results/wander_stall.json.
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import ORIENT_ROOMS, add_profile_args, orient_rooms, results_file
+from benchmarks.common import results_file, wander_analysis_args
 from camservo.control.config import SafetyConfig
 from camservo.deployment import open_deployment
 from camservo.io.recording import Recording
@@ -64,13 +63,7 @@ def still_box_widths(deployment: Path, stall_s: float) -> tuple[np.ndarray, np.n
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_profile_args(parser)
-    parser.add_argument("deployments", type=Path, nargs="*", help="default: the profile's rooms")
-    parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
-    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
-    args = parser.parse_args(argv)
-    args.deployments = args.deployments or orient_rooms(args, ORIENT_ROOMS[args.profile])
+    args = wander_analysis_args(__doc__.splitlines()[0], argv)
     out = results_file(args, "wander_stall")
     cfg, safety = WanderConfig(), SafetyConfig()
     windows_s = {

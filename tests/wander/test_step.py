@@ -7,19 +7,12 @@ from camservo.detect.detector import Detection, Detector
 from camservo.errors import CamservoError
 from camservo.io.devices import Devices, TimedOperator
 from camservo.paths import DeploymentPaths
-from camservo.spin.schema import RotationCalibration
 from camservo.wander.controller import WanderConfig
 from camservo.wander.geofence import Geofence
 from camservo.wander.step import wander
 from control.fakes import TopDownWorld, WorldCamera, WorldRobot
+from wander.kit import ROTATION
 
-ROTATION = RotationCalibration(
-    commanded_omega_radps=1.5,
-    s_per_rad=0.7,
-    s_per_rad_std=0.01,
-    effective_omega_radps=1 / 0.7,
-    per_spin_s_per_rad=[0.7],
-)
 FENCE = Geofence(image_wh=(400, 400), polygon_px=[(10, 10), (390, 10), (390, 390), (10, 390)])
 
 

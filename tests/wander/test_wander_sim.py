@@ -17,17 +17,9 @@ from camservo.io.recording import Recording
 from camservo.paths import DeploymentPaths
 from camservo.sim.config import CameraConfig, SimConfig
 from camservo.sim.devices import SimCamera, open_sim_devices
-from camservo.spin.schema import RotationCalibration
 from camservo.wander.controller import WanderConfig
 from camservo.wander.step import wander
-
-ROTATION = RotationCalibration(
-    commanded_omega_radps=1.5,
-    s_per_rad=0.70,
-    s_per_rad_std=0.01,
-    effective_omega_radps=1 / 0.70,
-    per_spin_s_per_rad=[0.70],
-)
+from wander.kit import ROTATION
 
 
 class TruthDetector(Detector):

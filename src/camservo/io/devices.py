@@ -14,14 +14,13 @@ import queue
 import sys
 import threading
 from dataclasses import dataclass
-from types import TracebackType
-from typing import Literal, Self
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, ignore
-from camservo.io.base import FrameSource, RobotLink
+from camservo.io.base import ClosedOnExit, FrameSource, RobotLink
 from camservo.io.camera import CameraConfig
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig
 from camservo.paths import DeploymentPaths
@@ -159,7 +158,7 @@ class TimedOperator(Operator):
 
 
 @dataclass
-class Devices:
+class Devices(ClosedOnExit):
     """A camera, a robot link and an operator; closing stops the robot first, always."""
 
     camera: FrameSource
@@ -171,14 +170,3 @@ class Devices:
             self.robot.close()  # sends zero
         finally:
             self.camera.close()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
