@@ -25,9 +25,9 @@ ORIENT_ROOMS = {
     "tiny": ["office_1"],
 }
 # The tiny profile's camera and detector, trained by detector.py and used by orientation.py.
-# 25 epochs of 64 px crops from two one-turn spins find the robot (mAP50 0.9 on another
-# recording); 18 found nothing. The low threshold still gives the steps after it a box
-# where this detector is unsure.
+# 40 epochs of 64 px crops from two one-turn spins (a third validates) find the robot
+# (mAP50 0.995 on another recording); 25 found nothing there. The low threshold still gives
+# the steps after it a box where this detector is unsure.
 TINY_CAMERA = {"width_px": 320, "height_px": 240, "fps": 10}
 TINY_DETECTOR = {
     "epochs": 40,

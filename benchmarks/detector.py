@@ -58,7 +58,7 @@ PROFILES = {
     "full": MEASURED | {"rooms": list(ROOMS), "robots": ["turtlebot2", "husky"]},
     # the rooms benchmarks/orientation.py --profile quick reads, with its robot
     "quick": MEASURED | {"rooms": ORIENT_ROOMS["quick"], "robots": ["turtlebot2"]},
-    # A smoke run: two one-turn spins at 320x240 and the fewest epochs (common.py) that
+    # A smoke run: three one-turn spins at 320x240 and the fewest epochs (common.py) that
     # give the steps after it boxes on the robot.
     "tiny": {
         "rooms": ORIENT_ROOMS["tiny"],
