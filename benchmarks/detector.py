@@ -13,7 +13,7 @@ benchmarks/results/detector.json after every room, so a long run keeps what it m
     .venv/bin/python -m benchmarks.detector                   # everything (hours)
     .venv/bin/python -m benchmarks.detector --rooms office_1 --robots turtlebot2
     .venv/bin/python -m benchmarks.detector --profile quick   # the rooms orientation quick needs
-    .venv/bin/python -m benchmarks.detector --profile tiny    # a smoke run, 320x240, 1 epoch
+    .venv/bin/python -m benchmarks.detector --profile tiny    # a smoke run, 320x240
 """
 
 from __future__ import annotations
