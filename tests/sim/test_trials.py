@@ -80,3 +80,23 @@ def test_following_a_taped_track_on_a_perfect_eye(tmp_path, compensate):
     assert summary.measured["max_xte_m"] == pytest.approx(run.max_xte_m)
     assert run.end_error_m < 0.15
     assert np.max(run.xte_m) < 0.08, np.max(run.xte_m)  # measured 0.04-0.05 m
+
+
+class SameBoxDetector(Detector):
+    """A detector that took something else for the robot: the same box everywhere."""
+
+    def detect(self, frame):
+        from camservo.types import Box
+
+        return [Detection(Box(100, 100, 120, 120), 0.9)]
+
+
+def test_a_detector_that_sees_the_same_box_at_every_corner_gives_one_line(tmp_path):
+    from camservo.errors import CamservoError
+
+    cfg = SimConfig(
+        room="empty_room", actors=False, camera=CameraConfig(width_px=160, height_px=120)
+    )
+    corners = taped_track(get_room("empty_room").drive_area)
+    with open_sim_devices(cfg) as devices, pytest.raises(CamservoError, match="make no path"):
+        path_from_taped_corners(devices.sim, devices.camera, SameBoxDetector(), corners, "centre")

@@ -11,7 +11,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydantic import ValidationError
 
+from camservo.config import describe_validation_error
 from camservo.control.path import ImagePath
 from camservo.detect.detector import Detector, RobotTracker
 from camservo.errors import CamservoError
@@ -66,12 +68,18 @@ def path_from_taped_corners(
     arriving += [read(k, corners_m[k], corners_m[k - 1]) for k in range(1, n)]
     leaving = [read(k, corners_m[k + 1], corners_m[k]) for k in range(1, n - 1)]
     w, h = sim.camera.width_px, sim.camera.height_px
-    return ImagePath(
-        image_wh=(w, h),
-        corners_px=arriving,
-        leaving_px=leaving,
-        robot_size_px=float(np.mean(sizes)),
-    )
+    try:
+        return ImagePath(
+            image_wh=(w, h),
+            corners_px=arriving,
+            leaving_px=leaving,
+            robot_size_px=float(np.mean(sizes)),
+        )
+    except ValidationError as err:
+        raise CamservoError(
+            f"the boxes the detector read at the taped corners make no path "
+            f"({describe_validation_error(err)}): it does not find the robot reliably"
+        ) from err
 
 
 def ground_cross_track_m(x_m: float, y_m: float, corners_m: list[Point]) -> float:
