@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.common import add_profile_args, orient_rooms, results_file, work_root
+from camservo.io.base import RobotLink
 
 CELL_PX, BITS = 8, 16
 FULL = {"seconds": 30.0, "frames": 300}
@@ -116,10 +117,10 @@ class NumberedPerception:
         return pose
 
 
-class TimedLink:
+class TimedLink(RobotLink):
     """Notes the wall-clock window of each send that answers a new frame."""
 
-    def __init__(self, inner, perception: NumberedPerception) -> None:
+    def __init__(self, inner: RobotLink, perception: NumberedPerception) -> None:
         self.inner, self.perception, self.sends = inner, perception, []
 
     def send(self, twist):
@@ -131,12 +132,9 @@ class TimedLink:
         return sent
 
     def stop(self):
-        return self.inner.stop()
+        return self.inner.stop()  # not a send that answers a frame
 
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
+    def close(self) -> None:
         self.inner.close()
 
 
