@@ -1,3 +1,20 @@
+devices:
+  kind: sim
+  camera: null
+  robot:
+    key: cmd_vel
+    msg_type: Twist
+    zenoh:
+      mode: peer
+      connect:
+      - tcp/127.0.0.1:7447
+      listen: []
+      multicast_scouting: false
+      config_file: null
+    repeat_hz: 10.0
+    watchdog_s: 0.5
+    max_v_mps: 0.7
+    max_omega_radps: 3.0
 sim:
   room: office_1
   robot: turtlebot2
@@ -47,9 +64,11 @@ detector:
   seed: 0
   infer_imgsz: 640
   window_px: 224
+  window_sure_score: 0.6
   conf: 0.25
   iou: 0.5
 wander:
+  minutes: 6.0
   v_mps: 0.25
   min_turn_deg: 90.0
   max_turn_deg: 270.0
@@ -58,11 +77,14 @@ wander:
   grace_s: 2.0
   motion_window_s: 1.0
   min_motion_px: 6.0
+  stall_s: 1.6
+  stall_box_widths: 0.05
   seed: 0
 orient_labels:
   interval_s: 1.0
   min_move_px: 8.0
   turn_pad_s: 0.4
+  max_size_ratio: null
 orient:
   net:
     backbone: efficientnet_lite0
@@ -86,6 +108,8 @@ orient:
   val_share: 0.1
   scarce_minutes: null
   mirror: true
+  box_jitter: 0.0
+  erase_p: 0.0
 follow:
   v_mps: 0.2
   k_cross: 4.0
@@ -128,6 +152,8 @@ safety:
   unsure_turn_after_s: 1.0
   unsure_turn_omega_radps: 0.3
   corridor_sizes: 2.5
+  stall_travel_m: 0.4
+  stall_box_widths: 0.05
   give_up_s: 10.0
   recovered_after_s: 2.0
   max_accel_mps2: 1.0
