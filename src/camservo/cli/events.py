@@ -71,5 +71,16 @@ class Settings:
     events: EventsFormat = "rich"
 
 
+_made: list[RichEvents | JsonEvents] = []
+
+
 def make_sink(console: Console) -> RichEvents | JsonEvents:
-    return JsonEvents() if Settings.events == "json" else RichEvents(console)
+    sink = JsonEvents() if Settings.events == "json" else RichEvents(console)
+    _made.append(sink)
+    return sink
+
+
+def close_sinks() -> None:
+    """Stop any progress bar still drawn (a step that ended in an error leaves one)."""
+    while _made:
+        _made.pop().close()

@@ -9,7 +9,7 @@ import typer
 from rich.console import Console
 
 from camservo.cli import demo, deploy, gui, robot, sim
-from camservo.cli.events import EventsFormat, Settings
+from camservo.cli.events import EventsFormat, Settings, close_sinks
 from camservo.errors import CamservoError
 
 app = typer.Typer(
@@ -51,5 +51,8 @@ def main() -> None:
     try:
         app()
     except CamservoError as err:
+        close_sinks()
         err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
         sys.exit(2)
+    finally:
+        close_sinks()
