@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from camservo.events import Loop, Message, Progress, Result, fan_out, from_json_line, to_json_line
+from camservo.events import Loop, Message, Progress, Result, from_json_line, to_json_line
 
 EVENTS = [
     Progress("train_detector", "epochs", 3, 10),
@@ -36,9 +36,3 @@ def test_nan_travels_as_null():
 def test_progress_fraction_is_clipped_and_unknown_without_a_total():
     assert Progress("s", "u", 15, 10).fraction == 1.0
     assert Progress("s", "u", 5, None).fraction is None
-
-
-def test_fan_out_reaches_every_sink_given():
-    a, b = [], []
-    fan_out(a.append, None, b.append)(EVENTS[0])
-    assert a == b == [EVENTS[0]]

@@ -85,17 +85,6 @@ def ignore(event: Event) -> None:
     """The sink of a caller that wants no events."""
 
 
-def fan_out(*sinks: EventSink | None) -> EventSink:
-    """One sink that hands each event to every sink given (None ones are left out)."""
-    chosen = [s for s in sinks if s is not None]
-
-    def send(event: Event) -> None:
-        for sink in chosen:
-            sink(event)
-
-    return send
-
-
 def _plain(value: object) -> object:
     """JSON has no NaN or infinity: they travel as null."""
     if isinstance(value, float) and not math.isfinite(value):
