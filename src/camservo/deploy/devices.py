@@ -1,8 +1,8 @@
 """Opening a deployment's devices: the `devices:` block, with the command line's on top.
 
 `open_devices` is the one place that turns the block into a camera, a robot link and an
-operator; every caller of a step (the CLI, the page, the demo, the trials, benchmarks)
-opens them here. On every way out the robot is stopped, the link and the camera are
+operator; the CLI, the page and the demo open them here (the trials open the simulator's
+own with `camservo.sim.devices.open_sim_devices`; a benchmark may assemble `Devices`). On every way out the robot is stopped, the link and the camera are
 closed, and a simulator started for the purpose ends.
 """
 
