@@ -2,8 +2,9 @@
 
 `open_devices` is the one place that turns the block into a camera, a robot link and an
 operator; the CLI, the page and the demo open them here (the trials open the simulator's
-own with `camservo.sim.devices.open_sim_devices`; a benchmark may assemble `Devices`). On every way out the robot is stopped, the link and the camera are
-closed, and a simulator started for the purpose ends.
+own with `camservo.sim.devices.open_sim_devices`; a benchmark may assemble `Devices`).
+On every way out the robot is stopped, the link and the camera are closed, and a
+simulator started for the purpose ends.
 """
 
 from __future__ import annotations
