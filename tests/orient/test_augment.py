@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from camservo.orient.crops import IMAGENET_MEAN_RGB, IMAGENET_STD_RGB
-from camservo.orient.train import train_augmentations
+from camservo.orient.dataset import train_augmentations
 
 
 def two_dots(phi_rad: float, size_px: int = 96) -> torch.Tensor:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from camservo.orient.train import CropDataset, mirrored_phi, plain_transform
+from camservo.orient.dataset import CropDataset, mirrored_phi, plain_transform
 
 SIZE = 32
 

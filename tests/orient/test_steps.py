@@ -92,7 +92,7 @@ def test_train_step_writes_model_onnx_and_metrics(tmp_path):
     write_wander(deploy.wander_recording, seconds=30.0)
     label_orientation(deploy, OrientLabelConfig(min_move_px=5))
     cfg = OrientTrainConfig(
-        net=OrientNetConfig(pretrained=False, crop_px=32),
+        net=OrientNetConfig(crop_px=32),
         epochs=1,
         min_steps=0,
         batch=32,
@@ -112,6 +112,7 @@ def test_train_step_writes_model_onnx_and_metrics(tmp_path):
     assert metrics["test_frames"] > 0 and metrics["train_frames"] > metrics["val_frames"] > 0
     assert set(metrics["test_vs_labels"]) == {"median_deg", "p90_deg", "flip_rate", "n"}
     assert list(deploy.orient_dir.glob("crops_32px_*.npy"))  # cropped once, cached
+    assert list(deploy.orient_dir.glob("features_*.npz"))  # the frozen blocks run once
 
 
 def test_empty_recording_is_a_clear_error(tmp_path):

@@ -8,6 +8,7 @@ import pytest
 from torch.utils.data import DataLoader
 
 from camservo.orient.config import OrientNetConfig, OrientTrainConfig
+from camservo.orient.dataset import CropDataset, plain_transform
 from camservo.orient.estimator import (
     OnnxOrientationEstimator,
     TorchOrientationEstimator,
@@ -15,8 +16,6 @@ from camservo.orient.estimator import (
     load_checkpoint,
 )
 from camservo.orient.train import (
-    CropDataset,
-    plain_transform,
     predict,
     predict_with_confidence,
     train_orientation,
@@ -37,9 +36,10 @@ def arrow(phi):
 
 
 def two_epochs(batch: int) -> OrientTrainConfig:
-    """Two epochs of an untrained-backbone network on SIZE px crops, in this process."""
+    """Two epochs of the whole untrained network on SIZE px crops, in this process."""
     return OrientTrainConfig(
         net=OrientNetConfig(pretrained=False, crop_px=SIZE, margin=0.0),
+        frozen_blocks=None,
         epochs=2,
         min_steps=0,
         batch=batch,

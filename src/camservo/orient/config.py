@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 class OrientNetConfig(BaseModel):
@@ -26,6 +26,9 @@ class OrientNetConfig(BaseModel):
     # The paper's 8x8 features need 256 px.
     crop_px: int = Field(96, ge=32, le=512, description="square input; 256 gives 8x8 features")
     margin: float = Field(0.15, ge=0, le=1, description="box enlarged by this share per side")
+
+
+FROZEN_BLOCKS = 11
 
 
 class OrientTrainConfig(BaseModel):
@@ -63,6 +66,35 @@ class OrientTrainConfig(BaseModel):
     erase_p: float = Field(
         0.0, ge=0, le=1, description="chance that a rectangle of a crop is hidden under noise"
     )
+    frozen_blocks: int | None = Field(
+        FROZEN_BLOCKS,
+        ge=0,
+        le=16,
+        description="Lite0's first blocks kept frozen and run once per crop copy "
+        "(cached); none: the whole network trains on every crop",
+    )
+    feature_copies: int = Field(
+        4,
+        ge=1,
+        le=32,
+        description="copies of each training crop cached: one plain, the rest augmented",
+    )
+    patience: int = Field(
+        3,
+        ge=0,
+        description="stop after this many epochs without a better validation error (0: never)",
+    )
+
+    @model_validator(mode="after")
+    def _frozen_needs_pretrained_lite0(self) -> OrientTrainConfig:
+        if self.frozen_blocks is not None and (
+            self.net.backbone != "efficientnet_lite0" or not self.net.pretrained
+        ):
+            raise ValueError(
+                "frozen_blocks needs the pretrained efficientnet_lite0 backbone "
+                f"(got {self.net.backbone}, pretrained={self.net.pretrained}); set it to null"
+            )
+        return self
 
 
 class OrientLabelConfig(BaseModel):

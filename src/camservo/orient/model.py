@@ -55,9 +55,33 @@ def _backbone(cfg: OrientNetConfig) -> tuple[nn.Module, int]:
 
 
 class _LiteFeatures(nn.Module):
+    """Lite0's features, split after any of its blocks: a frozen prefix can then be run
+    once per crop and cached while the rest trains (camservo.orient.features)."""
+
     def __init__(self, net: nn.Module) -> None:
         super().__init__()
         self.net = net
+
+    @property
+    def n_blocks(self) -> int:
+        return len(self.net._blocks)
+
+    def prefix(self, x: torch.Tensor, n_blocks: int) -> torch.Tensor:
+        """The stem and the first n_blocks blocks."""
+        net = self.net
+        x = net._swish(net._bn0(net._conv_stem(x)))
+        for block in net._blocks[:n_blocks]:
+            x = block(x)  # the prefix only ever runs frozen: no drop connect
+        return x
+
+    def suffix(self, x: torch.Tensor, n_blocks: int) -> torch.Tensor:
+        """The blocks after the first n_blocks and the head convolution."""
+        net = self.net
+        rate = net._global_params.drop_connect_rate or 0.0
+        for idx in range(n_blocks, self.n_blocks):
+            # The library's own schedule: the drop rate grows with the block's depth.
+            x = net._blocks[idx](x, drop_connect_rate=rate * idx / self.n_blocks)
+        return net._swish(net._bn1(net._conv_head(x)))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net.extract_features(x)
@@ -93,8 +117,38 @@ class OrientationNet(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.forward_head(self.forward_features(x))
 
+    def forward_after(self, features: torch.Tensor, frozen_blocks: int) -> torch.Tensor:
+        """The output from the prefix's features: what `frozen_prefix(frozen_blocks)` gave."""
+        maps = self._split().suffix(features, frozen_blocks)
+        return self.forward_head(torch.flatten(self.pool(maps), 1))
+
+    def frozen_prefix(self, frozen_blocks: int) -> nn.Module:
+        """The stem and the first frozen_blocks blocks, as a module of its own (for export)."""
+        return _Prefix(self._split(), frozen_blocks)
+
+    def suffix_parameters(self, frozen_blocks: int) -> list[nn.Parameter]:
+        """Everything that trains when the first frozen_blocks blocks are frozen."""
+        net = self._split().net
+        trained = [*net._blocks[frozen_blocks:], net._conv_head, net._bn1, self.head]
+        return [p for module in trained for p in module.parameters()]
+
+    def _split(self) -> _LiteFeatures:
+        if not isinstance(self.features, _LiteFeatures):
+            raise ValueError(f"the {self.cfg.backbone} backbone cannot be split")
+        return self.features
+
     def decode(self, output: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         return decode(self.cfg.head, output)
+
+
+class _Prefix(nn.Module):
+    def __init__(self, features: _LiteFeatures, n_blocks: int) -> None:
+        super().__init__()
+        self.features = features
+        self.n_blocks = n_blocks
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.features.prefix(x, self.n_blocks)
 
 
 def decode(head: str, output: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -15,11 +15,12 @@ from camservo.events import EventSink, Progress, Result, ignore
 from camservo.io.recording import Recording
 from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
 from camservo.orient.crops import square_crop
+from camservo.orient.dataset import CropDataset, plain_transform
 from camservo.orient.estimator import export_onnx
 from camservo.orient.labels import box_track_labels
 from camservo.orient.metrics import error_summary
 from camservo.orient.splits import time_splits
-from camservo.orient.train import CropDataset, plain_transform, predict, train_orientation
+from camservo.orient.train import predict, train_orientation
 from camservo.paths import DeploymentPaths as Deployment
 from camservo.types import Box
 
@@ -179,7 +180,9 @@ def train_orientation_step(
         median = val.get("median_deg", float("nan"))
         events(Progress(STEP, f"epochs of {name} (val {median:.2f} deg)", epoch, epochs))
 
-    result = train_orientation(crops, phi, splits.train, splits.val, cfg, out, on_epoch)
+    result = train_orientation(
+        crops, phi, splits.train, splits.val, cfg, out, on_epoch, deploy.orient_dir, events
+    )
     onnx = export_onnx(result.checkpoint, out / "orientation.onnx")
     test = {}
     if len(splits.test):

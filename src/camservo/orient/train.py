@@ -1,13 +1,15 @@
 """Training the orientation network on cached crops: best checkpoint by validation.
 
-Crops are decoded and cropped once (the caller's cache) and kept as uint8 in memory;
-each epoch only augments and normalises them.
+Crops are decoded and cropped once (the caller's cache) and kept as uint8 in memory.
+By default Lite0's first blocks stay frozen and their output for a few augmented copies
+of each crop is cached (camservo.orient.features), so that training runs only the last
+blocks and the head; with frozen_blocks unset each epoch augments the crops afresh and
+the whole network trains.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,92 +17,18 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset
-from torchvision.transforms import v2
+from torch.utils.data import DataLoader
 
+from camservo.events import EventSink, ignore
 from camservo.orient.config import OrientTrainConfig, epochs_for
-from camservo.orient.crops import IMAGENET_MEAN_RGB, IMAGENET_STD_RGB
+from camservo.orient.dataset import CropDataset, plain_transform, train_augmentations
+from camservo.orient.features import CachedFeatures, cached_features
 from camservo.orient.losses import orientation_loss
 from camservo.orient.metrics import error_summary
 from camservo.orient.model import OrientationNet
 
 CHECKPOINT_FILE = "orientation.pt"
-
-
-def train_augmentations(box_jitter: float = 0.0, erase_p: float = 0.0) -> v2.Transform:
-    """The paper's brightness, contrast, JPEG compression and blur, then ImageNet norm.
-
-    box_jitter and erase_p add two the paper lacks: the crop shifted and scaled as a
-    detector's box errs (never rotated: that would change the heading), and a rectangle
-    of noise over part of it, as a person or a chair leg hides part of the robot.
-    """
-    extra: list[v2.Transform] = []
-    if box_jitter > 0:
-        extra.append(
-            v2.RandomAffine(
-                degrees=0.0,
-                translate=(box_jitter, box_jitter),
-                scale=(1.0 - box_jitter, 1.0 + box_jitter),
-            )
-        )
-    erase = [v2.RandomErasing(p=erase_p, scale=(0.05, 0.3), value="random")] if erase_p else []
-    return v2.Compose(
-        [
-            *extra,
-            v2.RandomApply([v2.JPEG(quality=(40, 95))], p=0.3),
-            v2.RandomApply([v2.GaussianBlur(kernel_size=3, sigma=(0.1, 1.2))], p=0.3),
-            v2.ColorJitter(brightness=0.3, contrast=0.3),
-            v2.ToDtype(torch.float32, scale=True),
-            v2.Normalize(IMAGENET_MEAN_RGB.tolist(), IMAGENET_STD_RGB.tolist()),
-            *erase,
-        ]
-    )
-
-
-def plain_transform() -> v2.Transform:
-    return v2.Compose(
-        [
-            v2.ToDtype(torch.float32, scale=True),
-            v2.Normalize(IMAGENET_MEAN_RGB.tolist(), IMAGENET_STD_RGB.tolist()),
-        ]
-    )
-
-
-class CropDataset(Dataset):
-    """Cached uint8 BGR crops (N, S, S, 3) and their headings, as CHW RGB tensors.
-
-    mirror: half the items, drawn at random, are flipped left to right with the heading
-    mirrored to match, phi -> pi - phi (DESIGN.md section 2: phi = atan2(-dv, du), and
-    the flip negates du). Only right for a robot that looks the same in a mirror.
-    """
-
-    def __init__(
-        self,
-        crops_bgr: np.ndarray,
-        phi_rad: np.ndarray,
-        transform: v2.Transform,
-        mirror: bool = False,
-    ):
-        # One conversion for the whole cache: no per-item copies of the channel flip.
-        # copy(), not ascontiguousarray: an empty set would keep its negative stride.
-        self.images = torch.from_numpy(crops_bgr[..., ::-1].transpose(0, 3, 1, 2).copy())
-        self.phi = torch.from_numpy(np.asarray(phi_rad, dtype=np.float32))
-        self.transform = transform
-        self.mirror = mirror
-
-    def __len__(self) -> int:
-        return len(self.phi)
-
-    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
-        image, phi = self.images[i], self.phi[i]
-        if self.mirror and torch.rand(()) < 0.5:
-            image, phi = image.flip(-1), mirrored_phi(phi)
-        return self.transform(image), phi
-
-
-def mirrored_phi(phi_rad: torch.Tensor) -> torch.Tensor:
-    """The image heading of the left-right mirrored picture, in [0, 2*pi)."""
-    return torch.remainder(math.pi - phi_rad, 2 * math.pi)
+MIN_GAIN_DEG = 0.01  # a smaller fall of the validation median is not an improvement
 
 
 @dataclass(frozen=True)
@@ -139,12 +67,75 @@ def train_orientation(
     cfg: OrientTrainConfig,
     out_dir: Path,
     on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
+    cache_dir: Path | None = None,
+    events: EventSink = ignore,
 ) -> TrainResult:
-    """Train on train_idx; keep the checkpoint with the lowest validation median error."""
+    """Train on train_idx; keep the checkpoint with the lowest validation median error.
+
+    With cfg.frozen_blocks set, only the blocks after them train, on features cached in
+    cache_dir (default out_dir); otherwise the whole network trains on the crops.
+    """
     torch.manual_seed(cfg.seed)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     net = OrientationNet(cfg.net)
+    best = _Best(out_dir / CHECKPOINT_FILE, cfg, on_epoch)
+    t0 = time.monotonic()
+    if cfg.frozen_blocks is None:
+        _train_on_crops(net, crops_bgr, phi_rad, train_idx, val_idx, cfg, best)
+    else:
+        features = cached_features(
+            crops_bgr, phi_rad, train_idx, cfg, Path(cache_dir or out_dir), events
+        )
+        _train_on_features(net, features, phi_rad, train_idx, val_idx, cfg, best)
+    result = TrainResult(best.checkpoint, best.epoch, best.val, time.monotonic() - t0)
+    (out_dir / "train_metrics.json").write_text(
+        json.dumps(
+            {"best_epoch": result.best_epoch, "val": result.val, "train_s": result.train_s},
+            indent=1,
+        )
+        + "\n"
+    )
+    return result
+
+
+class _Best:
+    """The best epoch so far by validation median error, saved; and when to stop."""
+
+    def __init__(self, checkpoint: Path, cfg: OrientTrainConfig, on_epoch) -> None:
+        self.checkpoint, self.cfg, self.on_epoch = checkpoint, cfg, on_epoch
+        self.score, self.epoch, self.val = float("inf"), 0, {}
+
+    def update(self, net: OrientationNet, epoch: int, epochs: int, val: dict) -> bool:
+        """Record the epoch; True when training should stop (cfg.patience epochs, no better)."""
+        score = val.get("median_deg", -float(epoch))  # no validation: keep the last epoch
+        if score < self.score - MIN_GAIN_DEG or not val:
+            self.score, self.epoch, self.val = score, epoch, val
+            state = {"config": self.cfg.net.model_dump(), "state_dict": net.state_dict()}
+            torch.save(state, self.checkpoint)
+        if self.on_epoch is not None:
+            self.on_epoch(epoch, epochs, val)
+        return bool(val) and self.cfg.patience > 0 and epoch - self.epoch >= self.cfg.patience
+
+
+def _schedule(cfg: OrientTrainConfig, params, steps: int):
+    optimiser = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(
+        optimiser, max_lr=cfg.lr, total_steps=max(1, steps), pct_start=0.15
+    )
+    return optimiser, schedule
+
+
+def _step(cfg, net, optimiser, schedule, output: torch.Tensor, phi: torch.Tensor) -> None:
+    loss = orientation_loss(cfg.net.head, output, phi, cfg.alpha)
+    optimiser.zero_grad(set_to_none=True)
+    loss.backward()
+    optimiser.step()
+    schedule.step()
+
+
+def _train_on_crops(net, crops_bgr, phi_rad, train_idx, val_idx, cfg, best: _Best) -> None:
+    """The whole network, on freshly augmented crops every epoch (the paper's way)."""
     train_set = CropDataset(
         crops_bgr[train_idx],
         phi_rad[train_idx],
@@ -162,34 +153,52 @@ def train_orientation(
     )
     val_loader = DataLoader(val_set, batch_size=cfg.batch * 2, num_workers=0)
     epochs = epochs_for(cfg, len(loader))
-    optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    schedule = torch.optim.lr_scheduler.OneCycleLR(
-        optimiser, max_lr=cfg.lr, total_steps=epochs * max(1, len(loader)), pct_start=0.15
-    )
-    best = (float("inf"), 0, {})
-    checkpoint = out_dir / CHECKPOINT_FILE
-    t0 = time.monotonic()
+    optimiser, schedule = _schedule(cfg, net.parameters(), epochs * len(loader))
     for epoch in range(1, epochs + 1):
         net.train()
         for x, phi in loader:
-            loss = orientation_loss(cfg.net.head, net(x), phi, cfg.alpha)
-            optimiser.zero_grad(set_to_none=True)
-            loss.backward()
-            optimiser.step()
-            schedule.step()
+            _step(cfg, net, optimiser, schedule, net(x), phi)
         val = error_summary(predict(net, val_loader), phi_rad[val_idx]) if len(val_set) else {}
-        score = val.get("median_deg", -float(epoch))  # no validation: keep the last epoch
-        if score < best[0] or not len(val_set):
-            best = (score, epoch, val)
-            torch.save({"config": cfg.net.model_dump(), "state_dict": net.state_dict()}, checkpoint)
-        if on_epoch is not None:
-            on_epoch(epoch, epochs, val)
-    result = TrainResult(checkpoint, best[1], best[2], time.monotonic() - t0)
-    (out_dir / "train_metrics.json").write_text(
-        json.dumps(
-            {"best_epoch": result.best_epoch, "val": result.val, "train_s": result.train_s},
-            indent=1,
-        )
-        + "\n"
-    )
-    return result
+        if best.update(net, epoch, epochs, val):
+            return
+
+
+def _train_on_features(
+    net, features: CachedFeatures, phi_rad, train_idx, val_idx, cfg, best: _Best
+) -> None:
+    """The blocks after cfg.frozen_blocks, on the cached features of the crop copies.
+
+    Each epoch sees every training crop once, each time as one of its copies at random.
+    """
+    k = cfg.frozen_blocks
+    for p in net.parameters():
+        p.requires_grad_(False)
+    params = net.suffix_parameters(k)
+    for p in params:
+        p.requires_grad_(True)
+    copies = np.concatenate([features.plain[train_idx][None], features.augmented])
+    copies_phi = np.concatenate([phi_rad[train_idx][None], features.augmented_phi_rad])
+    n = len(train_idx)
+    batches = max(1, n // cfg.batch) if n > cfg.batch else 1
+    epochs = epochs_for(cfg, batches)
+    optimiser, schedule = _schedule(cfg, params, epochs * batches)
+    rng = np.random.default_rng(cfg.seed)
+    val_x = torch.from_numpy(features.plain[val_idx].astype(np.float32))
+    for epoch in range(1, epochs + 1):
+        net.train()
+        order, which = rng.permutation(n), rng.integers(0, len(copies), n)
+        for b in range(batches):
+            i = order[b * cfg.batch : (b + 1) * cfg.batch] if n > cfg.batch else order
+            x = torch.from_numpy(copies[which[i], i].astype(np.float32))
+            phi = torch.from_numpy(copies_phi[which[i], i].astype(np.float32))
+            _step(cfg, net, optimiser, schedule, net.forward_after(x, k), phi)
+        val = {}
+        if len(val_idx):
+            net.eval()
+            with torch.no_grad():
+                phi_hat = torch.cat(
+                    [net.decode(net.forward_after(x, k))[0] for x in val_x.split(256)]
+                )
+            val = error_summary(phi_hat.numpy(), phi_rad[val_idx])
+        if best.update(net, epoch, epochs, val):
+            return
