@@ -33,13 +33,13 @@ from benchmarks.orientation import (
     MODELS,
     PROFILES,
     checkpoint_of,
-    held_out_estimates,
     model_config,
 )
 from camservo.control.config import SafetyConfig
 from camservo.deployment import open_deployment
 from camservo.orient.metrics import heading_errors_deg
 from camservo.orient.steps import OrientationLabels
+from camservo.sim.scoring import held_out_estimates
 
 BANDS = [(0.0, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 1.01)]
 COLOURS = ("green", "red", "blue")  # truth, network, label on the worst-crops sheet

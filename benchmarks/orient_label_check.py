@@ -27,11 +27,11 @@ from benchmarks.orientation import (
     checkpoint_of,
     model_config,
     row_label_config,
-    score_vs_truth,
 )
 from benchmarks.orientation_rows import CHECKED_MODEL
 from camservo.deployment import open_deployment
 from camservo.orient.steps import OrientationLabels, read_wander_track
+from camservo.sim.scoring import score_vs_truth
 
 ROOMS = {"full": "workshop", "quick": "office_1", "tiny": "office_1"}  # the default room
 

@@ -28,12 +28,10 @@ import json
 import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
-from torch.utils.data import DataLoader
 
 from benchmarks.common import add_profile_args, results_dir, suffix_of, work_root
 from benchmarks.orientation_profiles import CAMERA, MODELS, PROFILES, run_name
@@ -43,18 +41,13 @@ from camservo.deployment import DeploymentConfig, open_deployment
 from camservo.detect.steps import WINDOW_ONNX_FILE, export_window_model
 from camservo.io.recording import Recording
 from camservo.orient.config import OrientLabelConfig, OrientNetConfig, OrientTrainConfig
-from camservo.orient.estimator import load_checkpoint
-from camservo.orient.metrics import error_summary
-from camservo.orient.splits import time_splits
 from camservo.orient.steps import (
-    OrientationLabels,
-    crop_cache,
     label_orientation,
     read_wander_track,
     train_orientation_step,
 )
-from camservo.orient.train import CropDataset, plain_transform, predict_with_confidence
 from camservo.sim.rooms import get_room
+from camservo.sim.scoring import score_vs_truth
 
 ROBOT_SIZE_M = 0.35  # the turtlebot2's Kobuki base
 
@@ -112,53 +105,6 @@ def wander_stats(deploy) -> dict[str, float]:
         "detected_share": float(np.mean([box is not None for _, box, _ in detections])),
         "minutes": float(times[-1] - times[0]) / 60.0,
     }
-
-
-@dataclass(frozen=True)
-class HeldOutEstimates:
-    """A model's estimates on the test minutes' labelled frames, with what they are scored on."""
-
-    crops_bgr: np.ndarray
-    boxes_xyxy_px: np.ndarray
-    phi_hat_rad: np.ndarray
-    confidence: np.ndarray
-    label_phi_rad: np.ndarray
-    true_phi_rad: np.ndarray
-    visible_fraction: np.ndarray  # of the robot's silhouette, from the simulator's truth
-
-
-def held_out_estimates(
-    deploy, checkpoint: Path, cfg: OrientTrainConfig, labels: OrientationLabels
-) -> HeldOutEstimates:
-    """Run the checkpoint on the test split that cfg's splits give the labelled frames."""
-    idx = labels.labelled
-    with Recording(deploy.wander_recording) as rec:
-        truths = rec.truths()
-    true_phi = np.array([t.phi_image_rad for t in truths])[idx]
-    visible = np.array([t.visible_fraction for t in truths])[idx]
-    crops = crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
-    phi = labels.phi_rad[idx]
-    test = time_splits(
-        labels.times_s[idx], cfg.test_minutes, cfg.val_share, cfg.scarce_minutes
-    ).test
-    loader = DataLoader(CropDataset(crops[test], phi[test], plain_transform()), batch_size=128)
-    phi_hat, confidence = predict_with_confidence(load_checkpoint(checkpoint), loader)
-    return HeldOutEstimates(
-        crops[test],
-        labels.boxes_xyxy_px[idx][test],
-        phi_hat,
-        confidence,
-        phi[test],
-        true_phi[test],
-        visible[test],
-    )
-
-
-def score_vs_truth(
-    deploy, metrics: dict, cfg: OrientTrainConfig, labels: OrientationLabels
-) -> dict[str, float]:
-    t = held_out_estimates(deploy, Path(metrics["checkpoint"]), cfg, labels)
-    return error_summary(t.phi_hat_rad, t.true_phi_rad)
 
 
 def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrainConfig:

@@ -24,6 +24,7 @@ from camservo.errors import CamservoError
 from camservo.events import EventSink, Result, ignore
 from camservo.orient.steps import label_orientation, train_orientation_step
 from camservo.sim.operator import TAPED_CORNERS_FILE
+from camservo.sim.scoring import score_vs_truth
 from camservo.sim.trials import TrialRun, run_trial
 from camservo.spin.procedure import spin
 from camservo.spin.steps import label_spins
@@ -137,7 +138,10 @@ def run_demo(
         "wander_minutes": wandered.seconds / 60.0,
         "wander_detected_share": wandered.detected_share,
         "labelled_frames": int(heading.labelled.size),
-        "orientation_test_median_deg": orient["test_vs_labels"].get("median_deg"),
+        "heading_median_deg_labels": orient["test_vs_labels"].get("median_deg"),
+        "heading_median_deg_true": score_vs_truth(deploy, orient, cfg.orient, heading).get(
+            "median_deg"
+        ),
         "follow_completed": run.summary.completed,
         "follow_fault": run.summary.fault,
         "follow_max_xte_m": run.max_xte_m,

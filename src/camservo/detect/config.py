@@ -26,6 +26,14 @@ class DetectorTrainConfig(BaseModel):
     val_spins: int = Field(1, ge=1, description="spins held out for validation")
     # 20 epochs of 160 px crops from five spins train in about 5 minutes on 2 cores.
     epochs: int = Field(20, ge=1, le=1000)
+    train_minutes: float | None = Field(
+        None,
+        gt=0,
+        le=600,
+        description="train for this long instead: the epochs and the learning rate's decay "
+        "are fitted to the time (Ultralytics' time budget)",
+    )
+    warmup_epochs: float = Field(3.0, ge=0, le=100, description="Ultralytics' warm-up")
     batch: int = Field(16, ge=1, le=256)
     patience: int = Field(100, ge=1)
     seed: int = 0
