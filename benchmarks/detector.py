@@ -7,7 +7,8 @@ For each room and robot, in a fresh deployment folder:
   4. a different recording of the room (random drive elsewhere, actors, drifting light)
      scored against the true boxes: mAP50 (Ultralytics val), and recall at IoU 0.5 and
      median centre error of the box the run-time path picks (ONNX Runtime + tracker).
-wall_s is steps 1 to 3 (the whole detector step on these cores). Results go to
+wall_s is steps 1 to 3; step_s is step 3 alone (dataset, training, export: the
+`camservo train detector` step). Results go to
 benchmarks/results/detector.json after every room, so a long run keeps what it measured.
 
     .venv/bin/python -m benchmarks.detector                   # everything (hours)
@@ -203,6 +204,7 @@ def run_one(room: str, robot: str, work: Path, seed: int, prof: dict) -> dict[st
         "centre_err_px": round(centre_err, 2),
         "val_map50_on_spin_crops": round(trained.map50, 4),
         "train_s": round(trained.train_s, 1),
+        "step_s": round(trained.total_s, 1),
         "wall_s": round(wall_s, 1),
     }
 

@@ -135,7 +135,7 @@ def test_the_cli_runs_the_one_step_function(tmp_path, monkeypatch, command, step
     module = importlib.import_module(step)
     calls = []
 
-    def stand_in(deploy, devices, options, events):
+    def stand_in(deploy, devices, options, events, **extra):
         calls.append((deploy.root, devices))
         return fake_results[command]
 

@@ -16,7 +16,8 @@ from camservo.detect.config import DetectorTrainConfig
 from camservo.errors import CamservoError
 from camservo.gui.config import GuiConfig
 from camservo.io.devices import DevicesConfig
-from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
+from camservo.orient.config import LiveTrainConfig, OrientLabelConfig, OrientTrainConfig
+from camservo.orient.live import HeadingTraining
 from camservo.paths import DeploymentPaths
 from camservo.sim.config import SimConfig
 from camservo.spin.config import SpinConfig
@@ -32,9 +33,14 @@ class DeploymentConfig(BaseModel):
     wander: WanderConfig = WanderConfig()
     orient_labels: OrientLabelConfig = OrientLabelConfig()
     orient: OrientTrainConfig = OrientTrainConfig()
+    orient_live: LiveTrainConfig = LiveTrainConfig()
     follow: FollowerConfig = FollowerConfig()
     safety: SafetyConfig = SafetyConfig()
     gui: GuiConfig = GuiConfig()
+
+    def heading_training(self) -> HeadingTraining:
+        """The sections the wander's background trainer reads."""
+        return HeadingTraining(self.orient, self.orient_labels, self.orient_live)
 
 
 class Deployment(DeploymentPaths):

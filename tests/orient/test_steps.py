@@ -22,35 +22,36 @@ from camservo.types import Box, Frame, Twist
 W, H, FPS = 160, 120, 10
 
 
-def write_wander(path, seconds=60.0, turn_every_s=6.0, detect=True):
-    """A dot-headed blob drives straight, turns on the spot, drives on, bouncing in the image."""
+def blob_wander(seconds=60.0, turn_every_s=6.0, detect=True):
+    """(frame, box, command) of a dot-headed blob that drives straight, turns on the spot,
+    drives on, bouncing in the image."""
     rng = np.random.default_rng(0)
     u, v, phi = 80.0, 60.0, 0.3
+    for i in range(int(seconds * FPS)):
+        t = i / FPS
+        turning = (t % turn_every_s) > turn_every_s - 1.0
+        if turning:
+            phi += 1.5 / FPS
+        else:
+            u += 30 * math.cos(phi) / FPS
+            v -= 30 * math.sin(phi) / FPS
+            if not (20 < u < W - 20 and 20 < v < H - 20):
+                phi += math.pi
+                u, v = float(np.clip(u, 21, W - 21)), float(np.clip(v, 21, H - 21))
+        img = np.full((H, W, 3), 90, np.uint8) + rng.integers(0, 8, (H, W, 3), dtype=np.uint8)
+        cv2.circle(img, (int(u), int(v)), 9, (30, 30, 30), -1)
+        tip = (int(u + 6 * math.cos(phi)), int(v - 6 * math.sin(phi)))
+        cv2.circle(img, tip, 3, (220, 220, 220), -1)
+        box = Box(u - 10, v - 10, u + 10, v + 10) if detect else None
+        yield Frame(img, t, i), box, Twist(0.0, 1.5) if turning else Twist(0.3, 0.0)
+
+
+def write_wander(path, seconds=60.0, turn_every_s=6.0, detect=True):
     with Recorder(path) as rec:
-        for i in range(int(seconds * FPS)):
-            t = i / FPS
-            turning = (t % turn_every_s) > turn_every_s - 1.0
-            if turning:
-                phi += 1.5 / FPS
-            else:
-                u += 30 * math.cos(phi) / FPS
-                v -= 30 * math.sin(phi) / FPS
-                if not (20 < u < W - 20 and 20 < v < H - 20):
-                    phi += math.pi
-                    u, v = float(np.clip(u, 21, W - 21)), float(np.clip(v, 21, H - 21))
-            img = np.full((H, W, 3), 90, np.uint8) + rng.integers(0, 8, (H, W, 3), dtype=np.uint8)
-            cv2.circle(img, (int(u), int(v)), 9, (30, 30, 30), -1)
-            cv2.circle(
-                img,
-                (int(u + 6 * math.cos(phi)), int(v - 6 * math.sin(phi))),
-                3,
-                (220, 220, 220),
-                -1,
-            )
-            rec.write_frame(Frame(img, t, i))
-            box = Box(u - 10, v - 10, u + 10, v + 10) if detect else None
-            rec.write_detection(t, box, 0.9)
-            rec.write_command(t, Twist(0.0, 1.5) if turning else Twist(0.3, 0.0))
+        for frame, box, command in blob_wander(seconds, turn_every_s, detect):
+            rec.write_frame(frame)
+            rec.write_detection(frame.t_s, box, 0.9)
+            rec.write_command(frame.t_s, command)
 
 
 @pytest.fixture

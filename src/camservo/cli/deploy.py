@@ -159,7 +159,15 @@ def train_detector(
 def wander(
     deployment: DeployOpt,
     minutes: Annotated[
-        float | None, typer.Option(help="how long to wander (the deployment's wander.minutes)")
+        float | None,
+        typer.Option(help="how long to wander at most (the deployment's wander.minutes)"),
+    ] = None,
+    learn: Annotated[
+        bool | None,
+        typer.Option(
+            help="train the heading network meanwhile and stop once it stops improving "
+            "(the deployment's wander.learn_heading)"
+        ),
     ] = None,
     devices: DevicesOpt = None,
     camera: CameraOpt = None,
@@ -172,11 +180,12 @@ def wander(
 
     deploy = open_deployment(deployment)
     cfg = deploy.load_config()
-    cfg = cfg.model_copy(update={"wander": _updated(cfg.wander, minutes=minutes)})
+    wander_cfg = _updated(cfg.wander, minutes=minutes, learn_heading=learn)
+    cfg = cfg.model_copy(update={"wander": wander_cfg})
     cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key)
     sink = make_sink(console)
     with open_devices(cfg, sink) as opened:
-        wander_step(deploy, opened, cfg.wander, sink)
+        wander_step(deploy, opened, cfg.wander, sink, heading=cfg.heading_training())
 
 
 @label_app.command("orientation")

@@ -8,6 +8,7 @@ on the files the step before wrote, so any of them can be rerun alone.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -121,7 +122,8 @@ def run_demo(
     labels = step("label spins", lambda: label_spins(deploy, cfg.spin.interpolation, events))
     detector = step("train detector", lambda: train_detector(deploy, cfg.detector, events))
     wander_cfg = _with_fps(cfg, prof["wander_fps"])
-    wandered = step("wander", lambda: _moving(wander, deploy, wander_cfg, cfg.wander, events))
+    learning = functools.partial(wander, heading=cfg.heading_training())
+    wandered = step("wander", lambda: _moving(learning, deploy, wander_cfg, cfg.wander, events))
     heading = step("label orientation", lambda: label_orientation(deploy, cfg.orient_labels))
     orient = step(
         "train orientation", lambda: train_orientation_step(deploy, cfg.orient, events=events)

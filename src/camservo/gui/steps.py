@@ -232,13 +232,14 @@ class StepRunner:
         spin(self.deploy, devices, cfg, RunEvents(run, self.hub))
 
     def _wander(self, run: StepRun, devices: Devices, options: StepOptions) -> None:
-        cfg = self.deploy.load_config().wander
+        full = self.deploy.load_config()
+        cfg = full.wander
         if options.minutes is not None:
             cfg = cfg.model_copy(update={"minutes": options.minutes})
         perception = self._perception()
         detector = PerceptionDetector(perception) if perception is not None else None
         events = RunEvents(run, self.hub)
-        wander(self.deploy, devices, cfg, events, detector, run.stop)
+        wander(self.deploy, devices, cfg, events, detector, run.stop, full.heading_training())
         fence = load_geofence(self.deploy)
         self._plot(run, "wander", fence_px=fence.polygon_px)
 

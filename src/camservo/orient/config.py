@@ -119,3 +119,28 @@ class OrientLabelConfig(BaseModel):
 def epochs_for(cfg: OrientTrainConfig, batches_per_epoch: int) -> int:
     """cfg.epochs, or more where that many epochs of a small set fall short of min_steps."""
     return max(cfg.epochs, -(-cfg.min_steps // max(1, batches_per_epoch)))
+
+
+class LiveTrainConfig(BaseModel):
+    """Training the heading network in the background while the robot wanders."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    round_s: float = Field(30.0, gt=0, le=600, description="wander seconds between rounds")
+    epochs_per_round: int = Field(3, ge=1, le=100)
+    # Validation frames come in whole chunks of the wander, not single frames: a frame's
+    # neighbours look almost the same, so they would flatter the error.
+    val_chunk_s: float = Field(10.0, gt=0, le=600, description="the wander cut into chunks")
+    val_every: int = Field(5, ge=2, le=100, description="every n-th chunk is validation")
+    min_minutes: float = Field(3.0, ge=0, le=600, description="never end the wander earlier")
+    patience_rounds: int = Field(
+        3, ge=1, le=100, description="rounds without a better validation median: it has stopped"
+    )
+    min_gain_deg: float = Field(
+        0.1, ge=0, le=180, description="a smaller fall of the median is no improvement"
+    )
+    frames_per_s: float = Field(
+        5.0, gt=0, le=120, description="frames handed to the trainer (the wanders' rate)"
+    )
+    queue_frames: int = Field(
+        600, ge=10, le=100000, description="frames waiting for the trainer; more are dropped"
+    )

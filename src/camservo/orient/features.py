@@ -113,25 +113,20 @@ def _compute(
     step: str,
 ) -> CachedFeatures:
     import torch
-    from torch.utils.data import DataLoader
 
     from camservo.orient.dataset import CropDataset, plain_transform, train_augmentations
 
-    session = _prefix_session(cfg, work_dir)
+    session = prefix_session(cfg, work_dir)
     copies = cfg.feature_copies - 1
     total = len(crops_bgr) + copies * len(train_idx)
-    done = 0
+    done = [0]
+
+    def counted(n: int) -> None:
+        done[0] += n
+        events(Progress(step, "crop copies through the frozen blocks", done[0], total))
 
     def run(dataset: CropDataset) -> tuple[np.ndarray, np.ndarray]:
-        nonlocal done
-        loader = DataLoader(dataset, batch_size=BATCH, num_workers=cfg.workers)
-        out, phis = [], []
-        for x, phi in loader:
-            out.append(session.run(None, {"crops": x.numpy()})[0].astype(np.float16))
-            phis.append(phi.numpy())
-            done += len(x)
-            events(Progress(step, "crop copies through the frozen blocks", done, total))
-        return np.concatenate(out), np.concatenate(phis)
+        return run_prefix(session, dataset, cfg.workers, counted)
 
     plain, _ = run(CropDataset(crops_bgr, phi_rad, plain_transform()))
     torch.manual_seed(cfg.seed)  # the same copies for the same settings, as the key says
@@ -151,7 +146,22 @@ def _compute(
     )
 
 
-def _prefix_session(cfg: OrientTrainConfig, work_dir: Path):
+def run_prefix(session, dataset, workers: int = 0, on_batch=None) -> tuple[np.ndarray, np.ndarray]:
+    """(features float16 (N, C, H, W), headings (N,)) of a CropDataset through the prefix."""
+    from torch.utils.data import DataLoader
+
+    out, phis = [], []
+    for x, phi in DataLoader(dataset, batch_size=BATCH, num_workers=workers):
+        out.append(session.run(None, {"crops": x.numpy()})[0].astype(np.float16))
+        phis.append(phi.numpy())
+        if on_batch is not None:
+            on_batch(len(x))
+    if not out:
+        return np.zeros((0,), np.float16), np.zeros(0, np.float32)
+    return np.concatenate(out), np.concatenate(phis)
+
+
+def prefix_session(cfg: OrientTrainConfig, work_dir: Path, threads: int | None = None):
     """An ONNX Runtime session on the frozen blocks, exported for these settings."""
     import torch
 
@@ -173,4 +183,4 @@ def _prefix_session(cfg: OrientTrainConfig, work_dir: Path):
             opset_version=17,
             dynamo=False,
         )
-    return cpu_session(path, "frozen blocks", torch.get_num_threads())
+    return cpu_session(path, "frozen blocks", threads or torch.get_num_threads())

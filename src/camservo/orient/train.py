@@ -166,39 +166,60 @@ def _train_on_crops(net, crops_bgr, phi_rad, train_idx, val_idx, cfg, best: _Bes
 def _train_on_features(
     net, features: CachedFeatures, phi_rad, train_idx, val_idx, cfg, best: _Best
 ) -> None:
-    """The blocks after cfg.frozen_blocks, on the cached features of the crop copies.
-
-    Each epoch sees every training crop once, each time as one of its copies at random.
-    """
-    k = cfg.frozen_blocks
-    for p in net.parameters():
-        p.requires_grad_(False)
-    params = net.suffix_parameters(k)
-    for p in params:
-        p.requires_grad_(True)
+    """The blocks after cfg.frozen_blocks, on the cached features of the crop copies."""
+    params = trainable_after(net, cfg.frozen_blocks)
     copies = np.concatenate([features.plain[train_idx][None], features.augmented])
     copies_phi = np.concatenate([phi_rad[train_idx][None], features.augmented_phi_rad])
     n = len(train_idx)
-    batches = max(1, n // cfg.batch) if n > cfg.batch else 1
+    batches = max(1, n // cfg.batch)
     epochs = epochs_for(cfg, batches)
     optimiser, schedule = _schedule(cfg, params, epochs * batches)
     rng = np.random.default_rng(cfg.seed)
-    val_x = torch.from_numpy(features.plain[val_idx].astype(np.float32))
     for epoch in range(1, epochs + 1):
-        net.train()
-        order, which = rng.permutation(n), rng.integers(0, len(copies), n)
-        for b in range(batches):
-            i = order[b * cfg.batch : (b + 1) * cfg.batch] if n > cfg.batch else order
-            x = torch.from_numpy(copies[which[i], i].astype(np.float32))
-            phi = torch.from_numpy(copies_phi[which[i], i].astype(np.float32))
-            _step(cfg, net, optimiser, schedule, net.forward_after(x, k), phi)
+        features_epoch(net, cfg, copies, copies_phi, optimiser, schedule, rng)
         val = {}
         if len(val_idx):
-            net.eval()
-            with torch.no_grad():
-                phi_hat = torch.cat(
-                    [net.decode(net.forward_after(x, k))[0] for x in val_x.split(256)]
-                )
-            val = error_summary(phi_hat.numpy(), phi_rad[val_idx])
+            phi_hat = predict_features(net, cfg.frozen_blocks, features.plain[val_idx])
+            val = error_summary(phi_hat, phi_rad[val_idx])
         if best.update(net, epoch, epochs, val):
             return
+
+
+def trainable_after(net: OrientationNet, frozen_blocks: int) -> list[torch.nn.Parameter]:
+    """Freeze the network but for what follows its first frozen_blocks blocks; those."""
+    for p in net.parameters():
+        p.requires_grad_(False)
+    params = net.suffix_parameters(frozen_blocks)
+    for p in params:
+        p.requires_grad_(True)
+    return params
+
+
+def features_epoch(
+    net: OrientationNet,
+    cfg: OrientTrainConfig,
+    copies: np.ndarray,
+    copies_phi: np.ndarray,
+    optimiser,
+    schedule,
+    rng: np.random.Generator,
+) -> None:
+    """One pass over the training crops (K, N, C, H, W), each as one of its K copies at random."""
+    net.train()
+    n = copies.shape[1]
+    order, which = rng.permutation(n), rng.integers(0, len(copies), n)
+    for b in range(max(1, n // cfg.batch)):
+        i = order[b * cfg.batch : (b + 1) * cfg.batch] if n > cfg.batch else order
+        x = torch.from_numpy(copies[which[i], i].astype(np.float32))
+        phi = torch.from_numpy(copies_phi[which[i], i].astype(np.float32))
+        _step(cfg, net, optimiser, schedule, net.forward_after(x, cfg.frozen_blocks), phi)
+
+
+def predict_features(net: OrientationNet, frozen_blocks: int, features: np.ndarray) -> np.ndarray:
+    """phi_rad (N,) from the frozen blocks' features (N, C, H, W)."""
+    net.eval()
+    x = torch.from_numpy(features.astype(np.float32))
+    with torch.no_grad():
+        return torch.cat(
+            [net.decode(net.forward_after(b, frozen_blocks))[0] for b in x.split(256)]
+        ).numpy()

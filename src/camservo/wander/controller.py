@@ -32,7 +32,12 @@ from camservo.wander.geofence import Geofence
 
 class WanderConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
-    minutes: float = Field(45.0, gt=0, le=600, description="how long the step wanders")
+    minutes: float = Field(45.0, gt=0, le=600, description="how long the step wanders at most")
+    learn_heading: bool = Field(
+        True,
+        description="train the heading network in the background and end the wander once "
+        "its validation error stops improving (orient_live)",
+    )
     v_mps: float = Field(0.25, gt=0, le=1.5)
     min_turn_deg: float = Field(90.0, ge=0, le=360)
     max_turn_deg: float = Field(270.0, ge=0, le=360)

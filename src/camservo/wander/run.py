@@ -13,10 +13,11 @@ from pathlib import Path
 
 from camservo.detect.detector import Detector, RobotTracker
 from camservo.errors import CamservoError
-from camservo.events import EventSink, Loop, Progress, ignore
+from camservo.events import EventSink, Loop, Message, Progress, ignore
 from camservo.interrupt import StopRequest, stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.recording import Recorder
+from camservo.orient.live import HeadingLearner
 from camservo.types import Frame, Twist
 from camservo.wander.controller import WanderController
 
@@ -33,6 +34,8 @@ class WanderSummary:
     blind_stops: int
     stall_stops: int  # stops because the box stood still while the robot drove
     interrupted: bool
+    heading_learned: bool = False  # ended early: the heading network stopped improving
+    heading_val_median_deg: float | None = None  # the background trainer's best
 
 
 def _check_size(frame: Frame, fence_wh: tuple[int, int]) -> None:
@@ -53,8 +56,12 @@ def run_wander(
     duration_s: float,
     events: EventSink = ignore,
     stop_request: StopRequest | None = None,
+    learner: HeadingLearner | None = None,
 ) -> WanderSummary:
+    """Wander until duration_s, a stop request, or (with a learner) until the heading
+    network it trains in the background stops improving."""
     tracker = RobotTracker()
+    learned = False
     frames = detected = turns = 0
     t_first: float | None = None
     t_s, last_progress_s = 0.0, -PROGRESS_EVERY_S
@@ -81,7 +88,11 @@ def run_wander(
                 if t_s - last_progress_s >= PROGRESS_EVERY_S:
                     events(Progress(STEP, "seconds wandered", t_s - t_first, duration_s))
                     last_progress_s = t_s
-                if any(r.requested for r in requests) or t_s - t_first >= duration_s:
+                if learner is not None:
+                    learner.add(frame, box, sent)
+                    _report_learning(learner, events)
+                    learned = learner.done(t_s - t_first)
+                if learned or any(r.requested for r in requests) or t_s - t_first >= duration_s:
                     break
         finally:
             rec.write_command(t_s, robot.stop())
@@ -93,7 +104,27 @@ def run_wander(
         blind_stops=controller.blind_stops,
         stall_stops=controller.stall_stops,
         interrupted=any(r.requested for r in requests),
+        heading_learned=learned,
+        heading_val_median_deg=learner.latest.best_median_deg
+        if learner is not None and learner.latest is not None
+        else None,
     )
+
+
+def _report_learning(learner: HeadingLearner, events: EventSink) -> None:
+    for status in learner.poll():
+        events(
+            Progress(
+                STEP,
+                f"heading network's training rounds (validation median "
+                f"{status.val_median_deg:.2f} deg on {status.val_frames} frames, best "
+                f"{status.best_median_deg:.2f}, {status.labelled} labelled)",
+                status.round,
+            )
+        )
+    if learner.error is not None:
+        events(Message(STEP, learner.error, "warn"))
+        learner.error = None
 
 
 def _loop_event(frame: Frame, chosen, sent: Twist, mode: str, now_s: float) -> Loop:

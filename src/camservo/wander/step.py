@@ -7,17 +7,22 @@ recording's box-to-box motion then labels the heading (`camservo label orientati
 
 from __future__ import annotations
 
+from contextlib import ExitStack
+
 from camservo.config import load_json
 from camservo.detect.detector import Detector
 from camservo.detect.steps import load_deployment_detector
 from camservo.events import EventSink, Message, Result, ignore
 from camservo.interrupt import StopRequest
 from camservo.io.devices import Devices
+from camservo.orient.live import HeadingLearner, HeadingTraining
 from camservo.paths import DeploymentPaths
 from camservo.spin.schema import RotationCalibration
 from camservo.wander.controller import WanderConfig, WanderController
 from camservo.wander.geofence import Geofence
 from camservo.wander.run import STEP, WanderSummary, run_wander
+
+LIVE_DIR = "live"  # under orient/: the background trainer's best model
 
 
 def load_rotation(deploy: DeploymentPaths) -> RotationCalibration:
@@ -40,28 +45,47 @@ def wander(
     events: EventSink = ignore,
     detector: Detector | None = None,
     stop_request: StopRequest | None = None,
+    heading: HeadingTraining | None = None,
 ) -> WanderSummary:
     """Wander cfg.minutes inside the deployment's geofence (the operator draws it when
     there is none) into deploy.wander_recording; the robot is left stopped.
 
-    detector: the deployment's trained one unless given (a stand-in for tests)."""
+    detector: the deployment's trained one unless given (a stand-in for tests).
+    heading: with cfg.learn_heading, the heading network trains in the background
+    (orient/live/) and the wander ends once it stops improving."""
     if not deploy.geofence.exists():
         devices.operator.draw_geofence(deploy)
     fence = load_geofence(deploy)
     rotation = load_rotation(deploy)
     detector = detector if detector is not None else load_deployment_detector(deploy)
     controller = WanderController(fence, rotation, cfg)
-    summary = run_wander(
-        devices.camera,
-        devices.robot,
-        detector,
-        controller,
-        deploy.wander_recording,
-        cfg.minutes * 60.0,
-        events,
-        stop_request,
-    )
+    with ExitStack() as stack:
+        learner = None
+        if cfg.learn_heading and heading is not None and heading.train.frozen_blocks is None:
+            why = "learning while wandering needs orient.frozen_blocks: wandering the full time"
+            events(Message(STEP, why, "warn"))
+        elif cfg.learn_heading and heading is not None:
+            learner = stack.enter_context(
+                HeadingLearner(
+                    deploy.orient_dir / LIVE_DIR, heading.train, heading.labels, heading.live
+                )
+            )
+        summary = run_wander(
+            devices.camera,
+            devices.robot,
+            detector,
+            controller,
+            deploy.wander_recording,
+            cfg.minutes * 60.0,
+            events,
+            stop_request,
+            learner,
+        )
     state = "interrupted, kept" if summary.interrupted else "recorded"
+    if summary.heading_learned:
+        state += (
+            f" (the heading network stopped improving at {summary.heading_val_median_deg:.2f} deg)"
+        )
     message = (
         f"{state} {summary.seconds / 60:.1f} min of wandering in {deploy.wander_recording}: "
         f"{summary.turns} turns, robot detected in {100 * summary.detected_share:.1f} % of "
@@ -74,6 +98,8 @@ def wander(
         "turns": summary.turns,
         "blind_stops": summary.blind_stops,
         "stall_stops": summary.stall_stops,
+        "heading_learned": summary.heading_learned,
+        "heading_val_median_deg": summary.heading_val_median_deg,
     }
     if summary.stall_stops:
         events(
