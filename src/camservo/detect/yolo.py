@@ -97,7 +97,6 @@ def train_yolo(
     model.train(
         data=str(data_yaml),
         epochs=cfg.epochs,
-        time=cfg.train_minutes / 60.0 if cfg.train_minutes else None,
         warmup_epochs=cfg.warmup_epochs,
         imgsz=cfg.crop_px,
         batch=cfg.batch,
