@@ -108,6 +108,11 @@ def wander_stats(deploy) -> dict[str, float]:
 
 
 def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrainConfig:
+    """The row's settings: the shipped defaults, the profile's, then the row's own.
+
+    A row that trains the whole network takes the profile's epochs and min_steps; one
+    with frozen blocks (the shipped default) its own epochs and early stop, or the
+    profile's `frozen_train` (the tiny smoke run)."""
     base = OrientTrainConfig()
     spec = {k: v for k, v in MODELS[model].items() if k != "labels"}
     net = {k: v for k, v in spec.items() if k in OrientNetConfig.model_fields}
@@ -115,16 +120,20 @@ def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrain
     train = {"mirror": False, **{k: v for k, v in spec.items() if k not in net}}
     prof_train = dict(prof.get("train", {}))  # the profile's own settings (tiny)
     prof_net = prof_train.pop("net", {})
+    frozen = train.get("frozen_blocks", base.frozen_blocks) is not None
+    if frozen:
+        steps = prof.get("frozen_train", {})
+    else:
+        steps = {"epochs": prof["epochs"][data], "min_steps": prof["min_steps"]}
     return OrientTrainConfig.model_validate(  # validated: a mistyped key fails here
         {
             **base.model_dump(),
             "net": {**base.net.model_dump(), **prof_net, **net},
             **prof_train,
             **train,
+            **steps,
             "test_minutes": prof["test_minutes"],
             "scarce_minutes": prof["scarce_minutes"] if data == "scarce" else None,
-            "epochs": prof["epochs"][data],
-            "min_steps": prof["min_steps"],
             "workers": workers,
         }
     )

@@ -9,23 +9,32 @@ from __future__ import annotations
 from pathlib import Path
 
 from benchmarks.common import ORIENT_ROOMS, TINY_CAMERA, TINY_DETECTOR
-from benchmarks.orientation_rows import CHECKED_MODEL, DEFAULT_MODEL
+from benchmarks.orientation_rows import CHECKED_MODEL, DEFAULT_MODEL, WHOLE_MODEL
 
 __all__ = ["CAMERA", "MODELS", "PROFILES", "outputs", "run_name"]
 
+# Every row but the shipped default trains the whole network on freshly augmented crops
+# every epoch (orient.frozen_blocks null), as the paper does; WHOLE below adds that.
+WHOLE = {"frozen_blocks": None}
 MODELS = {
-    "Pure Regression": {"head": "regression", "pooling": "avg", "fc_layers": 1},
-    "Avg Pool - 1 FC": {"head": "bins", "pooling": "avg", "fc_layers": 1},
-    "Max Pool - 1 FC": {"head": "bins", "pooling": "max", "fc_layers": 1},
-    "Avg Pool - 5 FC": {"head": "bins", "pooling": "avg", "fc_layers": 5},
-    "Max Pool - 5 FC": {"head": "bins", "pooling": "max", "fc_layers": 5},
-    "(sin, cos)": {"head": "sincos", "pooling": "avg", "fc_layers": 1},
+    "Pure Regression": {"head": "regression", "pooling": "avg", "fc_layers": 1, **WHOLE},
+    "Avg Pool - 1 FC": {"head": "bins", "pooling": "avg", "fc_layers": 1, **WHOLE},
+    "Max Pool - 1 FC": {"head": "bins", "pooling": "max", "fc_layers": 1, **WHOLE},
+    "Avg Pool - 5 FC": {"head": "bins", "pooling": "avg", "fc_layers": 5, **WHOLE},
+    "Max Pool - 5 FC": {"head": "bins", "pooling": "max", "fc_layers": 5, **WHOLE},
+    "(sin, cos)": {"head": "sincos", "pooling": "avg", "fc_layers": 1, **WHOLE},
     # Not in the paper: its augmentations plus left-right mirrored crops and headings (the
     # shipped default). The rows above are the paper's: no mirroring.
-    "Avg Pool - 1 FC, mirrored": {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True},
+    WHOLE_MODEL: {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True, **WHOLE},
     # The (sin, cos) baseline with the default's mirrored crops: on scarce data the plain
     # (sin, cos) matched the default in three rooms and flipped 12.5 % in empty_room.
-    "(sin, cos), mirrored": {"head": "sincos", "pooling": "avg", "fc_layers": 1, "mirror": True},
+    "(sin, cos), mirrored": {
+        "head": "sincos",
+        "pooling": "avg",
+        "fc_layers": 1,
+        "mirror": True,
+        **WHOLE,
+    },
     # Labels only where the box kept its size within 20 % (orient_labels.max_size_ratio).
     CHECKED_MODEL: {
         "head": "bins",
@@ -33,6 +42,7 @@ MODELS = {
         "fc_layers": 1,
         "mirror": True,
         "labels": {"max_size_ratio": 1.2},
+        **WHOLE,
     },
     # Labels over 1.5 s instead of 1 s: closer to the truth in all five rooms
     # (benchmarks/orient_labels.py), for a tenth fewer labelled frames in four of them.
@@ -42,6 +52,7 @@ MODELS = {
         "fc_layers": 1,
         "mirror": True,
         "labels": {"interval_s": 1.5},
+        **WHOLE,
     },
     # Crops shifted and scaled as a detector's box errs, and partly hidden under noise as
     # a passer-by hides the robot: the workshop's misses (benchmarks/orient_confidence.py).
@@ -52,7 +63,12 @@ MODELS = {
         "mirror": True,
         "box_jitter": 0.15,
         "erase_p": 0.5,
+        **WHOLE,
     },
+    # The shipped default: the mirrored model with Lite0's first blocks frozen, trained
+    # on the cached features of a few augmented copies of each crop, with the shipped
+    # epochs and early stop (the profile's epochs and min_steps are for the rows above).
+    DEFAULT_MODEL: {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True},
 }
 # The full 40 minutes give ~220 batches of 32 an epoch, the scarce 5 minutes ~28: with
 # min_steps the scarce runs get more epochs, for a comparable number of steps.
@@ -77,7 +93,8 @@ PROFILES = {
         "epochs": {"full": 6, "scarce": 6},
         "min_steps": 800,
         "models": list(MODELS),
-        "analysed_model": DEFAULT_MODEL,
+        # The analyses after it were measured on the whole-network default of the time.
+        "analysed_model": WHOLE_MODEL,
         "workers": 1,
         "timing": "one thread each, with one to three other jobs: not a clean timing",
     },
@@ -102,6 +119,7 @@ PROFILES = {
             "orient_labels": {"min_move_px": 4.0},
         },
         "train": {"batch": 16, "net": {"crop_px": 48}},
+        "frozen_train": {"epochs": 1, "min_steps": 0, "feature_copies": 2},
     },
 }
 CAMERA = {"width_px": 640, "height_px": 480}  # unless the profile has a camera of its own
