@@ -2,13 +2,14 @@
 
 Table I's training minutes were measured with other jobs on the cores. This trains the
 shipped default (the deployment's `orient` settings, as `camservo train orientation` uses
-them: all torch threads, its DataLoader workers) on one room's full 45-minute wander, alone:
+them: all torch threads, its DataLoader workers) on each room's full 45-minute wander, alone:
 
-    .venv/bin/python -m benchmarks.orient_train_time --room office_1
+    .venv/bin/python -m benchmarks.orient_train_time --rooms office_1 workshop
 
-It times the two parts a first training pays: decoding and cropping every labelled frame
-(the crop cache is set aside for this, and put back if anything fails), then the training
-itself with the ONNX export and the test pass. Needs the room's recording from
+It times the parts a first training pays: decoding and cropping every labelled frame,
+then the training step itself (with frozen blocks: their features of every crop copy
+first), the ONNX export and the test pass. The crop and feature caches are set aside
+meanwhile, and put back if anything fails. Needs the rooms' recordings from
 benchmarks/orientation.py --profile full. Writes benchmarks/results/orient_train_time.json.
 The tiny profile trains one epoch of small crops instead, on orientation's tiny wander.
 """
@@ -20,6 +21,7 @@ import json
 import os
 import platform
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import torch
@@ -43,21 +45,40 @@ TINY = {
 PROFILES = {"full": {}, "quick": {}, "tiny": TINY}
 
 
-def timed_crops(deploy, labels: OrientationLabels, cfg: OrientTrainConfig) -> float:
-    """Seconds to decode and crop every labelled frame, with any cache set aside meanwhile."""
+@contextmanager
+def caches_aside(deploy, cfg: OrientTrainConfig):
+    """The crop and feature caches out of the way; back afterwards unless made afresh."""
     cached = sorted(deploy.orient_dir.glob(f"crops_{cfg.net.crop_px}px_*.npy"))
+    cached += sorted(deploy.orient_dir.glob("features_*.npz"))
     aside = [p.rename(p.with_name(p.name + ".aside")) for p in cached]
     try:
-        t0 = time.monotonic()
-        crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
-        return time.monotonic() - t0
+        yield
     finally:
         for p in aside:
             original = p.with_name(p.name.removesuffix(".aside"))
             if original.exists():
-                p.unlink()  # the fresh cache replaces it: same frames, same boxes
+                p.unlink()  # the fresh cache replaces it: same inputs, same contents
             else:
                 p.rename(original)
+
+
+def time_room(deploy, cfg: OrientTrainConfig) -> dict:
+    labels = OrientationLabels.load(deploy.orientation_labels)
+    with caches_aside(deploy, cfg):
+        t0 = time.monotonic()
+        crop_cache(deploy, labels, cfg.net.crop_px, cfg.net.margin)
+        crop_s = time.monotonic() - t0
+        metrics = train_orientation_step(deploy, cfg, RUN_NAME, labels)
+        step_s = time.monotonic() - crop_s - t0
+    return {
+        "train_frames": metrics["train_frames"],
+        "best_epoch": metrics["best_epoch"],
+        "crop_min": crop_s / 60.0,
+        "train_min": metrics["train_min"],
+        "train_export_test_min": step_s / 60.0,
+        "first_training_min": (crop_s + step_s) / 60.0,
+        "test_vs_labels": metrics["test_vs_labels"],
+    }
 
 
 def train_config(deploy, profile: str) -> OrientTrainConfig:
@@ -73,37 +94,31 @@ def train_config(deploy, profile: str) -> OrientTrainConfig:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_profile_args(parser)
-    parser.add_argument("--room", default="office_1")
+    parser.add_argument("--rooms", nargs="+", default=["office_1"])
     parser.add_argument(
         "--orient-work", "--work", type=Path, help="default: runs/bench_orient/PROFILE"
     )
     args = parser.parse_args(argv)
-    deploy = open_deployment(orient_rooms(args, [args.room])[0])
-    labels = OrientationLabels.load(deploy.orientation_labels)
-    cfg = train_config(deploy, args.profile)
-    crop_s = timed_crops(deploy, labels, cfg)
-    t0 = time.monotonic()
-    metrics = train_orientation_step(deploy, cfg, RUN_NAME, labels)
-    step_s = time.monotonic() - t0
-    result = {
-        "command": f"python -m benchmarks.orient_train_time --room {args.room}",
-        "model": DEFAULT_MODEL,
-        "room": args.room,
-        "machine": {
-            "cpu_count": os.cpu_count(),
-            "torch_threads": torch.get_num_threads(),
-            "dataloader_workers": cfg.workers,
-            "processor": platform.processor() or platform.machine(),
-        },
-        "epochs": cfg.epochs,
-        "train_frames": metrics["train_frames"],
-        "crop_min": crop_s / 60.0,
-        "train_min": metrics["train_min"],
-        "train_export_test_min": step_s / 60.0,
-        "first_training_min": (crop_s + step_s) / 60.0,
-        "test_vs_labels": metrics["test_vs_labels"],
-    }
-    results_file(args, "orient_train_time").write_text(json.dumps(result, indent=1) + "\n")
+    out = results_file(args, "orient_train_time")
+    result = json.loads(out.read_text()) if out.exists() else {}
+    rooms = result.get("rooms", {}) if result.get("model") == DEFAULT_MODEL else {}
+    for room, root in zip(args.rooms, orient_rooms(args, args.rooms), strict=True):
+        deploy = open_deployment(root)
+        cfg = train_config(deploy, args.profile)
+        rooms[room] = time_room(deploy, cfg)
+        result = {
+            "command": "python -m benchmarks.orient_train_time --rooms ROOM ...",
+            "model": DEFAULT_MODEL,
+            "machine": {
+                "cpu_count": os.cpu_count(),
+                "torch_threads": torch.get_num_threads(),
+                "dataloader_workers": cfg.workers,
+                "processor": platform.processor() or platform.machine(),
+            },
+            "settings": cfg.model_dump(exclude={"net"}),
+            "rooms": rooms,
+        }
+        out.write_text(json.dumps(result, indent=1) + "\n")  # after every room
     print(json.dumps(result, indent=1))
     return 0
 

@@ -203,12 +203,22 @@ BENCHMARKS: dict[str, Benchmark] = {
         ),
         Benchmark(
             "orient_train_time",
-            "clean training time of the default orientation model on one room's wander",
+            "clean training time of the default orientation model on each room's wander",
             ("orient_train_time.json",),
-            ("command", "model", "room", "crop_min", "train_min", "first_training_min"),
+            ("command", "model", "machine", "settings", "rooms"),
             _orient,
             deps=("orientation",),
             reads="orientation's wander recording and labels",
+        ),
+        Benchmark(
+            "deploy_time",
+            "the demo's deployment on this CPU: wall time per step, the heading and path "
+            "figures it deploys, and the default's training minutes and Table I medians",
+            ("deploy_time.json",),
+            ("machine", "demo_wall_s", "steps_s", "heading_median_deg_true", "orient_train_min"),
+            lambda ctx: ["--work", str(ctx.work / "bench_deploy_time")],
+            deps=("orient_train_time",),
+            reads="the simulator; orient_train_time's and orientation's results",
         ),
     ]
 }

@@ -31,27 +31,49 @@ from camservo.spin.procedure import spin
 from camservo.spin.steps import label_spins
 from camservo.wander.step import wander
 
-Profile = Literal["default", "small"]
+Profile = Literal["default", "small", "tiny"]
 
-# default: 640x480 as in the benchmarks, sized to finish in about 16 minutes on 2 cores.
-# small: the end-to-end test's, 640x480 with fewer detector epochs, a 4-minute wander and
-# fewer training steps: in office_1 its heading network erred by a median of 6.0 degrees
-# and its run reached the last corner with 6.0 cm of cross-track error at most. At
-# 320x240 the heading network does not get there (a median of 16 to 22 degrees at 48 px
-# crops; 64 px from 5 minutes was no better): its run stops for low heading confidence.
+# default: 640x480 as in the benchmarks, the shipped steps; the wander ends once the
+# heading network it trains in the background stops improving, after 3 to 6 minutes.
+# small: the end-to-end test's, a wander of at most 4 minutes.
+# tiny: a smoke run of every step at 320x240 in a few minutes; its heading network does
+# not learn at that size (a median of 16 to 22 degrees at 48 px crops), so its run stops
+# for low heading confidence.
 PROFILES: dict[str, dict] = {
     "default": {
         "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
         "wander": {"minutes": 6.0},
         "wander_fps": 5,
-        "orient": {"epochs": 6, "min_steps": 450, "test_minutes": 1.0},
+        "orient": {"test_minutes": 1.0},
     },
     "small": {
         "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
-        "detector": {"epochs": 15},
         "wander": {"minutes": 4.0},
         "wander_fps": 5,
-        "orient": {"epochs": 6, "min_steps": 300, "test_minutes": 0.5},
+        "orient": {"test_minutes": 0.5},
+    },
+    "tiny": {
+        "sim": {"camera": {"width_px": 320, "height_px": 240, "fps": 10}},
+        "spin": {"places": 3, "turns": 1},
+        "detector": {
+            "epochs": 40,
+            "frame_stride": 1,
+            "batch": 8,
+            "crop_px": 64,
+            "infer_imgsz": 320,
+            "window_px": 128,
+            "conf": 0.001,
+        },
+        "wander": {"minutes": 0.5, "learn_heading": False},
+        "wander_fps": 5,
+        "orient_labels": {"min_move_px": 4.0},
+        "orient": {
+            "test_minutes": 0.1,
+            "epochs": 1,
+            "min_steps": 0,
+            "batch": 16,
+            "net": {"crop_px": 48},
+        },
     },
 }
 
@@ -139,6 +161,7 @@ def run_demo(
         "detector_map50": detector.map50,
         "wander_minutes": wandered.seconds / 60.0,
         "wander_detected_share": wandered.detected_share,
+        "wander_heading_learned": wandered.heading_learned,
         "labelled_frames": int(heading.labelled.size),
         "heading_median_deg_labels": orient["test_vs_labels"].get("median_deg"),
         "heading_median_deg_true": score_vs_truth(deploy, orient, cfg.orient, heading).get(
