@@ -10,7 +10,12 @@ Latency of a command = its arrival - the send time of the frame it answers; the 
 rate = answered frames per second. The replayed robot does not obey the commands, so
 the safety corridor and confidence checks are relaxed here: this measures time only.
 
+With --learner the heading network trains in the background meanwhile, as it does while
+the robot wanders (camservo.orient.live): a thread feeds it the recorded wander's frames
+and boxes as fast as it takes them, so that it trains all the time the loop runs.
+
     .venv/bin/python -m benchmarks.latency                 # 30 s, writes results/latency.json
+    .venv/bin/python -m benchmarks.latency --learner       # results/latency_learner.json
     .venv/bin/python -m benchmarks.latency --profile tiny  # 3 s on orientation's tiny models
 """
 
@@ -21,13 +26,16 @@ import json
 import multiprocessing as mp
 import os
 import platform
+import threading
 import time
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 import numpy as np
 
 from benchmarks.common import add_profile_args, orient_rooms, results_file, work_root
 from camservo.io.base import RobotLink
+from camservo.types import Twist
 
 CELL_PX, BITS = 8, 16
 FULL = {"seconds": 30.0, "frames": 300}
@@ -149,6 +157,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--frames", type=int, help="recorded frames replayed (full: 300)")
     parser.add_argument("--zenoh-port", type=int, default=17447)
     parser.add_argument("--work", type=Path, help="default: runs/bench_latency")
+    parser.add_argument(
+        "--learner", action="store_true", help="the heading network trains in the background"
+    )
     args = parser.parse_args(argv)
     prof = PROFILES[args.profile]
     args.seconds = args.seconds or prof["seconds"]
@@ -217,6 +228,41 @@ def live_run(args: argparse.Namespace, deploy, perception: NumberedPerception):
     return summary, link, camera.dropped
 
 
+@contextmanager
+def background_learner(deploy, work: Path):
+    """A HeadingLearner kept busy with the recorded wander while the block runs; yields the
+    list its statuses go to."""
+    from camservo.io.recording import Recording
+    from camservo.orient.live import HeadingLearner
+
+    cfg = deploy.load_config()
+    live = cfg.orient_live.model_copy(update={"round_s": 10.0, "min_minutes": 1e-3})
+    learner = HeadingLearner(work / "live", cfg.orient, cfg.orient_labels, live)
+    stop, statuses = threading.Event(), []
+
+    def feed() -> None:
+        with Recording(deploy.wander_recording) as rec:
+            detections, commands = rec.detections(), dict(rec.commands())
+            for i, frame in enumerate(rec.iter_frames()):
+                while not stop.is_set() and learner._in.full():
+                    time.sleep(0.05)  # as fast as it takes them, none dropped
+                if stop.is_set():
+                    return
+                command = commands.get(frame.t_s) or Twist(0.0, 0.0)
+                learner.add(frame, detections[i][1], command)
+                statuses.extend(learner.poll())
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    feeder.start()
+    try:
+        yield statuses
+    finally:
+        stop.set()
+        feeder.join(timeout=10)
+        statuses.extend(learner.poll())
+        learner.close()
+
+
 def matched_latencies(link: TimedLink, perception: NumberedPerception, work: Path):
     """Per answered frame that a command can be matched to: (latency in ms, whether the
     window detector searched that frame whole)."""
@@ -240,7 +286,8 @@ def main(argv: list[str] | None = None) -> int:
     deploy = open_deployment(args.deployment)
     perception = NumberedPerception(load_perception(deploy, model_name=args.model))
     args.work.mkdir(parents=True, exist_ok=True)
-    summary, link, dropped = live_run(args, deploy, perception)
+    with background_learner(deploy, args.work) if args.learner else nullcontext([]) as rounds:
+        summary, link, dropped = live_run(args, deploy, perception)
     lat_ms, whole, served = matched_latencies(link, perception, args.work)
     span_s = summary.seconds
     camera = deploy.load_config().sim.camera
@@ -263,7 +310,11 @@ def main(argv: list[str] | None = None) -> int:
         "p99_ms_window_only": float(np.percentile(lat_ms[~whole], 99)) if (~whole).any() else None,
         "seconds": span_s,
     }
-    results_file(args, "latency").write_text(json.dumps(result, indent=2) + "\n")
+    if args.learner:
+        result["learner_rounds"] = len(rounds)
+        result["learner_last_val_median_deg"] = rounds[-1].val_median_deg if rounds else None
+    name = "latency_learner" if args.learner else "latency"
+    results_file(args, name).write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=1))
     return 0
 

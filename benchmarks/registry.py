@@ -139,6 +139,15 @@ BENCHMARKS: dict[str, Benchmark] = {
             reads="orientation's office_1 deployment (wander recording, models)",
         ),
         Benchmark(
+            "latency_learner",
+            "the same loop while the heading network trains in the background (wandering)",
+            ("latency_learner.json",),
+            ("loop_hz", "p50_ms", "p99_ms", "learner_rounds"),
+            lambda ctx: ["--work", str(ctx.work / "bench_latency_learner"), *_orient(ctx)],
+            deps=("orientation",),
+            reads="orientation's office_1 deployment (wander recording, models)",
+        ),
+        Benchmark(
             "gui_viewer",
             "the control loop's rate without and with a browser on the live view",
             ("gui.json",),

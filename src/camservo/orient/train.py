@@ -185,6 +185,13 @@ def _train_on_features(
             return
 
 
+def _channels_last(features: np.ndarray) -> torch.Tensor:
+    # The depthwise convolutions of the last blocks run about a quarter faster on the CPU
+    # in this layout; the network follows its input's layout.
+    x = torch.from_numpy(features.astype(np.float32))
+    return x.contiguous(memory_format=torch.channels_last)
+
+
 def trainable_after(net: OrientationNet, frozen_blocks: int) -> list[torch.nn.Parameter]:
     """Freeze the network but for what follows its first frozen_blocks blocks; those."""
     for p in net.parameters():
@@ -210,7 +217,7 @@ def features_epoch(
     order, which = rng.permutation(n), rng.integers(0, len(copies), n)
     for b in range(max(1, n // cfg.batch)):
         i = order[b * cfg.batch : (b + 1) * cfg.batch] if n > cfg.batch else order
-        x = torch.from_numpy(copies[which[i], i].astype(np.float32))
+        x = _channels_last(copies[which[i], i])
         phi = torch.from_numpy(copies_phi[which[i], i].astype(np.float32))
         _step(cfg, net, optimiser, schedule, net.forward_after(x, cfg.frozen_blocks), phi)
 
@@ -218,7 +225,7 @@ def features_epoch(
 def predict_features(net: OrientationNet, frozen_blocks: int, features: np.ndarray) -> np.ndarray:
     """phi_rad (N,) from the frozen blocks' features (N, C, H, W)."""
     net.eval()
-    x = torch.from_numpy(features.astype(np.float32))
+    x = _channels_last(features)
     with torch.no_grad():
         return torch.cat(
             [net.decode(net.forward_after(b, frozen_blocks))[0] for b in x.split(256)]
