@@ -58,7 +58,7 @@ def test_cache_key_changes_with_the_crops_the_backbone_split_and_the_augmentatio
         cache_key(other_crops, phi, TRAIN, cfg()),
         cache_key(images, phi + 0.1, TRAIN, cfg()),
         cache_key(images, phi, TRAIN[:-1], cfg()),
-        cache_key(images, phi, TRAIN, cfg(frozen_blocks=15)),
+        cache_key(images, phi, TRAIN, cfg(frozen_blocks=14)),
         cache_key(images, phi, TRAIN, cfg(net=OrientNetConfig(crop_px=48, margin=0.0))),
         cache_key(images, phi, TRAIN, cfg(feature_copies=3)),
         cache_key(images, phi, TRAIN, cfg(mirror=False)),

@@ -28,16 +28,21 @@ class OrientNetConfig(BaseModel):
     margin: float = Field(0.15, ge=0, le=1, description="box enlarged by this share per side")
 
 
-FROZEN_BLOCKS = 11
+# Lite0 has 16 blocks. Freezing the first 15 trains the last block, the head convolution
+# and the head: on office_1's full data 1.65 degrees against the labels (the whole network:
+# 1.65 in Table I) in a fifth of the time; 13 frozen blocks gave 1.86 after 6 epochs at
+# two and a half times the cost per epoch (docs/results/orient_train_time.md).
+FROZEN_BLOCKS = 15
 
 
 class OrientTrainConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     net: OrientNetConfig = OrientNetConfig()
     alpha: float = Field(1.0, ge=0, description="weight of the bin cross-entropy L_D")
-    # Six epochs of the full 40 minutes at 5 frames a second are ~1300 steps; validation
-    # stopped improving before that in office_1 and workshop.
-    epochs: int = Field(6, ge=1, le=1000)
+    # With frozen blocks an epoch is a pass over the training crops (each as one of its
+    # copies) and costs seconds: office_1's validation improved up to epoch 15 of 20.
+    # The whole network (frozen_blocks null) stopped improving within 6 epochs.
+    epochs: int = Field(20, ge=1, le=1000)
     min_steps: int = Field(
         800, ge=0, description="at least this many batches: small (scarce) data gets more epochs"
     )
@@ -80,7 +85,7 @@ class OrientTrainConfig(BaseModel):
         description="copies of each training crop cached: one plain, the rest augmented",
     )
     patience: int = Field(
-        3,
+        4,
         ge=0,
         description="stop after this many epochs without a better validation error (0: never)",
     )
