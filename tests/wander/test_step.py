@@ -1,11 +1,22 @@
 """The wander step on any camera and robot: its inputs, checked before the robot moves."""
 
+import multiprocessing
+import time
+
 import pytest
 
 from camservo.config import write_json
 from camservo.detect.detector import Detection, Detector
 from camservo.errors import CamservoError
+from camservo.events import Progress
 from camservo.io.devices import Devices, TimedOperator
+from camservo.orient.config import (
+    LiveTrainConfig,
+    OrientLabelConfig,
+    OrientNetConfig,
+    OrientTrainConfig,
+)
+from camservo.orient.live import HeadingTraining
 from camservo.paths import DeploymentPaths
 from camservo.wander.controller import WanderConfig
 from camservo.wander.geofence import Geofence
@@ -51,3 +62,42 @@ def test_a_geofence_drawn_on_another_picture_is_refused_before_the_robot_moves(t
 def test_without_a_geofence_a_person_is_told_to_draw_one(tmp_path):
     with pytest.raises(CamservoError, match=r"geofence.json' does not exist; run `drawing"):
         wander_on(tmp_path, (400, 400), fence=None)
+
+
+class PacedCamera(WorldCamera):
+    """The fake world's frames, a few milliseconds apart in real time, as a camera's are."""
+
+    def read_within(self, timeout_s):
+        time.sleep(0.004)
+        return super().read_within(timeout_s)
+
+
+@pytest.mark.slow
+def test_the_wander_ends_once_the_background_heading_network_stops_improving(tmp_path):
+    deploy = DeploymentPaths(tmp_path)
+    write_json(ROTATION, deploy.rotation_calibration)
+    write_json(FENCE, deploy.geofence)
+    world = TopDownWorld(u=200.0, v=200.0)
+    camera = PacedCamera(world, max_frames=100000, image_wh=(400, 400))
+    devices = Devices(camera, WorldRobot(world), TimedOperator(1))
+    heading = HeadingTraining(
+        OrientTrainConfig(net=OrientNetConfig(crop_px=32), feature_copies=2, workers=0),
+        OrientLabelConfig(min_move_px=2.0),
+        # No round can fall 180 degrees below the first: it has stopped after two.
+        LiveTrainConfig(round_s=5.0, patience_rounds=1, min_gain_deg=180.0, min_minutes=0.0),
+    )
+    events = []
+    summary = wander(
+        deploy,
+        devices,
+        WanderConfig(minutes=30.0),
+        events.append,
+        detector=WorldDetector(world),
+        heading=heading,
+    )
+    assert summary.heading_learned and summary.seconds < 30 * 60.0
+    assert summary.heading_val_median_deg is not None
+    assert any(isinstance(e, Progress) and "heading network" in e.what for e in events)
+    assert world.cmd.is_zero  # stopped
+    assert not [p for p in multiprocessing.active_children() if "heading" in p.name]
+    assert (deploy.orient_dir / "live" / "orientation.pt").is_file()
