@@ -103,7 +103,10 @@ def test_frames_are_handed_over_at_most_frames_per_s(tmp_path):
         assert 19 <= len(sent) <= 21
 
 
-def test_learning_while_wandering_needs_frozen_blocks(tmp_path):
+def test_learning_while_wandering_trains_its_own_split_of_the_pretrained_lite0(tmp_path):
     whole = TRAIN.model_copy(update={"frozen_blocks": None})
-    with pytest.raises(ValueError, match="frozen_blocks"):
-        HeadingLearner(tmp_path, whole, LABELS, live())
+    with HeadingLearner(tmp_path, whole, LABELS, live(frozen_blocks=14)) as learner:
+        assert learner.train.frozen_blocks == 14
+    untrained = OrientTrainConfig(net=OrientNetConfig(pretrained=False), frozen_blocks=None)
+    with pytest.raises(ValueError, match="pretrained efficientnet_lite0"):
+        HeadingLearner(tmp_path, untrained, LABELS, live())

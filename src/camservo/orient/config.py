@@ -130,6 +130,11 @@ class LiveTrainConfig(BaseModel):
     """Training the heading network in the background while the robot wanders."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+    # Its own split, whatever orient.frozen_blocks is: the cheapest network that tells when
+    # more wandering stops helping, so that the trainer keeps up with the wander.
+    frozen_blocks: int = Field(
+        FROZEN_BLOCKS, ge=0, le=16, description="Lite0's blocks it keeps frozen"
+    )
     round_s: float = Field(30.0, gt=0, le=600, description="wander seconds between rounds")
     epochs_per_round: int = Field(3, ge=1, le=100)
     # Validation frames come in whole chunks of the wander, not single frames: a frame's

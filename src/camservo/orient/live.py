@@ -9,8 +9,10 @@ its augmented copies, trains the blocks after them for a few epochs, and sends b
 validation median. Validation is every `val_every`-th chunk of `val_chunk_s` seconds.
 Once `patience_rounds` rounds bring no better median, the wander may end.
 
-The child's best model is kept in its folder (orientation.pt); `camservo train
-orientation` then trains the deployed model on the whole recording.
+The child trains with its own split (`orient_live.frozen_blocks`), whatever the deployed
+model's is: its error only has to tell when more wandering stops helping. Its best model
+is kept in its folder (orientation.pt); `camservo train orientation` then trains the
+deployed model on the whole recording.
 """
 
 from __future__ import annotations
@@ -65,8 +67,9 @@ class HeadingLearner:
     ) -> None:
         import multiprocessing as mp
 
-        if train.frozen_blocks is None:
-            raise ValueError("learning while wandering needs orient.frozen_blocks")
+        if not train.net.pretrained or train.net.backbone != "efficientnet_lite0":
+            raise ValueError("learning while wandering needs the pretrained efficientnet_lite0")
+        train = train.model_copy(update={"frozen_blocks": live.frozen_blocks})
         self.train, self.live = train, live
         ctx = mp.get_context("spawn")  # no fork of a process that holds cameras and sockets
         self._in = ctx.Queue(maxsize=live.queue_frames)

@@ -61,10 +61,7 @@ def wander(
     controller = WanderController(fence, rotation, cfg)
     with ExitStack() as stack:
         learner = None
-        if cfg.learn_heading and heading is not None and heading.train.frozen_blocks is None:
-            why = "learning while wandering needs orient.frozen_blocks: wandering the full time"
-            events(Message(STEP, why, "warn"))
-        elif cfg.learn_heading and heading is not None:
+        if cfg.learn_heading and heading is not None:
             learner = stack.enter_context(
                 HeadingLearner(
                     deploy.orient_dir / LIVE_DIR, heading.train, heading.labels, heading.live
