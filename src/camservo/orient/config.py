@@ -78,6 +78,13 @@ class OrientTrainConfig(BaseModel):
         description="Lite0's first blocks kept frozen and run once per crop copy "
         "(cached); none: the whole network trains on every crop",
     )
+    finetune_epochs: int = Field(
+        0,
+        ge=0,
+        le=100,
+        description="with frozen blocks: then this many epochs of the whole network at a "
+        "tenth of the rate, on freshly augmented crops",
+    )
     feature_copies: int = Field(
         4,
         ge=1,

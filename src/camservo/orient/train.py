@@ -88,6 +88,8 @@ def train_orientation(
             crops_bgr, phi_rad, train_idx, cfg, Path(cache_dir or out_dir), events
         )
         _train_on_features(net, features, phi_rad, train_idx, val_idx, cfg, best)
+        if cfg.finetune_epochs:
+            _finetune_whole(net, crops_bgr, phi_rad, train_idx, val_idx, cfg, best)
     result = TrainResult(best.checkpoint, best.epoch, best.val, time.monotonic() - t0)
     (out_dir / "train_metrics.json").write_text(
         json.dumps(
@@ -105,9 +107,12 @@ class _Best:
     def __init__(self, checkpoint: Path, cfg: OrientTrainConfig, on_epoch) -> None:
         self.checkpoint, self.cfg, self.on_epoch = checkpoint, cfg, on_epoch
         self.score, self.epoch, self.val = float("inf"), 0, {}
+        self.offset = self.epoch_count = 0  # a second phase numbers its epochs on
 
     def update(self, net: OrientationNet, epoch: int, epochs: int, val: dict) -> bool:
         """Record the epoch; True when training should stop (cfg.patience epochs, no better)."""
+        epoch, epochs = epoch + self.offset, epochs + self.offset
+        self.epoch_count = epoch
         score = val.get("median_deg", -float(epoch))  # no validation: keep the last epoch
         if score < self.score - MIN_GAIN_DEG or not val:
             self.score, self.epoch, self.val = score, epoch, val
@@ -161,6 +166,19 @@ def _train_on_crops(net, crops_bgr, phi_rad, train_idx, val_idx, cfg, best: _Bes
         val = error_summary(predict(net, val_loader), phi_rad[val_idx]) if len(val_set) else {}
         if best.update(net, epoch, epochs, val):
             return
+
+
+def _finetune_whole(net, crops_bgr, phi_rad, train_idx, val_idx, cfg, best: _Best) -> None:
+    """The whole network from the best frozen-block epoch, briefly, at a tenth of the rate."""
+    saved = torch.load(best.checkpoint, map_location="cpu", weights_only=True)
+    net.load_state_dict(saved["state_dict"])
+    for p in net.parameters():
+        p.requires_grad_(True)
+    whole = cfg.model_copy(
+        update={"epochs": cfg.finetune_epochs, "min_steps": 0, "lr": cfg.lr / 10, "patience": 0}
+    )
+    best.offset = best.epoch_count
+    _train_on_crops(net, crops_bgr, phi_rad, train_idx, val_idx, whole, best)
 
 
 def _train_on_features(
