@@ -29,6 +29,7 @@ from benchmarks.common import (
     suffix_of,
     work_root,
 )
+from benchmarks.orientation_rows import DEFAULT_MODEL
 
 DEMO_PROFILE = {"full": "default", "quick": "default", "tiny": "tiny"}
 
@@ -51,7 +52,8 @@ def orientation_figures(results: Path, suffix: str) -> dict:
     """Per room: the default's clean training minutes and Table I medians (labels)."""
     timing = read_json(results / f"orient_train_time{suffix}.json")
     table = read_json(results / f"orientation{suffix}.json")
-    train_min = {room: r["first_training_min"] for room, r in timing.get("rooms", {}).items()}
+    rooms = timing.get("models", {}).get(DEFAULT_MODEL, {}).get("rooms", {})
+    train_min = {room: r["first_training_min"] for room, r in rooms.items()}
     full, scarce = {}, {}
     for room, r in table.get("rooms", {}).items():
         if r.get("default_full"):

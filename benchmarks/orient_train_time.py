@@ -27,7 +27,8 @@ from pathlib import Path
 import torch
 
 from benchmarks.common import add_profile_args, orient_rooms, results_file
-from benchmarks.orientation_rows import DEFAULT_MODEL
+from benchmarks.orientation_profiles import MODELS
+from benchmarks.orientation_rows import DEFAULT_MODEL, FROZEN_MODEL
 from camservo.deployment import open_deployment
 from camservo.orient.config import OrientTrainConfig
 from camservo.orient.steps import OrientationLabels, crop_cache, train_orientation_step
@@ -81,9 +82,13 @@ def time_room(deploy, cfg: OrientTrainConfig) -> dict:
     }
 
 
-def train_config(deploy, profile: str) -> OrientTrainConfig:
-    """What `camservo train orientation` trains with (in the smoke run: one small epoch)."""
+def train_config(deploy, profile: str, frozen: bool) -> OrientTrainConfig:
+    """What `camservo train orientation` trains with (in the smoke run: one small epoch);
+    frozen: with Table I's frozen-block row's settings on top."""
     cfg = deploy.load_config().orient
+    if frozen:
+        spec = {k: MODELS[FROZEN_MODEL][k] for k in ("frozen_blocks", "epochs")}
+        cfg = OrientTrainConfig.model_validate(cfg.model_dump() | spec)
     over = PROFILES[profile]
     if not over:
         return cfg
@@ -96,27 +101,31 @@ def main(argv: list[str] | None = None) -> int:
     add_profile_args(parser)
     parser.add_argument("--rooms", nargs="+", default=["office_1"])
     parser.add_argument(
+        "--frozen", action="store_true", help="the frozen-block option instead of the default"
+    )
+    parser.add_argument(
         "--orient-work", "--work", type=Path, help="default: runs/bench_orient/PROFILE"
     )
     args = parser.parse_args(argv)
     out = results_file(args, "orient_train_time")
+    model = FROZEN_MODEL if args.frozen else DEFAULT_MODEL
     result = json.loads(out.read_text()) if out.exists() else {}
-    rooms = result.get("rooms", {}) if result.get("model") == DEFAULT_MODEL else {}
+    models = result.get("models", {})
+    rooms = models.get(model, {}).get("rooms", {})
     for room, root in zip(args.rooms, orient_rooms(args, args.rooms), strict=True):
         deploy = open_deployment(root)
-        cfg = train_config(deploy, args.profile)
+        cfg = train_config(deploy, args.profile, args.frozen)
         rooms[room] = time_room(deploy, cfg)
+        models[model] = {"settings": cfg.model_dump(exclude={"net"}), "rooms": rooms}
         result = {
-            "command": "python -m benchmarks.orient_train_time --rooms ROOM ...",
-            "model": DEFAULT_MODEL,
+            "command": "python -m benchmarks.orient_train_time --rooms ROOM ... [--frozen]",
             "machine": {
                 "cpu_count": os.cpu_count(),
                 "torch_threads": torch.get_num_threads(),
                 "dataloader_workers": cfg.workers,
                 "processor": platform.processor() or platform.machine(),
             },
-            "settings": cfg.model_dump(exclude={"net"}),
-            "rooms": rooms,
+            "models": models,
         }
         out.write_text(json.dumps(result, indent=1) + "\n")  # after every room
     print(json.dumps(result, indent=1))

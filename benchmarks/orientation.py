@@ -111,8 +111,8 @@ def model_config(prof: dict, model: str, data: str, workers: int) -> OrientTrain
     """The row's settings: the shipped defaults, the profile's, then the row's own.
 
     A row that trains the whole network takes the profile's epochs and min_steps; one
-    with frozen blocks (the shipped default) its own epochs and early stop, or the
-    profile's `frozen_train` (the tiny smoke run)."""
+    with frozen blocks its own epochs and early stop, or the profile's `frozen_train`
+    (the tiny smoke run)."""
     base = OrientTrainConfig()
     spec = {k: v for k, v in MODELS[model].items() if k != "labels"}
     net = {k: v for k, v in spec.items() if k in OrientNetConfig.model_fields}

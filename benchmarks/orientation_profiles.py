@@ -9,12 +9,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from benchmarks.common import ORIENT_ROOMS, TINY_CAMERA, TINY_DETECTOR
-from benchmarks.orientation_rows import CHECKED_MODEL, DEFAULT_MODEL, WHOLE_MODEL
+from benchmarks.orientation_rows import CHECKED_MODEL, DEFAULT_MODEL, FROZEN_MODEL
 
 __all__ = ["CAMERA", "MODELS", "PROFILES", "outputs", "run_name"]
 
-# Every row but the shipped default trains the whole network on freshly augmented crops
-# every epoch (orient.frozen_blocks null), as the paper does; WHOLE below adds that.
+# Every row but the last trains the whole network on freshly augmented crops every epoch
+# (orient.frozen_blocks null, the default), as the paper does.
 WHOLE = {"frozen_blocks": None}
 MODELS = {
     "Pure Regression": {"head": "regression", "pooling": "avg", "fc_layers": 1, **WHOLE},
@@ -25,7 +25,7 @@ MODELS = {
     "(sin, cos)": {"head": "sincos", "pooling": "avg", "fc_layers": 1, **WHOLE},
     # Not in the paper: its augmentations plus left-right mirrored crops and headings (the
     # shipped default). The rows above are the paper's: no mirroring.
-    WHOLE_MODEL: {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True, **WHOLE},
+    DEFAULT_MODEL: {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True, **WHOLE},
     # The (sin, cos) baseline with the default's mirrored crops: on scarce data the plain
     # (sin, cos) matched the default in three rooms and flipped 12.5 % in empty_room.
     "(sin, cos), mirrored": {
@@ -65,10 +65,17 @@ MODELS = {
         "erase_p": 0.5,
         **WHOLE,
     },
-    # The shipped default: the mirrored model with Lite0's first blocks frozen, trained
-    # on the cached features of a few augmented copies of each crop, with the shipped
-    # epochs and early stop (the profile's epochs and min_steps are for the rows above).
-    DEFAULT_MODEL: {"head": "bins", "pooling": "avg", "fc_layers": 1, "mirror": True},
+    # The fast option: the default with Lite0's first 15 blocks frozen, trained on the
+    # cached features of a few augmented copies of each crop for up to 20 epochs with
+    # early stop (the profile's epochs and min_steps are for the rows above).
+    FROZEN_MODEL: {
+        "head": "bins",
+        "pooling": "avg",
+        "fc_layers": 1,
+        "mirror": True,
+        "frozen_blocks": 15,
+        "epochs": 20,
+    },
 }
 # The full 40 minutes give ~220 batches of 32 an epoch, the scarce 5 minutes ~28: with
 # min_steps the scarce runs get more epochs, for a comparable number of steps.
@@ -93,8 +100,7 @@ PROFILES = {
         "epochs": {"full": 6, "scarce": 6},
         "min_steps": 800,
         "models": list(MODELS),
-        # The analyses after it were measured on the whole-network default of the time.
-        "analysed_model": WHOLE_MODEL,
+        "analysed_model": DEFAULT_MODEL,
         "workers": 1,
         "timing": "one thread each, with one to three other jobs: not a clean timing",
     },
@@ -109,7 +115,7 @@ PROFILES = {
         "scarce_minutes": 0.2,
         "epochs": {"full": 1, "scarce": 1},
         "min_steps": 0,
-        "models": ["Avg Pool - 1 FC", DEFAULT_MODEL, CHECKED_MODEL],
+        "models": ["Avg Pool - 1 FC", DEFAULT_MODEL, CHECKED_MODEL, FROZEN_MODEL],
         "analysed_model": DEFAULT_MODEL,
         "workers": 0,  # a worker process costs more than these few crops
         "timing": "a smoke run",

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from benchmarks.common import RESULTS, suffix_of
 
-DEFAULT_MODEL = "Avg Pool - 1 FC, mirrored, frozen blocks"  # the shipped OrientTrainConfig
-WHOLE_MODEL = "Avg Pool - 1 FC, mirrored"  # the default before: the whole network trains
+DEFAULT_MODEL = "Avg Pool - 1 FC, mirrored"  # the shipped OrientTrainConfig
+FROZEN_MODEL = "Avg Pool - 1 FC, mirrored, frozen blocks"  # the fast option
 CHECKED_MODEL = "Avg Pool - 1 FC, mirrored, size-checked labels"  # labels of its own
 DATA = ("full", "scarce")
 ROW_KEYS = [

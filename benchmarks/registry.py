@@ -212,9 +212,10 @@ BENCHMARKS: dict[str, Benchmark] = {
         ),
         Benchmark(
             "orient_train_time",
-            "clean training time of the default orientation model on each room's wander",
+            "clean training time of the default orientation model (and of the frozen-block "
+            "option) on each room's wander",
             ("orient_train_time.json",),
-            ("command", "model", "machine", "settings", "rooms"),
+            ("command", "machine", "models"),
             _orient,
             deps=("orientation",),
             reads="orientation's wander recording and labels",

@@ -19,6 +19,7 @@ TRAIN = np.arange(24)
 def cfg(**over) -> OrientTrainConfig:
     base = {
         "net": OrientNetConfig(crop_px=SIZE, margin=0.0),
+        "frozen_blocks": 15,
         "feature_copies": 2,
         "workers": 0,
         "epochs": 2,
@@ -45,7 +46,7 @@ def test_network_after_the_frozen_blocks_gives_the_whole_networks_output(frozen)
 
 def test_frozen_blocks_need_the_pretrained_lite0():
     with pytest.raises(ValueError, match="frozen_blocks needs the pretrained"):
-        OrientTrainConfig(net=OrientNetConfig(pretrained=False))
+        OrientTrainConfig(net=OrientNetConfig(pretrained=False), frozen_blocks=15)
     assert OrientTrainConfig(net=OrientNetConfig(pretrained=False), frozen_blocks=None)
 
 

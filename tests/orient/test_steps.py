@@ -94,6 +94,7 @@ def test_train_step_writes_model_onnx_and_metrics(tmp_path):
     label_orientation(deploy, OrientLabelConfig(min_move_px=5))
     cfg = OrientTrainConfig(
         net=OrientNetConfig(crop_px=32),
+        frozen_blocks=15,
         epochs=1,
         min_steps=0,
         batch=32,

@@ -33,9 +33,10 @@ from camservo.wander.step import wander
 
 Profile = Literal["default", "small", "tiny"]
 
-# default: 640x480 as in the benchmarks, the shipped steps; the wander ends once the
-# heading network it trains in the background stops improving, after 3 to 6 minutes.
-# small: the end-to-end test's, a wander of at most 4 minutes.
+# default: 640x480 as in the benchmarks; the wander ends once the heading network it
+# trains in the background stops improving, after 3 to 6 minutes.
+# small: the end-to-end test's, fewer detector epochs, a wander of at most 4 minutes and
+# fewer training steps.
 # tiny: a smoke run of every step at 320x240 in a few minutes; its heading network does
 # not learn at that size (a median of 16 to 22 degrees at 48 px crops), so its run stops
 # for low heading confidence.
@@ -44,13 +45,14 @@ PROFILES: dict[str, dict] = {
         "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
         "wander": {"minutes": 6.0},
         "wander_fps": 5,
-        "orient": {"test_minutes": 1.0},
+        "orient": {"epochs": 6, "min_steps": 450, "test_minutes": 1.0},
     },
     "small": {
         "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
+        "detector": {"epochs": 15},
         "wander": {"minutes": 4.0},
         "wander_fps": 5,
-        "orient": {"test_minutes": 0.5},
+        "orient": {"epochs": 6, "min_steps": 300, "test_minutes": 0.5},
     },
     "tiny": {
         "sim": {"camera": {"width_px": 320, "height_px": 240, "fps": 10}},

@@ -24,12 +24,13 @@ class DetectorTrainConfig(BaseModel):
     )
     frame_stride: int = Field(2, ge=1, le=100, description="use every n-th spin frame")
     val_spins: int = Field(1, ge=1, description="spins held out for validation")
-    # From random weights, office_1's spins: validation mAP50 stays near 0 for 4 to 5
-    # epochs, then reaches 0.98 to 0.99 within two. 7 epochs with a 1-epoch warm-up gave
-    # mAP50 0.995 and a 1.7 px centre error on another recording; 20 epochs (5 minutes)
-    # gave 0.995 and 0.8 px (benchmarks/detector.py, docs/results/detector.md).
-    epochs: int = Field(7, ge=1, le=1000)
-    warmup_epochs: float = Field(1.0, ge=0, le=100, description="Ultralytics' warm-up")
+    # 20 epochs of 160 px crops from five spins train in about 5 minutes on 2 cores. 7
+    # epochs after a 1-epoch warm-up met the detector's bars in office_1 and the workshop
+    # (mAP50 0.995, centre error 1.5 to 1.7 px), but the workshop's wander on that
+    # detector gave heading labels twice as far from the truth (a median of 2.4 degrees
+    # against 1.3): its boxes sit less tightly (docs/results/detector.md).
+    epochs: int = Field(20, ge=1, le=1000)
+    warmup_epochs: float = Field(3.0, ge=0, le=100, description="Ultralytics' warm-up")
     batch: int = Field(16, ge=1, le=256)
     patience: int = Field(100, ge=1)
     seed: int = 0

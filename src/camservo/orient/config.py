@@ -30,8 +30,10 @@ class OrientNetConfig(BaseModel):
 
 # Lite0 has 16 blocks. Freezing the first 15 trains the last block, the head convolution
 # and the head: on office_1's full data 1.65 degrees against the labels (the whole network:
-# 1.65 in Table I) in a fifth of the time; 13 frozen blocks gave 1.86 after 6 epochs at
-# two and a half times the cost per epoch (docs/results/orient_train_time.md).
+# 1.65 in Table I) in a fraction of the time, but 4.24 on its scarce data against 3.49;
+# 13 frozen blocks were no better. So the whole network stays the default and frozen
+# blocks an option (orient.frozen_blocks: 15, epochs: 20; docs/results/orient_train_time.md),
+# and the background trainer of the wander uses them (orient_live.frozen_blocks).
 FROZEN_BLOCKS = 15
 
 
@@ -39,10 +41,10 @@ class OrientTrainConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     net: OrientNetConfig = OrientNetConfig()
     alpha: float = Field(1.0, ge=0, description="weight of the bin cross-entropy L_D")
-    # With frozen blocks an epoch is a pass over the training crops (each as one of its
-    # copies) and costs seconds: office_1's validation improved up to epoch 15 of 20.
-    # The whole network (frozen_blocks null) stopped improving within 6 epochs.
-    epochs: int = Field(20, ge=1, le=1000)
+    # Six epochs of the full 40 minutes at 5 frames a second are ~1300 steps; validation
+    # stopped improving before that in office_1 and workshop. With frozen blocks an epoch
+    # costs seconds: office_1's validation improved up to epoch 15 of 20 (set epochs: 20).
+    epochs: int = Field(6, ge=1, le=1000)
     min_steps: int = Field(
         800, ge=0, description="at least this many batches: small (scarce) data gets more epochs"
     )
@@ -72,7 +74,7 @@ class OrientTrainConfig(BaseModel):
         0.0, ge=0, le=1, description="chance that a rectangle of a crop is hidden under noise"
     )
     frozen_blocks: int | None = Field(
-        FROZEN_BLOCKS,
+        None,
         ge=0,
         le=16,
         description="Lite0's first blocks kept frozen and run once per crop copy "
