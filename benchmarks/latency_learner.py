@@ -9,11 +9,13 @@ frames a second).
 
 from __future__ import annotations
 
+import sys
+
 from benchmarks import latency
 
 
 def main(argv: list[str] | None = None) -> int:
-    return latency.main([*(argv or []), "--learner"])
+    return latency.main([*(sys.argv[1:] if argv is None else argv), "--learner"])
 
 
 if __name__ == "__main__":

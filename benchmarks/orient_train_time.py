@@ -87,7 +87,7 @@ def train_config(deploy, profile: str, frozen: bool) -> OrientTrainConfig:
     frozen: with Table I's frozen-block row's settings on top."""
     cfg = deploy.load_config().orient
     if frozen:
-        spec = {k: MODELS[FROZEN_MODEL][k] for k in ("frozen_blocks", "epochs")}
+        spec = {k: MODELS[FROZEN_MODEL][k] for k in ("frozen_blocks", "epochs", "patience")}
         cfg = OrientTrainConfig.model_validate(cfg.model_dump() | spec)
     over = PROFILES[profile]
     if not over:

@@ -75,6 +75,7 @@ MODELS = {
         "mirror": True,
         "frozen_blocks": 15,
         "epochs": 20,
+        "patience": 4,
     },
 }
 # The full 40 minutes give ~220 batches of 32 an epoch, the scarce 5 minutes ~28: with

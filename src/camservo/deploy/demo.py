@@ -33,8 +33,7 @@ from camservo.wander.step import wander
 
 Profile = Literal["default", "small", "tiny"]
 
-# default: 640x480 as in the benchmarks; the wander ends once the heading network it
-# trains in the background stops improving, after 3 to 6 minutes.
+# default: 640x480 as in the benchmarks, a 6-minute wander.
 # small: the end-to-end test's, fewer detector epochs, a wander of at most 4 minutes and
 # fewer training steps.
 # tiny: a smoke run of every step at 320x240 in a few minutes; its heading network does

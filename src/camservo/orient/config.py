@@ -93,8 +93,11 @@ class OrientTrainConfig(BaseModel):
         le=32,
         description="copies of each training crop cached: one plain, the rest augmented",
     )
+    # Off by default: the one-cycle rate rises over the first epochs, and a stop then
+    # keeps a model from before the rate fell (the demo's 6-minute wander: 84 degrees
+    # after 8 epochs). The frozen-block recipe uses 4.
     patience: int = Field(
-        4,
+        0,
         ge=0,
         description="stop after this many epochs without a better validation error (0: never)",
     )

@@ -33,8 +33,10 @@ from camservo.wander.geofence import Geofence
 class WanderConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     minutes: float = Field(45.0, gt=0, le=600, description="how long the step wanders at most")
+    # Off by default: in the demo's lockstep simulator the trainer fell behind the wander
+    # and ended it at its 3-minute minimum, on half the labels (docs/deployment.md).
     learn_heading: bool = Field(
-        True,
+        False,
         description="train the heading network in the background and end the wander once "
         "its validation error stops improving (orient_live)",
     )
