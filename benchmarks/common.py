@@ -13,6 +13,8 @@ import argparse
 import json
 from pathlib import Path
 
+from camservo.detect.config import SMOKE_DETECTOR
+
 RESULTS = Path(__file__).parent / "results"
 WORK = Path("runs")
 TINY_ROOT = Path("runs/bench-tiny")
@@ -25,19 +27,8 @@ ORIENT_ROOMS = {
     "tiny": ["office_1"],
 }
 # The tiny profile's camera and detector, trained by detector.py and used by orientation.py.
-# 40 epochs of 64 px crops from two one-turn spins (a third validates) find the robot
-# (mAP50 0.995 on another recording); 25 found nothing there. The low threshold still gives
-# the steps after it a box where this detector is unsure.
 TINY_CAMERA = {"width_px": 320, "height_px": 240, "fps": 10}
-TINY_DETECTOR = {
-    "epochs": 40,
-    "frame_stride": 1,
-    "batch": 8,
-    "crop_px": 64,
-    "infer_imgsz": 320,
-    "window_px": 128,
-    "conf": 0.001,
-}
+TINY_DETECTOR = SMOKE_DETECTOR
 
 
 def suffix_of(profile: str) -> str:

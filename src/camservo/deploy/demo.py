@@ -20,6 +20,7 @@ from typing import Literal
 from camservo.control.step import FollowOptions
 from camservo.deploy.devices import open_devices
 from camservo.deployment import Deployment, DeploymentConfig, open_deployment
+from camservo.detect.config import SMOKE_DETECTOR
 from camservo.detect.steps import train_detector
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Result, ignore
@@ -56,15 +57,7 @@ PROFILES: dict[str, dict] = {
     "tiny": {
         "sim": {"camera": {"width_px": 320, "height_px": 240, "fps": 10}},
         "spin": {"places": 3, "turns": 1},
-        "detector": {
-            "epochs": 40,
-            "frame_stride": 1,
-            "batch": 8,
-            "crop_px": 64,
-            "infer_imgsz": 320,
-            "window_px": 128,
-            "conf": 0.001,
-        },
+        "detector": SMOKE_DETECTOR,
         "wander": {"minutes": 0.5, "learn_heading": False},
         "wander_fps": 5,
         "orient_labels": {"min_move_px": 4.0},

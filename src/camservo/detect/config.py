@@ -45,3 +45,18 @@ class DetectorTrainConfig(BaseModel):
     )
     conf: float = Field(0.25, gt=0, lt=1)
     iou: float = Field(0.5, gt=0, lt=1)
+
+
+# A smoke run's detector at 320x240 (`camservo demo --profile tiny`, the benchmarks' tiny
+# profile): 40 epochs of 64 px crops from two one-turn spins (a third validates) find the
+# robot (mAP50 0.995 on another recording); 25 found nothing there. The low threshold
+# still gives the steps after it a box where this detector is unsure.
+SMOKE_DETECTOR = {
+    "epochs": 40,
+    "frame_stride": 1,
+    "batch": 8,
+    "crop_px": 64,
+    "infer_imgsz": 320,
+    "window_px": 128,
+    "conf": 0.001,
+}
