@@ -65,10 +65,11 @@ def test_without_a_geofence_a_person_is_told_to_draw_one(tmp_path):
 
 
 class PacedCamera(WorldCamera):
-    """The fake world's frames, a few milliseconds apart in real time, as a camera's are."""
+    """The fake world's frames, 10 ms apart in real time: the 30-minute limit is 3 minutes
+    away, time enough for the trainer's first rounds on a loaded machine."""
 
     def read_within(self, timeout_s):
-        time.sleep(0.004)
+        time.sleep(0.01)
         return super().read_within(timeout_s)
 
 
@@ -90,7 +91,7 @@ def test_the_wander_ends_once_the_background_heading_network_stops_improving(tmp
     summary = wander(
         deploy,
         devices,
-        WanderConfig(minutes=30.0),
+        WanderConfig(minutes=30.0, learn_heading=True),
         events.append,
         detector=WorldDetector(world),
         heading=heading,

@@ -7,7 +7,7 @@ recording's box-to-box motion then labels the heading (`camservo label orientati
 
 from __future__ import annotations
 
-from contextlib import ExitStack
+from contextlib import nullcontext
 
 from camservo.config import load_json
 from camservo.detect.detector import Detector
@@ -59,14 +59,11 @@ def wander(
     rotation = load_rotation(deploy)
     detector = detector if detector is not None else load_deployment_detector(deploy)
     controller = WanderController(fence, rotation, cfg)
-    with ExitStack() as stack:
-        learner = None
-        if cfg.learn_heading and heading is not None:
-            learner = stack.enter_context(
-                HeadingLearner(
-                    deploy.orient_dir / LIVE_DIR, heading.train, heading.labels, heading.live
-                )
-            )
+    learner = None
+    if cfg.learn_heading and heading is not None:
+        live_dir = deploy.orient_dir / LIVE_DIR
+        learner = HeadingLearner(live_dir, heading.train, heading.labels, heading.live)
+    with learner or nullcontext():
         summary = run_wander(
             devices.camera,
             devices.robot,
