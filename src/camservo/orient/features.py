@@ -5,7 +5,7 @@ Their output for a crop never changes, so it is computed once: for every labelle
 as it is (validation, test and the first copy of each training crop) and for
 `feature_copies - 1` augmented copies of each training crop (the paper's brightness,
 contrast, JPEG and blur, and mirroring where it is on). The prefix runs in ONNX Runtime,
-several times faster than PyTorch on a CPU (benchmarks/deploy_time.py). Training then
+several times faster than PyTorch on a CPU (docs/results/orient_train_time.md). Training then
 runs only the blocks after it, on the cached features.
 
 The cache is named after everything that decides its contents: the crops, the labels,
