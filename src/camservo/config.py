@@ -2,23 +2,55 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import TypeVar
+from typing import Annotated, TypeVar
 
 import yaml
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from camservo.errors import CamservoError
 
 M = TypeVar("M", bound=BaseModel)
 
+SEED_MAX = 2**32 - 1
+# np.random.seed, which Ultralytics and the simulator's textures call, takes 0..2**32 - 1;
+# anything else is a traceback deep inside a step.
+Seed = Annotated[int, Field(ge=0, le=SEED_MAX, description="random seed, 0 to 2**32 - 1")]
+
+
+class ConfigModel(BaseModel):
+    """The base of a settings block: unknown keys refused, values frozen, and every float
+    finite. An infinite timeout or a NaN limit is no limit: it switches a safety stop off."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+def check_numbers(data: object, where: str = "") -> None:
+    """Raise ValueError naming the key of the first NaN or infinite number, or of a seed
+    outside 0..2**32 - 1, anywhere in a config's raw mapping (lists and nested mappings too).
+
+    Every section of deployment.yaml passes here, whatever base its schema has."""
+    if isinstance(data, dict):
+        for key, value in data.items():
+            name = f"{where}.{key}" if where else str(key)
+            is_seed = str(key) == "seed" or str(key).endswith("_seed")
+            if is_seed and isinstance(value, int) and not 0 <= value <= SEED_MAX:
+                raise ValueError(f"{name}: {value} is not a seed (0 to {SEED_MAX})")
+            check_numbers(value, name)
+    elif isinstance(data, list | tuple):
+        for k, value in enumerate(data):
+            check_numbers(value, f"{where}[{k}]")
+    elif isinstance(data, float) and not math.isfinite(data):
+        raise ValueError(f"{where}: {data} is not a finite number")
+
 
 def describe_validation_error(err: ValidationError) -> str:
     parts = []
     for e in err.errors():
-        where = ".".join(str(x) for x in e["loc"]) or "(top level)"
+        where = ".".join(str(x) for x in e["loc"])
         msg = e["msg"].removeprefix("Value error, ")
-        parts.append(f"{where}: {msg}")
+        parts.append(f"{where}: {msg}" if where else msg)
     return "; ".join(parts)
 
 
@@ -34,6 +66,10 @@ def load_config(path: Path, model: type[M]) -> M:
         raise CamservoError(f"config {str(path)!r} is not valid YAML: {first}") from err
     if not isinstance(data, dict):
         raise CamservoError(f"config {str(path)!r} must be a mapping of keys to values")
+    try:
+        check_numbers(data)
+    except ValueError as err:
+        raise CamservoError(f"config {str(path)!r}: {err}") from err
     try:
         return model.model_validate(data)
     except ValidationError as err:

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import model_validator
 
-from camservo.config import load_config, write_config
+from camservo.config import ConfigModel, check_numbers, load_config, write_config
 from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.detect.config import DetectorTrainConfig
 from camservo.errors import CamservoError
@@ -24,8 +24,7 @@ from camservo.spin.config import SpinConfig
 from camservo.wander.controller import WanderConfig
 
 
-class DeploymentConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class DeploymentConfig(ConfigModel):
     devices: DevicesConfig = DevicesConfig()
     sim: SimConfig = SimConfig()
     spin: SpinConfig = SpinConfig()
@@ -37,6 +36,14 @@ class DeploymentConfig(BaseModel):
     follow: FollowerConfig = FollowerConfig()
     safety: SafetyConfig = SafetyConfig()
     gui: GuiConfig = GuiConfig()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _numbers(cls, data: object) -> object:
+        # Each section's own schema need not refuse NaN, infinity or a negative seed:
+        # the whole deployment does, for every section, however it is built.
+        check_numbers(data)
+        return data
 
     def heading_training(self) -> HeadingTraining:
         """The sections the wander's background trainer reads."""

@@ -24,7 +24,7 @@ from typing import TypeVar
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from camservo.config import describe_validation_error
+from camservo.config import check_numbers, describe_validation_error
 from camservo.errors import CamservoError
 
 M = TypeVar("M", bound=BaseModel)
@@ -97,10 +97,13 @@ class DeploymentPaths:
         if not isinstance(part, dict):
             raise CamservoError(f"config {str(self.config_path)!r}: {name} must be a mapping")
         try:
+            check_numbers(part, name)
             return model.model_validate(part)
-        except ValidationError as err:
+        except ValidationError as err:  # a ValueError too: caught first
             where = describe_validation_error(err)
             raise CamservoError(f"config {str(self.config_path)!r}: {name}.{where}") from err
+        except ValueError as err:
+            raise CamservoError(f"config {str(self.config_path)!r}: {err}") from err
 
     def require(self, path: Path, step: str) -> Path:
         """A file an earlier step writes; a one-line error naming that step if missing."""
