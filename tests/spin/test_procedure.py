@@ -96,3 +96,14 @@ def test_an_existing_recording_is_never_overwritten(tmp_path):
 def test_a_timed_operator_needs_a_positive_finite_time(spin_s):
     with pytest.raises(CamservoError, match="spin time"):
         TimedOperator(spin_s)
+
+
+def test_a_spin_said_done_on_its_first_frames_is_left_out_and_spins_json_still_loads(tmp_path):
+    world = TopDownWorld()
+    events = []
+    session, _ = record(tmp_path, world, TimedOperator(1e-6), events=events.append)
+    assert session.spins == []
+    assert any(isinstance(e, Message) and "ended at once: left out" in e.text for e in events)
+    out = DeploymentPaths(tmp_path).spin_recording
+    assert load_json(out / SPINS_FILE, SpinSession, "spins") == session
+    assert world.cmd.is_zero

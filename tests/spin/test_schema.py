@@ -4,7 +4,7 @@ import pytest
 
 from camservo.config import load_json
 from camservo.errors import CamservoError
-from camservo.spin.schema import SpinAnnotations
+from camservo.spin.schema import SpinAnnotations, SpinSession
 
 GOOD_SPIN = {
     "first_frame": 10,
@@ -93,3 +93,62 @@ def test_unreadable_and_missing_files(tmp_path):
         load_json(binary, SpinAnnotations, "annotations")
     with pytest.raises(CamservoError, match="does not exist"):
         load_json(tmp_path / "missing.json", SpinAnnotations, "annotations")
+
+
+@pytest.mark.parametrize(
+    ("box", "match"),
+    [
+        ([10, 10, 10 + 1e-9, 60], "is 1e-09x50 px; a box needs at least 2 px a side"),
+        ([10, 10, 40, 11], "needs at least 2 px a side"),
+        ([10, 10, 200, 60], "outside the 160x120 image"),
+    ],
+)
+def test_a_box_too_small_or_off_the_picture_is_refused(tmp_path, box, match):
+    path = write(tmp_path, doc({**GOOD_SPIN, "first_box_xyxy_px": box}))
+    with pytest.raises(CamservoError, match=match) as err:
+        load_json(path, SpinAnnotations, "annotations")
+    assert "spin 0 first_box_xyxy_px" in str(err.value) and "\n" not in str(err.value)
+
+
+SPAN = {"first_frame": 10, "last_frame": 50, "t_first_s": 1.0, "t_last_s": 5.0}
+
+
+def session(**over):
+    base = {
+        "schema": "camservo.spins",
+        "version": 1,
+        "image_wh": [160, 120],
+        "commanded_omega_radps": 1.5,
+        "turns": 3,
+        "spins": [SPAN],
+    }
+    return {**base, **over}
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [
+        (json.dumps(session(turns=0)), "turns: Input should be greater than or equal to 1"),
+        (json.dumps(session(turns=-3)), "turns: Input should be greater than or equal to 1"),
+        (json.dumps(session(turns=2.5)), "turns: Input should be a valid integer"),
+        (json.dumps(session()).replace("1.5", "NaN"), "commanded_omega_radps: Input should be a"),
+        (json.dumps(session(commanded_omega_radps=-1.5)), "commanded_omega_radps"),
+        (json.dumps(session(spins=[{**SPAN, "t_last_s": 1.0}])), "spin 0 ends .* no later than"),
+        (json.dumps(session(spins=[{**SPAN, "last_frame": 10}])), "spin 0 ends .* no later than"),
+        (json.dumps(session()).replace("5.0", "Infinity"), "t_last_s: Input should be a finite"),
+        (json.dumps(session(spins=[SPAN, SPAN])), "spin 1 starts before spin 0 ends"),
+        (json.dumps(session(image_wh=[0, 120])), "image_wh.0"),
+    ],
+)
+def test_spins_json_that_cannot_give_a_turn_model_is_refused(tmp_path, content, match):
+    path = tmp_path / "spins.json"
+    path.write_text(content)
+    with pytest.raises(CamservoError, match=match) as err:
+        load_json(path, SpinSession, "spin session")
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_good_spins_json_loads(tmp_path):
+    path = tmp_path / "spins.json"
+    path.write_text(json.dumps(session()))
+    assert load_json(path, SpinSession, "spin session").turns == 3

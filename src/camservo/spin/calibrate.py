@@ -12,15 +12,29 @@ import math
 
 import numpy as np
 
+from camservo.errors import CamservoError
 from camservo.spin.schema import RotationCalibration, SpinAnnotations
 
 
 def calibrate_rotation(
     annotations: SpinAnnotations, times_s: np.ndarray, commanded_omega_radps: float, turns: int
 ) -> RotationCalibration:
+    """The turn model; CamservoError naming the spin whose frames cannot give one."""
+    if not (math.isfinite(commanded_omega_radps) and commanded_omega_radps > 0):
+        raise CamservoError(
+            f"turn model: the commanded rate must be a positive number, got {commanded_omega_radps}"
+        )
+    if not (isinstance(turns, int) and turns >= 1):
+        raise CamservoError(f"turn model: turns must be a whole number >= 1, got {turns!r}")
     per_spin = []
-    for spin in annotations.spins:
-        duration_s = float(times_s[spin.last_frame] - times_s[spin.first_frame])
+    for k, spin in enumerate(annotations.spins):
+        t_first, t_last = float(times_s[spin.first_frame]), float(times_s[spin.last_frame])
+        duration_s = t_last - t_first
+        if not (math.isfinite(duration_s) and duration_s > 0):
+            raise CamservoError(
+                f"turn model: spin {k} (frames {spin.first_frame} to {spin.last_frame}) is "
+                f"stamped {t_first:.9g} s to {t_last:.9g} s, no time to have turned in"
+            )
         per_spin.append(duration_s / (turns * 2.0 * math.pi))
     s_per_rad = float(np.mean(per_spin))
     return RotationCalibration(

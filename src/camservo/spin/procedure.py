@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from camservo.config import write_json
 from camservo.errors import CamservoError
-from camservo.events import EventSink, Progress, Result, ignore
+from camservo.events import EventSink, Message, Progress, Result, ignore
 from camservo.interrupt import stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.devices import Devices, Operator
@@ -108,7 +108,13 @@ def spin(
                     events(Progress(STEP, "spin places", place, cfg.places))
                     if stop.requested or not operator.robot_placed(place, cfg.places):
                         break
-                    spans.append(_one_spin(window, cfg, operator))
+                    span = _one_spin(window, cfg, operator)
+                    if span.last_frame - span.first_frame < 2 or span.t_last_s <= span.t_first_s:
+                        # No frame between its first and last: nothing to label, no time
+                        # to calibrate with (spins.json refuses such a spin).
+                        events(Message(STEP, f"spin {place + 1} ended at once: left out", "warn"))
+                    else:
+                        spans.append(span)
                     if stop.requested:
                         break
             finally:

@@ -9,21 +9,32 @@ every spin, its first and last frame index in the spin recording and a box on ea
                 "last_box_xyxy_px": [302.0, 141.0, 349.5, 228.0]}, ...]}
 
 Frame indexes count the recording's frames from 0; boxes are (u1, v1, u2, v2) pixels.
+Every number in these files is finite: a NaN rate or stamp would reach rotation.json.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 BoxXyxy = tuple[float, float, float, float]
 SPINS_FILE = "spins.json"  # the SpinSession, inside the spin recording's folder
+MAX_TURNS = 10  # full turns per spin place (SpinConfig.turns)
+MAX_OMEGA_RADPS = 5.0  # the spin's commanded rate (SpinConfig.omega_radps)
+# A drawn box narrower than this is a click, not a robot: its interpolated boxes would
+# teach the detector nothing (and 90 frames of 1e-9 px boxes are 90 bad labels).
+MIN_BOX_PX = 2.0
+# 16384 px a side is past any camera here; it bounds what a file can claim.
+ImageSide = Annotated[int, Field(gt=0, le=16384)]
+ImageWh = tuple[ImageSide, ImageSide]
 
 
 class _Schema(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, populate_by_name=True, allow_inf_nan=False
+    )
 
 
 def check_box(name: str, box: BoxXyxy, image_wh: tuple[int, int]) -> None:
@@ -32,6 +43,11 @@ def check_box(name: str, box: BoxXyxy, image_wh: tuple[int, int]) -> None:
         raise ValueError(f"{name} has a value that is not a finite number: {list(box)}")
     if not (u1 < u2 and v1 < v2):
         raise ValueError(f"{name} needs u1 < u2 and v1 < v2, got {list(box)}")
+    if u2 - u1 < MIN_BOX_PX or v2 - v1 < MIN_BOX_PX:
+        raise ValueError(
+            f"{name} {list(box)} is {u2 - u1:g}x{v2 - v1:g} px; a box needs at least "
+            f"{MIN_BOX_PX:g} px a side"
+        )
     w, h = image_wh
     if u1 < 0 or v1 < 0 or u2 > w or v2 > h:
         raise ValueError(f"{name} {list(box)} lies outside the {w}x{h} image")
@@ -42,8 +58,8 @@ class SpinSpan(_Schema):
 
     first_frame: int = Field(ge=0)
     last_frame: int = Field(ge=0)
-    t_first_s: float
-    t_last_s: float
+    t_first_s: float = Field(ge=0)
+    t_last_s: float = Field(ge=0)
 
 
 class SpinSession(_Schema):
@@ -51,10 +67,26 @@ class SpinSession(_Schema):
 
     schema_name: Literal["camservo.spins"] = Field("camservo.spins", alias="schema")
     version: Literal[1] = 1
-    image_wh: tuple[int, int]
-    commanded_omega_radps: float
-    turns: int
+    image_wh: ImageWh
+    commanded_omega_radps: float = Field(gt=0, le=MAX_OMEGA_RADPS)
+    turns: int = Field(ge=1, le=MAX_TURNS)
     spins: list[SpinSpan]
+
+    @model_validator(mode="after")
+    def _check(self) -> SpinSession:
+        previous: SpinSpan | None = None
+        for i, spin in enumerate(self.spins):
+            if spin.last_frame <= spin.first_frame or spin.t_last_s <= spin.t_first_s:
+                raise ValueError(
+                    f"spin {i} ends (frame {spin.last_frame}, {spin.t_last_s:g} s) no later "
+                    f"than it starts (frame {spin.first_frame}, {spin.t_first_s:g} s)"
+                )
+            if previous is not None and (
+                spin.first_frame <= previous.last_frame or spin.t_first_s <= previous.t_last_s
+            ):
+                raise ValueError(f"spin {i} starts before spin {i - 1} ends")
+            previous = spin
+        return self
 
 
 class SpinAnnotation(_Schema):
@@ -69,7 +101,7 @@ class SpinAnnotations(_Schema):
         "camservo.spin_annotations", alias="schema"
     )
     version: Literal[1] = 1
-    image_wh: tuple[int, int]
+    image_wh: ImageWh
     spins: list[SpinAnnotation] = Field(min_length=1)
 
     @model_validator(mode="after")
@@ -101,7 +133,7 @@ class SpinLabels(_Schema):
     schema_name: Literal["camservo.spin_labels"] = Field("camservo.spin_labels", alias="schema")
     version: Literal[1] = 1
     method: str
-    image_wh: tuple[int, int]
+    image_wh: ImageWh
     frames: list[LabelledFrame]
 
 
@@ -110,8 +142,8 @@ class RotationCalibration(_Schema):
 
     schema_name: Literal["camservo.rotation"] = Field("camservo.rotation", alias="schema")
     version: Literal[1] = 1
-    commanded_omega_radps: float
-    s_per_rad: float
-    s_per_rad_std: float
-    effective_omega_radps: float
-    per_spin_s_per_rad: list[float]
+    commanded_omega_radps: float = Field(gt=0)
+    s_per_rad: float = Field(gt=0)
+    s_per_rad_std: float = Field(ge=0)
+    effective_omega_radps: float = Field(gt=0)
+    per_spin_s_per_rad: list[Annotated[float, Field(gt=0)]] = Field(min_length=1)
