@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -28,9 +29,11 @@ from camservo.io.recording import (
     FrameIndexError,
     Recorder,
     Recording,
+    UnreadableFrameError,
     camservo_typestore,
     recover_recording,
 )
+from camservo.io.recording_format import decode_frame, encode_jpeg
 from camservo.truth import GroundTruth
 from camservo.types import Box, Frame, Twist
 
@@ -436,3 +439,70 @@ def test_detections_round_trip(tmp_path):
         rec.write_detection(0.2, None)
     with Recording(path) as rec:
         assert rec.detections() == [(0.1, Box(1.0, 2.0, 30.0, 40.0), 0.9), (0.2, None, 0.0)]
+
+
+def damage(path: Path, frames: list[int]) -> None:
+    """Flip one byte inside the JPEG of each of these frames, as a bad disk or copy would."""
+    mcap = next(path.glob("*.mcap"))
+    data = bytearray(mcap.read_bytes())
+    starts = [m.start() for m in re.finditer(rb"camservo crc32=", data)]
+    for k in frames:
+        data[starts[k] + 300] ^= 0x5A
+    mcap.write_bytes(bytes(data))
+
+
+def test_a_frame_with_flipped_bytes_is_named_skipped_and_never_decoded(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "session"
+    with Recorder(path, jpeg_quality=JPEG_QUALITY) as rec:
+        write_session(rec, 30)
+    damage(path, [7])
+    with Recording(path) as rec:
+        with pytest.raises(UnreadableFrameError, match="frame 7 is unreadable: its bytes fail"):
+            rec.frame(7)
+        frames = list(rec.iter_frames())
+        note = rec.unreadable_note()
+    assert [f.index for f in frames] == [k for k in range(30) if k != 7]
+    for frame in frames:
+        assert_frame(frame, frame.index)
+    assert note == (
+        f"1 of the 30 frames of recording {str(path)!r} were unreadable and skipped "
+        "(frames 7: its bytes fail their checksum)"
+    )
+    assert "Corrupt JPEG" not in capfd.readouterr().err
+
+
+def test_too_many_damaged_frames_refuse_the_whole_recording(tmp_path: Path) -> None:
+    path = tmp_path / "session"
+    with Recorder(path, jpeg_quality=JPEG_QUALITY) as rec:
+        write_session(rec, 30)
+    damage(path, [3, 9, 10, 11])  # 4 of 30: past the 3 that are skipped anyway
+    with Recording(path) as rec, pytest.raises(CamservoError) as excinfo:
+        list(rec.iter_frames())
+    assert "4 of its 30 frames are unreadable, more than 3 (5%)" in str(excinfo.value)
+    assert_user_error(excinfo, path)
+
+
+def test_a_frame_range_reads_only_its_frames(bag: Path) -> None:
+    with Recording(bag) as rec:
+        assert [f.index for f in rec.iter_frames(5, 9)] == [5, 6, 7, 8, 9]
+        assert [f.index for f in rec.iter_frames(29)] == [29]
+        assert list(rec.iter_frames(9, 5)) == []
+
+
+def test_a_jpeg_without_the_checksum_still_reads_and_garbage_is_unreadable() -> None:
+    image = make_image(0)
+    types = camservo_typestore().types
+    stamp = types["builtin_interfaces/msg/Time"](sec=0, nanosec=0)
+    header = types["std_msgs/msg/Header"](stamp=stamp, frame_id="camera")
+    for data, ok in [(encode_jpeg(image, JPEG_QUALITY), True), (b"not a jpeg" * 10, False)]:
+        msg = types["sensor_msgs/msg/CompressedImage"](
+            header=header, format="jpeg", data=np.frombuffer(data, np.uint8)
+        )
+        raw = camservo_typestore().serialize_cdr(msg, "sensor_msgs/msg/CompressedImage")
+        if ok:
+            assert decode_frame(bytes(raw), 0, 0).image_bgr.shape == image.shape
+        else:
+            with pytest.raises(UnreadableFrameError, match="does not decode"):
+                decode_frame(bytes(raw), 0, 0)

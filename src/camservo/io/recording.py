@@ -4,7 +4,8 @@ A recording is a rosbag2 bag in MCAP storage (see recording_format for topics an
 so Foxglove and `ros2 bag` open it directly. `Recorder` writes one and survives SIGKILL:
 it flushes a complete MCAP chunk to disk every flush_interval_s of stamped time, and
 `Recording` salvages a killed recording (`recover_recording`) before reading it.
-`Recording` reads frames by index or time without decoding the whole bag.
+`Recording` reads frames by index or time without decoding the whole bag, and finds the
+frames whose bytes were damaged (recording_format: each frame carries a checksum).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from camservo.io.recording_format import (
     METADATA_FILENAME,
     TOPIC_MSGTYPES,
     TRUTH_TOPIC,
+    UnreadableFrameError,
     add_standard_connections,
     camservo_typestore,
     decode_command,
@@ -58,9 +60,18 @@ __all__ = [
     "FrameIndexError",
     "Recorder",
     "Recording",
+    "UnreadableFrameError",
     "camservo_typestore",
     "recover_recording",
 ]
+
+
+# A flipped bit spoils a frame or two and leaves the rest sound: up to 3 unreadable frames,
+# or 5 % of a recording's frames, are skipped. More is a damaged copy or a failing disk,
+# whose frames that still decode may be wrong where no check sees it (a recording older
+# than the frame checksum has none): such a recording is refused, to be recorded again.
+MAX_UNREADABLE_SHARE = 0.05
+UNREADABLE_SKIPPED_ANYWAY = 3
 
 
 class FrameIndexError(CamservoError, IndexError):
@@ -222,6 +233,8 @@ class Recording(ClosedOnExit):
             raise
         self._times_s = ns_to_t_s(self._stamps_ns.astype(np.float64))
         self._times_s.flags.writeable = False
+        self.unreadable: dict[int, str] = {}
+        """Frames found unreadable so far (position: why); `unreadable_note` says it."""
 
     def _check_is_bag_dir(self) -> None:
         if not self.path.exists():
@@ -294,8 +307,36 @@ class Recording(ClosedOnExit):
         ):
             for k, (_, _, raw) in enumerate(msgs):
                 if k == rank:
-                    return decode_frame(raw, t_ns, i)
+                    return self._decoded(raw, t_ns, i)
         raise CamservoError(f"{self.path}: frame {i} is in the index but not in the bag")
+
+    def _decoded(self, raw: bytes, t_ns: int, i: int) -> Frame:
+        """Frame i; UnreadableFrameError when it is damaged, a refusal of the whole
+        recording when too many of its frames are."""
+        try:
+            return decode_frame(raw, t_ns, i)
+        except UnreadableFrameError as exc:
+            self.unreadable[i] = str(exc)
+            limit = max(UNREADABLE_SKIPPED_ANYWAY, int(MAX_UNREADABLE_SHARE * len(self)))
+            if len(self.unreadable) > limit:
+                raise CamservoError(
+                    f"{self.path}: {len(self.unreadable)} of its {len(self)} frames are "
+                    f"unreadable, more than {limit} ({MAX_UNREADABLE_SHARE:.0%}): the copy is "
+                    "damaged; record it again"
+                ) from None
+            raise UnreadableFrameError(f"{self.path}: frame {i} is unreadable: {exc}") from None
+
+    def unreadable_note(self) -> str | None:
+        """One line on the frames found unreadable and skipped so far; None if none were."""
+        if not self.unreadable:
+            return None
+        bad = sorted(self.unreadable)
+        listed = ", ".join(str(i) for i in bad[:10]) + (", ..." if len(bad) > 10 else "")
+        why = "; ".join(sorted(set(self.unreadable.values())))
+        return (
+            f"{len(bad)} of the {len(self)} frames of recording {str(self.path)!r} were "
+            f"unreadable and skipped (frames {listed}: {why})"
+        )
 
     def _position(self, i: int) -> int:
         n = len(self)
@@ -314,11 +355,30 @@ class Recording(ClosedOnExit):
             raise FrameIndexError(f"{self.path}: no frame at or before {t_s:.9g} s ({first})")
         return self.frame(i)
 
-    def iter_frames(self) -> Iterator[Frame]:
-        """All frames in bag order, read sequentially."""
-        with self._reading():
-            for i, (_, t_ns, raw) in enumerate(self._messages(IMAGE_TOPIC)):
-                yield decode_frame(raw, t_ns, i)
+    def iter_frames(self, first: int = 0, last: int | None = None) -> Iterator[Frame]:
+        """The frames first to last (default: all) in bag order, read sequentially; the
+        unreadable ones are skipped (`unreadable`), too many refused."""
+        if not len(self):
+            return
+        first = self._position(first)
+        last = len(self) - 1 if last is None else self._position(last)
+        if last < first:
+            return
+        start_ns, stop_ns = int(self._stamps_ns[first]), int(self._stamps_ns[last]) + 1
+        # Frames can share a timestamp: count positions from the first one at start_ns.
+        position = int(np.searchsorted(self._stamps_ns, start_ns, side="left"))
+        msgs = self._messages(IMAGE_TOPIC, start_ns, stop_ns)
+        with self._reading(), contextlib.closing(msgs):
+            for i, (_, t_ns, raw) in enumerate(msgs, position):
+                if i < first:
+                    continue
+                if i > last:
+                    break
+                try:
+                    frame = self._decoded(raw, t_ns, i)
+                except UnreadableFrameError:
+                    continue
+                yield frame
 
     def commands(self) -> list[tuple[float, Twist]]:
         """All velocity commands as (t_s, twist), in time order."""

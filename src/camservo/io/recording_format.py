@@ -3,6 +3,12 @@
 A recording is a rosbag2 bag in MCAP storage, so Foxglove and `ros2 bag` open it as is. It
 uses standard message types where they exist and one custom type for simulator truth. Bag
 message timestamps are the stamped times (header.stamp) in nanoseconds.
+
+Each frame's JPEG carries its own checksum: a comment segment (which every decoder skips)
+with the CRC-32 and length of the JPEG's other bytes. MCAP as rosbags writes it has no
+checksum, and a JPEG with flipped bytes still decodes, to a wrong picture, with no more
+than libjpeg's "Corrupt JPEG data" on stderr. Recordings made before the checksum are
+read as before: only a frame that does not decode at all is found unreadable.
 """
 
 from __future__ import annotations
@@ -10,6 +16,8 @@ from __future__ import annotations
 import functools
 import math
 import os
+import re
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -139,23 +147,65 @@ def encode_jpeg(image_bgr: np.ndarray, jpeg_quality: int) -> np.ndarray:
     return np.asarray(buf, dtype=np.uint8).reshape(-1)
 
 
+class UnreadableFrameError(CamservoError):
+    """A recorded frame whose bytes were damaged (it fails its checksum or does not
+    decode); the recording's other frames can still be read: skip it."""
+
+
+_CHECK = re.compile(rb"\xff\xfe..camservo crc32=([0-9a-f]{8}) length=([0-9]+)", re.DOTALL)
+_CHECK_WITHIN = 128  # the comment ends about 60 bytes in: after SOI and the JFIF header
+
+
+def with_checksum(jpeg: np.ndarray) -> np.ndarray:
+    """The JPEG with a comment segment, after its JFIF header, holding the CRC-32 and
+    length of all its other bytes."""
+    data = jpeg.tobytes()
+    at = 2  # after SOI
+    if data[2:4] == b"\xff\xe0":  # JFIF's APP0 stays first, as its standard wants
+        at = 4 + int.from_bytes(data[4:6], "big")
+    head, tail = data[:at], data[at:]
+    crc = zlib.crc32(tail, zlib.crc32(head))
+    text = b"camservo crc32=%08x length=%d" % (crc, len(head) + len(tail))
+    comment = b"\xff\xfe" + (len(text) + 2).to_bytes(2, "big") + text
+    return np.frombuffer(head + comment + tail, dtype=np.uint8)
+
+
+def checked_jpeg(data: np.ndarray) -> np.ndarray:
+    """The JPEG's bytes; UnreadableFrameError when its checksum comment does not match them."""
+    buf = data.tobytes()
+    found = _CHECK.search(buf, 0, _CHECK_WITHIN)
+    if found is None:
+        return data  # recorded before frames carried a checksum
+    rest = buf[: found.start()] + buf[found.end() :]
+    if len(rest) != int(found.group(2)) or zlib.crc32(rest) != int(found.group(1), 16):
+        raise UnreadableFrameError("its bytes fail their checksum")
+    return data
+
+
 def encode_frame(frame: Frame, jpeg_quality: int) -> tuple[int, bytes]:
     """(bag timestamp ns, serialized CompressedImage) for one frame."""
     t_ns = t_s_to_ns(frame.t_s)
     msg = camservo_typestore().types[IMAGE_MSGTYPE](
         header=_header(t_ns, IMAGE_FRAME_ID),
         format=IMAGE_FORMAT,
-        data=encode_jpeg(frame.image_bgr, jpeg_quality),
+        data=with_checksum(encode_jpeg(frame.image_bgr, jpeg_quality)),
     )
     return t_ns, _serialize(msg, IMAGE_MSGTYPE)
 
 
 def decode_frame(raw: bytes, t_ns: int, index: int) -> Frame:
-    """A Frame from a serialized CompressedImage; t_s is the bag timestamp, as in times_s."""
-    msg = _deserialize(raw, IMAGE_MSGTYPE)
-    image_bgr = cv2.imdecode(np.asarray(msg.data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    """A Frame from a serialized CompressedImage; t_s is the bag timestamp, as in times_s.
+
+    UnreadableFrameError (the reason) when the message, its checksum or its JPEG is damaged:
+    a frame that fails its checksum is never decoded, so libjpeg says nothing of it."""
+    try:
+        msg = _deserialize(raw, IMAGE_MSGTYPE)
+    except Exception as exc:  # rosbags raises assorted errors on damaged CDR
+        raise UnreadableFrameError("its message does not deserialize") from exc
+    data = checked_jpeg(np.asarray(msg.data, dtype=np.uint8))
+    image_bgr = cv2.imdecode(data, cv2.IMREAD_COLOR)
     if image_bgr is None:
-        raise CamservoError(f"frame {index} holds an image that does not decode")
+        raise UnreadableFrameError("its JPEG does not decode")
     return Frame(image_bgr=image_bgr, t_s=ns_to_t_s(t_ns), index=index)
 
 

@@ -6,6 +6,9 @@ the picture that differs from the same place seen while the robot was elsewhere 
 median of frames from the other spins). Each refined box must agree with the linear one
 in position and size, or the linear box is kept; so an actor walking past, or a robot that
 looks like the floor, degrades to the paper's method rather than to a wrong label.
+
+Only frames that can be read get a box: a damaged frame (`Recording.unreadable`) is left
+out of the labels, so the detector never trains on it.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from collections.abc import Iterable
 import cv2
 import numpy as np
 
-from camservo.io.recording import Recording
+from camservo.io.recording import Recording, UnreadableFrameError
 from camservo.spin.schema import SpinAnnotation, SpinAnnotations
 from camservo.types import Box
 
@@ -91,13 +94,28 @@ def _plausible(refined: Box, guess: Box) -> bool:
     return 0.35 <= ratio <= 2.5 and du < 0.5 and dv < 0.5
 
 
+def _background(
+    rec: Recording, indexes: np.ndarray, roi: tuple[int, int, int, int]
+) -> list[np.ndarray]:
+    """The readable frames at indexes, cut to roi (x1, y1, x2, y2)."""
+    x1, y1, x2, y2 = roi
+    crops = []
+    for i in indexes:
+        try:
+            crops.append(rec.frame(int(i)).image_bgr[y1:y2, x1:x2])
+        except UnreadableFrameError:
+            continue
+    return crops
+
+
 def motion_boxes(
-    rec: Recording, spin: SpinAnnotation, frames: Iterable[tuple[int, np.ndarray]]
+    rec: Recording,
+    spin: SpinAnnotation,
+    frames: Iterable[tuple[int, np.ndarray]],
+    size_wh: tuple[int, int],
 ) -> tuple[dict[int, Box], int]:
-    """Refined boxes of one spin, and how many frames kept the linear box."""
+    """Refined boxes of the given frames of one spin, and how many kept the linear box."""
     linear = linear_boxes(spin)
-    first = rec.frame(spin.first_frame).image_bgr
-    size_wh = (first.shape[1], first.shape[0])
     union = Box(
         min(b.u1 for b in linear.values()),
         min(b.v1 for b in linear.values()),
@@ -105,16 +123,15 @@ def motion_boxes(
         max(b.v2 for b in linear.values()),
     )
     x1, y1, x2, y2 = _roi(union, size_wh)
-    bg_idx = _background_indexes(len(rec), spin, margin=30)
-    if bg_idx.size < 3:
-        return linear, len(linear)
-    stack = np.stack([rec.frame(int(i)).image_bgr[y1:y2, x1:x2] for i in bg_idx])
-    background = np.median(stack, axis=0).astype(np.float32)
+    stack = _background(rec, _background_indexes(len(rec), spin, margin=30), (x1, y1, x2, y2))
+    background = np.median(np.stack(stack), axis=0).astype(np.float32) if len(stack) >= 3 else None
     out: dict[int, Box] = {}
     fallbacks = 0
     for index, image in frames:
         guess = linear[index]
-        refined = _changed_box(image[y1:y2, x1:x2], background, guess, (x1, y1))
+        refined = None
+        if background is not None:
+            refined = _changed_box(image[y1:y2, x1:x2], background, guess, (x1, y1))
         if refined is not None and _plausible(refined, guess):
             out[index] = refined
         else:
@@ -126,17 +143,19 @@ def motion_boxes(
 def interpolate_spins(
     rec: Recording, annotations: SpinAnnotations, method: str
 ) -> tuple[dict[int, tuple[int, Box]], int]:
-    """{frame: (spin, box)} for every frame of every spin, and the count of fallbacks."""
+    """{frame: (spin, box)} for every readable frame of every spin, and the count of
+    fallbacks; the unreadable frames are left in rec.unreadable."""
     boxes: dict[int, tuple[int, Box]] = {}
     fallbacks = 0
     for k, spin in enumerate(annotations.spins):
+        frames = (
+            (f.index, f.image_bgr) for f in rec.iter_frames(spin.first_frame, spin.last_frame)
+        )
         if method == "linear":
-            spin_boxes = linear_boxes(spin)
+            linear = linear_boxes(spin)
+            spin_boxes = {i: linear[i] for i, _ in frames}
         else:
-            frames = (
-                (i, rec.frame(i).image_bgr) for i in range(spin.first_frame, spin.last_frame + 1)
-            )
-            spin_boxes, n_fallback = motion_boxes(rec, spin, frames)
+            spin_boxes, n_fallback = motion_boxes(rec, spin, frames, annotations.image_wh)
             fallbacks += n_fallback
         boxes.update({i: (k, b) for i, b in spin_boxes.items()})
     return boxes, fallbacks

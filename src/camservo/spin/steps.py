@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from camservo.config import load_json, write_json
 from camservo.errors import CamservoError
-from camservo.events import EventSink, Result, ignore
+from camservo.events import EventSink, Message, Result, ignore
 from camservo.io.recording import Recording
 from camservo.paths import DeploymentPaths as Deployment
 from camservo.spin.calibrate import calibrate_rotation
@@ -54,10 +54,13 @@ def label_spins(deploy: Deployment, method: str, events: EventSink = ignore) -> 
                 f"annotations {str(deploy.spin_annotations)!r}: frame {last} is past the "
                 f"recording's {len(rec)} frames"
             )
-        boxes, fallbacks = interpolate_spins(rec, annotations, method)
         rotation = calibrate_rotation(
             annotations, rec.times_s, session.commanded_omega_radps, session.turns
         )
+        boxes, fallbacks = interpolate_spins(rec, annotations, method)
+        unreadable = rec.unreadable_note()
+    if unreadable is not None:
+        events(Message("label_spins", unreadable, "warn"))
     labels = SpinLabels(
         method=method,
         image_wh=annotations.image_wh,
@@ -76,6 +79,7 @@ def label_spins(deploy: Deployment, method: str, events: EventSink = ignore) -> 
     figures = {
         "frames": len(labels.frames),
         "fallbacks": fallbacks,
+        "unreadable_frames": len(rec.unreadable),
         **rotation.model_dump(mode="json", by_alias=True),
     }
     events(Result("label_spins", figures, message))
