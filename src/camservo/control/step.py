@@ -10,14 +10,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
-from camservo.config import load_json
+from camservo.config import ConfigModel, load_json
 from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.control.follower import PathFollower
 from camservo.control.path import ImagePath
 from camservo.control.run import FollowSummary, LoopStep, run_follow
 from camservo.events import EventSink, Loop, Result, ignore
+from camservo.geometry import check_drawing_on_camera
 from camservo.interrupt import StopRequest
 from camservo.io.devices import Devices
 from camservo.paths import DeploymentPaths
@@ -27,11 +28,15 @@ from camservo.perception.pose import Perception
 STEP = "follow"
 
 
-class FollowOptions(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class FollowOptions(ConfigModel):
     follow: FollowerConfig = FollowerConfig()
     safety: SafetyConfig = SafetyConfig()
-    max_seconds: float = Field(600.0, gt=0, le=7200, description="give up after this long")
+    max_seconds: float = Field(
+        600.0,
+        gt=0,
+        le=7200,
+        description="give up after this long; a path run takes minutes, two hours is a stuck one",
+    )
     record: bool = Field(True, description="record the run under follow/recording")
 
 
@@ -63,6 +68,10 @@ def follow(
     if not deploy.path_file.exists():
         devices.operator.draw_path(deploy)
     path = load_path(deploy)
+    points = [*path.corners_px, *(path.leaving_px or [])]
+    check_drawing_on_camera(
+        "path", deploy.path_file, path.image_wh, points, devices.camera, devices.robot
+    )
     if perception is None:
         perception = load_perception(deploy, options.follow.point)
     perception.reset()

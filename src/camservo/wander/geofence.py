@@ -11,22 +11,48 @@ from typing import Literal
 
 import cv2
 import numpy as np
-from matplotlib.path import Path as MplPath
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from camservo.geometry import check_image_points
 
+_ROWS = 256  # edges compared with all others at once: 256 x n arrays, a few MB
+
+
+def _cross(ox: np.ndarray, oy: np.ndarray, ax, ay, bx, by) -> np.ndarray:
+    """z of (a - o) x (b - o): its sign says on which side of o -> a the point b lies."""
+    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+
 
 def self_crossing(points: list[tuple[float, float]]) -> tuple[int, int] | None:
-    """The first pair of non-adjacent edges that cross, or None for a simple polygon."""
-    n = len(points)
-    edges = [MplPath([points[i], points[(i + 1) % n]]) for i in range(n)]
-    for i in range(n):
-        for j in range(i + 2, n):
-            if i == 0 and j == n - 1:
-                continue  # the first and last edges share a corner
-            if edges[i].intersects_path(edges[j], filled=False):
-                return i, j
+    """The first pair (i, j), i < j, of non-adjacent edges that cross or touch, or None for
+    a simple polygon. Edge i runs from point i to point i + 1 (the last back to the first).
+
+    Every pair of edges is compared, in numpy blocks of rows: 4000 points take a fraction
+    of a second (the crossing test itself, not a loop in Python, is what scales)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    n = len(p)
+    ax, ay = p[:, 0], p[:, 1]
+    bx, by = np.roll(ax, -1), np.roll(ay, -1)
+    lo_x, hi_x = np.minimum(ax, bx), np.maximum(ax, bx)
+    lo_y, hi_y = np.minimum(ay, by), np.maximum(ay, by)
+    j = np.arange(n)
+    for start in range(0, n, _ROWS):
+        i = np.arange(start, min(start + _ROWS, n))[:, None]
+        # Only j >= i + 2 (j = i + 1 shares a corner), and the last edge meets the first.
+        pairs = (j >= i + 2) & ~((i == 0) & (j == n - 1))
+        pairs &= (lo_x <= hi_x[i]) & (lo_x[i] <= hi_x) & (lo_y <= hi_y[i]) & (lo_y[i] <= hi_y)
+        if not pairs.any():
+            continue
+        a_side = _cross(ax[i], ay[i], bx[i], by[i], ax, ay)
+        b_side = _cross(ax[i], ay[i], bx[i], by[i], bx, by)
+        c_side = _cross(ax, ay, bx, by, ax[i], ay[i])
+        d_side = _cross(ax, ay, bx, by, bx[i], by[i])
+        # Each edge's ends on both sides of (or on) the other's line; with the boxes
+        # overlapping this also finds collinear edges that overlap.
+        hits = pairs & (a_side * b_side <= 0) & (c_side * d_side <= 0)
+        if hits.any():
+            row, col = np.argwhere(hits)[0]
+            return int(i[row, 0]), int(col)
     return None
 
 

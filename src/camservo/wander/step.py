@@ -13,6 +13,7 @@ from camservo.config import load_json
 from camservo.detect.detector import Detector
 from camservo.detect.steps import load_deployment_detector
 from camservo.events import EventSink, Message, Result, ignore
+from camservo.geometry import check_drawing_on_camera
 from camservo.interrupt import StopRequest
 from camservo.io.devices import Devices
 from camservo.orient.live import HeadingLearner, HeadingTraining
@@ -56,6 +57,9 @@ def wander(
     if not deploy.geofence.exists():
         devices.operator.draw_geofence(deploy)
     fence = load_geofence(deploy)
+    check_drawing_on_camera(
+        "geofence", deploy.geofence, fence.image_wh, fence.polygon_px, devices.camera, devices.robot
+    )
     rotation = load_rotation(deploy)
     detector = detector if detector is not None else load_deployment_detector(deploy)
     controller = WanderController(fence, rotation, cfg)
