@@ -20,12 +20,14 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, ignore
+from camservo.interrupt import stopping
 from camservo.io.base import ClosedOnExit, FrameSource, RobotLink
 from camservo.io.camera import CameraConfig
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig
 from camservo.paths import DeploymentPaths
 
 DeviceKind = Literal["sim", "sim_service", "real"]
+POLL_S = 0.1  # how often a wait for the operator looks for a stop signal
 
 
 class DevicesConfig(BaseModel):
@@ -90,7 +92,10 @@ class Operator(abc.ABC):
 
 
 class ConsoleOperator(Operator):
-    """The person at the keyboard: Enter to start a spin, Enter again when it is done."""
+    """The person at the keyboard: Enter to start a spin, Enter again when it is done.
+
+    A stop signal (Ctrl-C, SIGTERM, SIGHUP) while it waits for Enter ends the spins, as
+    q would: nobody has to press a key for the process to stop."""
 
     def __init__(self, turns: int, say: EventSink = ignore) -> None:
         self.turns, self.say = turns, say
@@ -110,7 +115,7 @@ class ConsoleOperator(Operator):
                 "clear of people, then press Enter to spin it (q and Enter to finish)",
             )
         )
-        answer = self.lines.get()
+        answer = self._next_line()
         if answer.lower() != "q":
             self.say(
                 Message(
@@ -120,6 +125,14 @@ class ConsoleOperator(Operator):
                 )
             )
         return answer.lower() != "q"
+
+    def _next_line(self) -> str:
+        while not stopping():
+            try:
+                return self.lines.get(timeout=POLL_S)
+            except queue.Empty:
+                pass
+        return "q"
 
     def spin_finished(self, elapsed_s: float) -> bool:
         try:
