@@ -4,6 +4,10 @@ Each valid command goes to the driver. A payload that is not the configured mess
 counted and dropped; nothing a peer sends can crash the agent. No valid command for
 timeout_s (the controller gone, the network down) stops the robot, and the agent stops
 it again on exit.
+
+Whoever can reach the agent's listener can drive the robot, so the agent refuses to
+listen beyond loopback unless peers must authenticate (a user/password dictionary, or
+mutual TLS on tls/ endpoints), or it is told `insecure`.
 """
 
 from __future__ import annotations
@@ -17,19 +21,33 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from camservo.agent.drivers import Driver
 from camservo.errors import CamservoError
+from camservo.io.base import ClosedOnExit
 from camservo.io.ros2 import TwistType, cdr_to_twist
-from camservo.io.zenoh_link import ZenohConfig, open_session
+from camservo.io.zenoh_link import ZenohConfig, ZenohKey, open_session, unguarded_listeners
 from camservo.types import Twist
 
 
 class AgentConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    key: str = "cmd_vel"
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    key: ZenohKey = "cmd_vel"
     msg_type: TwistType = "Twist"
     zenoh: ZenohConfig = ZenohConfig(listen=["tcp/127.0.0.1:7447"])
     timeout_s: float = Field(0.5, gt=0, le=10)
     max_v_mps: float = Field(0.7, gt=0)
     max_omega_radps: float = Field(3.0, gt=0)
+    insecure: bool = Field(False, description="listen beyond loopback with no authentication")
+
+
+def check_guarded(cfg: AgentConfig) -> None:
+    """Refuse, in one line, listeners that would let anyone on the network drive."""
+    open_to_all = unguarded_listeners(cfg.zenoh)
+    if open_to_all and not cfg.insecure:
+        raise CamservoError(
+            f"robot agent: listening on {', '.join(open_to_all)} with no authentication "
+            "lets anyone on that network drive the robot; require a user and password "
+            "(--zenoh-users-file) or mutual TLS on tls/ endpoints (--tls-ca, --tls-cert, "
+            "--tls-key), or listen on loopback, or pass --insecure on a network you trust"
+        )
 
 
 @dataclass
@@ -40,10 +58,14 @@ class AgentStats:
     last: Twist = field(default_factory=Twist)
 
 
-class RobotAgent:
+class RobotAgent(ClosedOnExit):
+    """Subscribed from construction on; `close` (or leaving `with`) stops the robot."""
+
     def __init__(
         self, cfg: AgentConfig, driver: Driver, session: zenoh.Session | None = None
     ) -> None:
+        if session is None:
+            check_guarded(cfg)
         self.cfg, self.driver = cfg, driver
         self.stats = AgentStats()
         self._lock = threading.Lock()
@@ -52,7 +74,12 @@ class RobotAgent:
         self._own_session = session is None
         self.session = open_session(cfg.zenoh) if session is None else session
         self._done = threading.Event()
-        self.subscriber = self.session.declare_subscriber(cfg.key, self._on_sample)
+        try:
+            self.subscriber = self.session.declare_subscriber(cfg.key, self._on_sample)
+        except BaseException:
+            if self._own_session:
+                self.session.close()
+            raise
         self._watchdog = threading.Thread(target=self._watch, name="agent-watchdog", daemon=True)
         self._watchdog.start()
 
@@ -97,7 +124,7 @@ class RobotAgent:
             self.session.close()
 
     def run_forever(self) -> None:
-        """Block until Ctrl-C or SIGTERM; the robot is stopped on the way out."""
+        """Block until Ctrl-C, SIGTERM or SIGHUP; the robot is stopped on the way out."""
         from camservo.interrupt import stop_on_signals
 
         try:

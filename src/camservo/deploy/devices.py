@@ -39,8 +39,12 @@ def override_devices(
     camera: str | None = None,
     zenoh_connect: list[str] | None = None,
     key: str | None = None,
+    zenoh: dict[str, object] | None = None,
 ) -> DevicesConfig:
-    """The block with the command line's choices on top; a camera means a real one."""
+    """The block with the command line's choices on top; a camera means a real one.
+
+    zenoh: fields of the robot link's ZenohConfig (credentials, TLS files, a config file).
+    """
     data = cfg.model_dump()
     if camera is not None:
         data["kind"] = "real"
@@ -51,6 +55,7 @@ def override_devices(
         data["robot"]["zenoh"]["connect"] = list(zenoh_connect)
     if key is not None:
         data["robot"]["key"] = key
+    data["robot"]["zenoh"].update(zenoh or {})
     return DevicesConfig.model_validate(data)
 
 

@@ -10,14 +10,16 @@ within a period), and its own watchdog sends zero when the control loop stops ca
 
 from __future__ import annotations
 
+import ipaddress
 import json
+import re
 import threading
 import time
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import zenoh
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from camservo.errors import CamservoError
 from camservo.io.base import RobotLink
@@ -26,37 +28,189 @@ from camservo.types import STOP, Twist
 
 
 class ZenohConfig(BaseModel):
-    """Where the Zenoh session connects and listens; or a Zenoh config file for the rest
-    (TLS, access control, ...). By default it listens on loopback only and does not scout
-    by multicast."""
+    """Where the Zenoh session connects and listens, and how peers prove who they are.
+
+    A Zenoh config file (config_file), when given, is the base; every setting here that
+    is not None goes on top of it. Without a file the session listens on loopback only,
+    connects nowhere and does not scout by multicast.
+
+    Authentication: `user` and `password_file` are this side's credentials; `users_file`
+    (lines `user:password`) is who may connect to this side's listeners. TLS (`tls/`
+    endpoints): `tls_ca` checks the other side's certificate; `tls_cert` and `tls_key`
+    are this side's. With all three, TLS is mutual: a listener admits only peers with a
+    certificate from tls_ca, and a connecting side shows its own.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    mode: Literal["peer", "client"] = "peer"
-    connect: list[str] = Field(default_factory=list, description='e.g. ["tcp/192.168.1.20:7447"]')
-    listen: list[str] = Field(default_factory=lambda: ["tcp/127.0.0.1:0"])
-    multicast_scouting: bool = False
-    config_file: Path | None = Field(None, description="a Zenoh JSON5 config; overrides the above")
+    mode: Literal["peer", "client"] | None = Field(None, description="peer unless the file says")
+    connect: list[str] | None = Field(None, description='e.g. ["tcp/192.168.1.20:7447"]')
+    listen: list[str] | None = Field(None, description='default ["tcp/127.0.0.1:0"]')
+    multicast_scouting: bool | None = Field(None, description="default false")
+    config_file: Path | None = Field(None, description="a Zenoh JSON5 config, the base")
+    user: str | None = Field(None, min_length=1, description="this side's user name")
+    password_file: Path | None = Field(None, description="file holding this side's password")
+    users_file: Path | None = Field(
+        None, description="lines `user:password`: who may connect to our listeners"
+    )
+    tls_ca: Path | None = Field(None, description="CA certificate (PEM) the peers' must chain to")
+    tls_cert: Path | None = Field(None, description="this side's TLS certificate (PEM)")
+    tls_key: Path | None = Field(None, description="this side's TLS private key (PEM)")
+
+    @model_validator(mode="after")
+    def _pairs(self) -> ZenohConfig:
+        if (self.user is None) != (self.password_file is None):
+            raise ValueError("user and password_file go together: give both or neither")
+        if (self.tls_cert is None) != (self.tls_key is None):
+            raise ValueError("tls_cert and tls_key go together: give both or neither")
+        return self
+
+    @property
+    def mutual_tls(self) -> bool:
+        return None not in (self.tls_ca, self.tls_cert, self.tls_key)
+
+
+def _readable(path: Path, what: str) -> str:
+    if not path.is_file():
+        raise CamservoError(f"Zenoh {what} {str(path)!r} does not exist")
+    return str(path)
+
+
+def _password(path: Path) -> str:
+    try:
+        password = path.read_text().rstrip("\r\n")
+    except (OSError, UnicodeDecodeError) as err:
+        raise CamservoError(f"Zenoh password file {str(path)!r} cannot be read: {err}") from err
+    if not password:
+        raise CamservoError(f"Zenoh password file {str(path)!r} is empty")
+    return password
+
+
+def _settings(cfg: ZenohConfig) -> dict[str, object]:
+    """The Zenoh config keys this config sets, by path (for zenoh 1.10's schema)."""
+    base = cfg.config_file is None
+    out: dict[str, object] = {}
+    if cfg.mode is not None or base:
+        out["mode"] = cfg.mode or "peer"
+    if cfg.connect is not None or base:
+        out["connect/endpoints"] = cfg.connect or []
+    if cfg.listen is not None or base:
+        out["listen/endpoints"] = ["tcp/127.0.0.1:0"] if cfg.listen is None else cfg.listen
+    if cfg.multicast_scouting is not None or base:
+        out["scouting/multicast/enabled"] = bool(cfg.multicast_scouting)
+    if cfg.user is not None and cfg.password_file is not None:
+        out["transport/auth/usrpwd/user"] = cfg.user
+        out["transport/auth/usrpwd/password"] = _password(cfg.password_file)
+    if cfg.users_file is not None:
+        users = _readable(cfg.users_file, "users file")
+        out["transport/auth/usrpwd/dictionary_file"] = users
+    tls = "transport/link/tls/"
+    if cfg.tls_ca is not None:
+        out[tls + "root_ca_certificate"] = _readable(cfg.tls_ca, "TLS CA certificate")
+    if cfg.tls_cert is not None and cfg.tls_key is not None:
+        cert = _readable(cfg.tls_cert, "TLS certificate")
+        key = _readable(cfg.tls_key, "TLS private key")
+        out |= {tls + "listen_certificate": cert, tls + "listen_private_key": key}
+        out |= {tls + "connect_certificate": cert, tls + "connect_private_key": key}
+    if cfg.mutual_tls:
+        out[tls + "enable_mtls"] = True
+    return out
+
+
+def zenoh_reason(err: BaseException) -> str:
+    """Zenoh's message without the Rust source locations it carries."""
+    text = re.sub(r"\s+at \S+\.rs(:\d+)*", "", str(err)).strip()
+    return text.replace("\n", " ") or type(err).__name__
+
+
+def _where(cfg: ZenohConfig) -> str:
+    if cfg.config_file is not None:
+        return f"config {str(cfg.config_file)!r}"
+    return f"connect {cfg.connect or []}, listen {cfg.listen or ['tcp/127.0.0.1:0']}"
+
+
+def zenoh_config(cfg: ZenohConfig) -> zenoh.Config:
+    """The zenoh.Config that cfg describes; a bad file or value is one line."""
+    if cfg.config_file is not None:
+        _readable(cfg.config_file, "config")
+    try:
+        conf = zenoh.Config.from_file(str(cfg.config_file)) if cfg.config_file else zenoh.Config()
+        for key, value in _settings(cfg).items():
+            conf.insert_json5(key, json.dumps(value))
+    except CamservoError:
+        raise
+    except Exception as err:  # zenoh raises its own ZError for bad files and values
+        raise CamservoError(f"Zenoh config ({_where(cfg)}): {zenoh_reason(err)}") from err
+    return conf
 
 
 def open_session(cfg: ZenohConfig) -> zenoh.Session:
+    conf = zenoh_config(cfg)
     try:
-        if cfg.config_file is not None:
-            conf = zenoh.Config.from_file(str(cfg.config_file))
-        else:
-            conf = zenoh.Config()
-            conf.insert_json5("mode", json.dumps(cfg.mode))
-            conf.insert_json5("connect/endpoints", json.dumps(cfg.connect))
-            conf.insert_json5("listen/endpoints", json.dumps(cfg.listen))
-            conf.insert_json5("scouting/multicast/enabled", json.dumps(cfg.multicast_scouting))
         return zenoh.open(conf)
-    except Exception as err:  # zenoh raises its own ZError for bad endpoints and files
-        where = cfg.config_file or f"connect {cfg.connect}, listen {cfg.listen}"
-        raise CamservoError(f"Zenoh session ({where}) could not open: {err}") from err
+    except Exception as err:  # zenoh raises its own ZError for bad endpoints, ports in use
+        raise CamservoError(
+            f"Zenoh session ({_where(cfg)}) could not open: {zenoh_reason(err)}"
+        ) from err
+
+
+# Endpoints that never leave this machine, and those whose peers TLS can authenticate.
+LOCAL_PROTOCOLS = frozenset({"unixsock-stream", "unixpipe"})
+TLS_PROTOCOLS = frozenset({"tls", "quic"})
+
+
+def is_loopback(endpoint: str) -> bool:
+    """Whether a Zenoh endpoint (`proto/host:port[?...][#...]`) stays on this machine."""
+    proto, _, address = endpoint.partition("/")
+    if proto in LOCAL_PROTOCOLS:
+        return True
+    address = re.split(r"[?#]", address, maxsplit=1)[0]
+    host = address.rsplit(":", 1)[0] if ":" in address else address
+    host = host.removeprefix("[").removesuffix("]")
+    if host.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a host name: it may be any address
+        return False
+
+
+def unguarded_listeners(cfg: ZenohConfig) -> list[str]:
+    """The listen endpoints that admit any peer on the network: not loopback, with no
+    user/password dictionary, no known public keys and no mutual TLS. Read from the
+    config Zenoh would run (a config file's settings and zenoh's defaults included)."""
+    effective = json.loads(str(zenoh_config(cfg)))
+    endpoints = effective["listen"]["endpoints"]
+    if isinstance(endpoints, dict):  # per-mode lists, as zenoh's defaults are
+        endpoints = endpoints.get(effective.get("mode") or "peer") or []
+    auth = effective["transport"]["auth"]
+    if auth["usrpwd"].get("dictionary_file") or auth["pubkey"].get("known_keys_file"):
+        return []
+    tls = effective["transport"]["link"]["tls"]
+    mutual = bool(tls.get("enable_mtls") and tls.get("root_ca_certificate"))
+    return [
+        ep
+        for ep in endpoints
+        if not is_loopback(ep) and not (mutual and ep.partition("/")[0] in TLS_PROTOCOLS)
+    ]
+
+
+def _valid_key(key: str) -> str:
+    try:
+        zenoh.KeyExpr(key)
+    except Exception as err:  # zenoh's ZError
+        raise ValueError(f"{key!r} is not a Zenoh key: {zenoh_reason(err)}") from err
+    if "*" in key or "$" in key:
+        raise ValueError(f"{key!r} is not one robot's key: no wildcards (* or $*)")
+    return key
+
+
+ZenohKey = Annotated[str, AfterValidator(_valid_key)]
+"""A Zenoh key for one robot's commands: `cmd_vel`, `robot1/cmd_vel`; no leading '/'."""
 
 
 class ZenohLinkConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    key: str = "cmd_vel"
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    key: ZenohKey = "cmd_vel"
     msg_type: TwistType = "Twist"
     zenoh: ZenohConfig = ZenohConfig()
     repeat_hz: float = Field(10.0, gt=0, le=200)
