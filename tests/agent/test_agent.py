@@ -119,7 +119,8 @@ def first_line(stream, timeout_s):
     return lines[0] if lines else ""
 
 
-def test_robot_agent_command_runs_and_stops_on_sigterm():
+@pytest.mark.parametrize("name", ["SIGTERM", "SIGINT", "SIGHUP"])
+def test_robot_agent_command_runs_and_stops_on_each_stop_signal(name):
     import signal
     import subprocess
     import sys
@@ -138,9 +139,13 @@ def test_robot_agent_command_runs_and_stops_on_sigterm():
             time.sleep(0.5)
             link.send(Twist(0.2, 0.0))
             time.sleep(0.5)
+            link.send(Twist(0.2, 0.0))  # still driving when the signal comes
+            proc.send_signal(getattr(signal, name))
+            out, err = proc.communicate(timeout=20)
     finally:
-        proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=20)
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 0, err
     assert "v_mps=+0.200" in out
     assert out.rstrip().splitlines()[-2].startswith("v_mps=+0.000")  # stopped on the way out

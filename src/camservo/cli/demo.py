@@ -22,7 +22,7 @@ def demo(
         Literal["default", "small"],
         typer.Option(help="default: 640x480, about 16 min; small: the end-to-end test's, shorter"),
     ] = "default",
-    seed: Annotated[int, typer.Option(help="the simulator's seed")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="the simulator's seed")] = 0,
 ) -> None:
     """Spin, label, train the detector, wander, label, train orientation, follow, report."""
     from camservo.deploy.demo import run_demo

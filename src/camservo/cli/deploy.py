@@ -5,13 +5,14 @@ events shown by `camservo.cli.events`."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import typer
 from pydantic import ValidationError
 from rich.console import Console
 
 from camservo.cli.events import make_sink
+from camservo.cli.params import folder_name, number, positive, zenoh_flags, zenoh_key
 from camservo.cli.sim import ConfigOpt, RobotOpt, RoomOpt, SeedOpt, resolve_config
 from camservo.config import describe_validation_error
 from camservo.deployment import Deployment, DeploymentConfig, open_deployment
@@ -31,7 +32,10 @@ CameraOpt = Annotated[
 ZenohConnectOpt = Annotated[
     list[str] | None, typer.Option(help="Zenoh endpoint of the robot (repeatable)")
 ]
-KeyOpt = Annotated[str | None, typer.Option(help="Zenoh key of the commands (cmd_vel)")]
+KeyOpt = Annotated[
+    str | None, typer.Option(callback=zenoh_key, help="Zenoh key of the commands (cmd_vel)")
+]
+EpochsOpt = Annotated[int | None, typer.Option(min=1, help="training epochs")]
 
 label_app = typer.Typer(help="Make training labels from recordings.", no_args_is_help=True)
 train_app = typer.Typer(help="Train the deployment's networks.", no_args_is_help=True)
@@ -44,12 +48,15 @@ def with_devices(
     camera: str | None,
     zenoh_connect: list[str] | None,
     key: str | None,
+    zenoh_settings: dict[str, Any] | None = None,
 ) -> DeploymentConfig:
     """cfg with the command line's devices on top, written back to the deployment."""
     from camservo.deploy.devices import override_devices
 
     try:
-        devices = override_devices(cfg.devices, kind, camera, zenoh_connect, key)
+        devices = override_devices(
+            cfg.devices, kind, camera, zenoh_connect, key, zenoh=zenoh_settings
+        )
     except ValidationError as err:
         raise CamservoError(f"devices: {describe_validation_error(err)}") from err
     cfg = cfg.model_copy(update={"devices": devices})
@@ -66,6 +73,7 @@ def _updated(config, **chosen):
         raise CamservoError(describe_validation_error(err)) from err
 
 
+@zenoh_flags(listens=False)
 def spin(
     deployment: DeployOpt,
     room: RoomOpt = None,
@@ -83,10 +91,12 @@ def spin(
     spin_seconds: Annotated[
         float | None,
         typer.Option(
+            callback=positive,
             help="end each spin after this long instead of on Enter (a robot whose turn "
-            "rate is known)"
+            "rate is known)",
         ),
     ] = None,
+    zenoh_settings: dict[str, Any] | None = None,
 ) -> None:
     """Spin the robot on the spot at several places and record it.
 
@@ -102,7 +112,7 @@ def spin(
     # The deployment's own simulator settings, with the command line's on top.
     sim_cfg = resolve_config(config, room, robot, seed, base=current.sim)
     cfg = current.model_copy(update={"sim": sim_cfg})
-    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key)
+    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings)
     operator = TimedOperator(spin_seconds) if spin_seconds is not None else None
     sink = make_sink(console)
     with open_devices(cfg, sink, operator, draw_boxes=simulated_operator) as opened:
@@ -130,11 +140,11 @@ def label_spins(
 @train_app.command("detector")
 def train_detector(
     deployment: DeployOpt,
-    epochs: Annotated[int | None, typer.Option(help="training epochs")] = None,
+    epochs: EpochsOpt = None,
     model: Annotated[
         str | None, typer.Option(help="model yaml (from scratch) or .pt weights")
     ] = None,
-    crop_px: Annotated[int | None, typer.Option(help="training crop size in pixels")] = None,
+    crop_px: Annotated[int | None, typer.Option(min=1, help="training crop size in pixels")] = None,
 ) -> None:
     """Train the YOLO robot detector on the labelled spins; exports ONNX beside it."""
     from camservo.detect.steps import train_detector as run
@@ -156,11 +166,14 @@ def train_detector(
     deploy.save_config(cfg)
 
 
+@zenoh_flags(listens=False)
 def wander(
     deployment: DeployOpt,
     minutes: Annotated[
         float | None,
-        typer.Option(help="how long to wander at most (the deployment's wander.minutes)"),
+        typer.Option(
+            callback=positive, help="how long to wander at most (the deployment's wander.minutes)"
+        ),
     ] = None,
     learn: Annotated[
         bool | None,
@@ -173,6 +186,7 @@ def wander(
     camera: CameraOpt = None,
     zenoh_connect: ZenohConnectOpt = None,
     key: KeyOpt = None,
+    zenoh_settings: dict[str, Any] | None = None,
 ) -> None:
     """Wander inside the geofence on the trained detector alone, recording it."""
     from camservo.deploy.devices import open_devices
@@ -182,7 +196,7 @@ def wander(
     cfg = deploy.load_config()
     wander_cfg = _updated(cfg.wander, minutes=minutes, learn_heading=learn)
     cfg = cfg.model_copy(update={"wander": wander_cfg})
-    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key)
+    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings)
     sink = make_sink(console)
     with open_devices(cfg, sink) as opened:
         wander_step(deploy, opened, cfg.wander, sink, heading=cfg.heading_training())
@@ -202,9 +216,11 @@ def label_orientation(deployment: DeployOpt) -> None:
 @train_app.command("orientation")
 def train_orientation(
     deployment: DeployOpt,
-    epochs: Annotated[int | None, typer.Option(help="training epochs")] = None,
+    epochs: EpochsOpt = None,
     scarce: Annotated[bool, typer.Option(help="train on the first 5 minutes only")] = False,
-    name: Annotated[str, typer.Option(help="folder of this model under orient/")] = "model",
+    name: Annotated[
+        str, typer.Option(callback=folder_name, help="folder of this model under orient/")
+    ] = "model",
 ) -> None:
     """Train the orientation estimator on the wander labels; exports ONNX beside it."""
     from camservo.orient.steps import train_orientation_step
@@ -216,14 +232,18 @@ def train_orientation(
     deploy.save_config(cfg.model_copy(update={"orient": orient}))
 
 
+@zenoh_flags(listens=False)
 def follow(
     deployment: DeployOpt,
     devices: DevicesOpt = None,
     camera: CameraOpt = None,
     zenoh_connect: ZenohConnectOpt = None,
     key: KeyOpt = None,
-    seed: Annotated[int | None, typer.Option(help="simulator: the run's seed")] = None,
-    max_seconds: Annotated[float, typer.Option(help="give up after this long")] = 600.0,
+    seed: Annotated[int | None, typer.Option(min=0, help="simulator: the run's seed")] = None,
+    max_seconds: Annotated[
+        float, typer.Option(callback=number(gt=0, le=7200), help="give up after this long")
+    ] = 600.0,
+    zenoh_settings: dict[str, Any] | None = None,
 ) -> None:
     """Follow the path (follow/path.json) with the trained detector and orientation model.
 
@@ -235,7 +255,7 @@ def follow(
     deploy = open_deployment(deployment)
     cfg = deploy.load_config()
     cfg = cfg.model_copy(update={"sim": _updated(cfg.sim, seed=seed)})
-    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key)
+    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings)
     options = _updated(FollowOptions(follow=cfg.follow, safety=cfg.safety), max_seconds=max_seconds)
     sink = make_sink(console)
     with open_devices(cfg, sink) as opened:

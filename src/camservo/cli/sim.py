@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from pydantic import ValidationError
 from rich.console import Console
 from rich.table import Table
 
+from camservo.cli.params import port_option, positive, zenoh_flags, zenoh_key
 from camservo.config import describe_validation_error, load_config
 from camservo.errors import CamservoError
 from camservo.sim.config import SimConfig
@@ -25,7 +26,7 @@ RoomOpt = Annotated[str | None, typer.Option("--room", help="room name (see `sim
 RobotOpt = Annotated[
     str | None, typer.Option("--robot", help="turtlebot2, husky, or a path to a .urdf")
 ]
-SeedOpt = Annotated[int | None, typer.Option("--seed", help="random seed")]
+SeedOpt = Annotated[int | None, typer.Option("--seed", min=0, help="random seed (0 or more)")]
 
 
 def resolve_config(
@@ -93,7 +94,9 @@ def snapshot(
 @app.command()
 def record(
     out: Annotated[Path, typer.Option("--out", help="new rosbag2 folder to write")],
-    seconds: Annotated[float, typer.Option("--seconds", help="simulated seconds to record")] = 10.0,
+    seconds: Annotated[
+        float, typer.Option("--seconds", callback=positive, help="simulated seconds to record")
+    ] = 10.0,
     drive: Annotated[
         str, typer.Option("--drive", help=f"drive script: {', '.join(DRIVES)}")
     ] = "random",
@@ -114,17 +117,21 @@ def record(
 
 
 @app.command()
+@zenoh_flags(listens=True)
 def serve(
     room: RoomOpt = None,
     robot: RobotOpt = None,
     seed: SeedOpt = None,
     config: ConfigOpt = None,
     host: Annotated[str, typer.Option(help="address of the MJPEG stream")] = "127.0.0.1",
-    port: Annotated[int, typer.Option(help="port of the MJPEG stream")] = 8090,
+    port: Annotated[int, port_option("port of the MJPEG stream")] = 8090,
     zenoh_listen: Annotated[
         list[str] | None, typer.Option(help="Zenoh endpoint for cmd_vel (repeatable)")
     ] = None,
-    key: Annotated[str, typer.Option(help="Zenoh key of the commands")] = "cmd_vel",
+    key: Annotated[
+        str, typer.Option(callback=zenoh_key, help="Zenoh key of the commands")
+    ] = "cmd_vel",
+    zenoh_settings: dict[str, Any] | None = None,
 ) -> None:
     """Run the simulator in real time as a camera (HTTP MJPEG) and a robot (Zenoh cmd_vel)."""
     from camservo.interrupt import stop_on_signals
@@ -133,11 +140,14 @@ def serve(
     from camservo.sim.serve import serve as run
 
     cfg = resolve_config(config, room, robot, seed)
-    listen = zenoh_listen or ["tcp/127.0.0.1:7447"]
-    serve_cfg = ServeConfig(host=host, port=port, key=key, zenoh=ZenohConfig(listen=listen))
+    settings = zenoh_settings or {}
+    listen = zenoh_listen or (None if settings.get("config_file") else ["tcp/127.0.0.1:7447"])
+    zenoh_cfg = ZenohConfig(listen=listen, **settings)
+    serve_cfg = ServeConfig(host=host, port=port, key=key, zenoh=zenoh_cfg)
 
     def ready(url: str) -> None:
-        console.print(f"camera {url}  robot: Twist on Zenoh '{key}' at {listen}  (Ctrl-C stops)")
+        where = zenoh_cfg.config_file or listen
+        console.print(f"camera {url}  robot: Twist on Zenoh '{key}' at {where}  (Ctrl-C stops)")
 
     def rate(stats: ServeStats) -> None:
         console.print(f"serving {stats.rate_hz:.1f} frames/s, {stats.commands} commands")

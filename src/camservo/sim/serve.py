@@ -11,6 +11,7 @@ as JSON, for evaluation only.
 from __future__ import annotations
 
 import json
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -23,7 +24,7 @@ from camservo.errors import CamservoError
 from camservo.interrupt import StopRequest
 from camservo.io.mjpeg import MjpegServer
 from camservo.io.ros2 import TwistType, cdr_to_twist
-from camservo.io.zenoh_link import ZenohConfig, open_session
+from camservo.io.zenoh_link import ZenohConfig, ZenohKey, open_session
 from camservo.sim.config import SimConfig
 from camservo.sim.world import Simulation
 from camservo.truth import GroundTruth
@@ -31,10 +32,10 @@ from camservo.types import STOP, Twist
 
 
 class ServeConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     host: str = "127.0.0.1"
-    port: int = Field(8090, ge=0, le=65535)
-    key: str = "cmd_vel"
+    port: int = Field(8090, ge=0, le=65535, description="0: any free port")
+    key: ZenohKey = "cmd_vel"
     msg_type: TwistType = "Twist"
     zenoh: ZenohConfig = ZenohConfig(listen=["tcp/127.0.0.1:7447"])
     timeout_s: float = Field(0.5, gt=0, le=10)
@@ -91,6 +92,17 @@ class _Commands:
             return pending, self.last_valid_s
 
 
+def stream_server(host: str, port: int) -> MjpegServer:
+    """The MJPEG server on host:port; an unknown host or a port in use is one line."""
+    try:
+        return MjpegServer(host, port)
+    except OSError as err:  # socket.gaierror included: an unknown host
+        reason = err.strerror or str(err) or type(err).__name__
+        if isinstance(err, socket.gaierror):
+            reason = f"unknown host ({reason})"
+        raise CamservoError(f"camera stream {host}:{port} cannot be served: {reason}") from err
+
+
 def serve(
     sim_config: SimConfig,
     cfg: ServeConfig,
@@ -103,40 +115,55 @@ def serve(
     on_ready gets the stream's URL once serving; on_rate gets the stats every 2 s.
     """
     stats = ServeStats()
-    sim = Simulation(sim_config.model_copy(update={"clock": "realtime"}))
     commands = _Commands(cfg.msg_type, stats)
-    with sim:
-        server = MjpegServer(cfg.host, cfg.port)
+    # The stream and the session first: a port in use fails before the slow world builds.
+    server = stream_server(cfg.host, cfg.port)
+    try:
         session = open_session(cfg.zenoh)
-        try:
+    except BaseException:
+        server.close()
+        raise
+    try:
+        with Simulation(sim_config.model_copy(update={"clock": "realtime"})) as sim:
             subscriber = session.declare_subscriber(cfg.key, commands.on_sample)
             truth_pub = session.declare_publisher(cfg.truth_key)
             if on_ready is not None:
                 on_ready(server.url)
-            moving = False
-            t0, n0 = time.monotonic(), 0
-            while not stop.requested:
-                twist, last_valid_s = commands.take()
-                if twist is not None:
-                    sim.command(twist)
-                    moving = not twist.is_zero
-                elif moving and (
-                    last_valid_s is None or time.monotonic() - last_valid_s > cfg.timeout_s
-                ):
-                    sim.command(STOP)  # nobody is commanding: the robot's own safety stop
-                    stats.timeouts += 1
-                    moving = False
-                _, render = sim.capture()
-                server.publish(render.image_bgr)
-                truth_pub.put(truth_json(render.truth))
-                stats.frames += 1
-                if time.monotonic() - t0 >= 2.0:
-                    stats.rate_hz = (stats.frames - n0) / (time.monotonic() - t0)
-                    t0, n0 = time.monotonic(), stats.frames
-                    if on_rate is not None:
-                        on_rate(stats)
+            _run(sim, server, truth_pub, commands, cfg.timeout_s, stop, on_rate)
             subscriber.undeclare()
-        finally:
-            server.close()
-            session.close()
+    finally:
+        server.close()
+        session.close()
     return stats
+
+
+def _run(
+    sim: Simulation,
+    server: MjpegServer,
+    truth_pub: zenoh.Publisher,
+    commands: _Commands,
+    timeout_s: float,
+    stop: StopRequest,
+    on_rate: Callable[[ServeStats], None] | None,
+) -> None:
+    stats = commands.stats
+    moving = False
+    t0, n0 = time.monotonic(), 0
+    while not stop.requested:
+        twist, last_valid_s = commands.take()
+        if twist is not None:
+            sim.command(twist)
+            moving = not twist.is_zero
+        elif moving and (last_valid_s is None or time.monotonic() - last_valid_s > timeout_s):
+            sim.command(STOP)  # nobody is commanding: the robot's own safety stop
+            stats.timeouts += 1
+            moving = False
+        _, render = sim.capture()
+        server.publish(render.image_bgr)
+        truth_pub.put(truth_json(render.truth))
+        stats.frames += 1
+        if time.monotonic() - t0 >= 2.0:
+            stats.rate_hz = (stats.frames - n0) / (time.monotonic() - t0)
+            t0, n0 = time.monotonic(), stats.frames
+            if on_rate is not None:
+                on_rate(stats)
