@@ -127,3 +127,24 @@ def test_every_kind_of_user_error_is_one_line_and_bugs_are_not_hidden():
     assert one_line(denied) == "'/etc/camservo': Permission denied"
     assert one_line(OSError("no file named")) is None  # a bug: its traceback shows
     assert one_line(ValueError("x")) is None
+
+
+def test_zenoh_flags_reach_the_deployment_s_robot_link(tmp_path, capsys):
+    password = tmp_path / "pw"
+    password.write_text("s3cret\n")
+    ca = tmp_path / "ca.pem"
+    ca.write_text("not read here\n")
+    flags = ["--zenoh-user", "controller", "--zenoh-password-file", str(password)]
+    code = run(["wander", "-d", str(tmp_path), *flags, "--tls-ca", str(ca)])
+    assert code == 2  # no turn model yet: the step refuses after the flags were taken
+    assert "rotation.json" in capsys.readouterr().err
+    written = (tmp_path / "deployment.yaml").read_text()
+    assert "user: controller" in written and f"password_file: {password}" in written
+    assert f"tls_ca: {ca}" in written
+    assert "s3cret" not in written  # the password itself stays in its file
+
+
+def test_a_user_without_a_password_file_is_one_line(tmp_path, capsys):
+    assert run(["wander", "-d", str(tmp_path), "--zenoh-user", "controller"]) == 2
+    line = the_line(capsys.readouterr().err)
+    assert "user and password_file go together" in line

@@ -222,3 +222,39 @@ def test_missing_or_empty_credential_files_are_one_line(tmp_path):
         zenoh_config(ZenohConfig(user="u", password_file=tmp_path / "empty.pw"))
     with pytest.raises(CamservoError, match=r"users file .*nope\.txt' does not exist"):
         zenoh_config(ZenohConfig(users_file=tmp_path / "nope.txt"))
+
+
+def test_robot_agent_command_takes_a_users_file_and_drives_for_the_right_password(users):
+    import signal
+    import threading
+
+    port = free_port()
+    args = ["robot-agent", "--listen", f"tcp/127.0.0.1:{port}"]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CLI, *args, "--zenoh-users-file", str(users / "users.txt")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    reader.start()
+    try:
+        for password, speed in (("wrong.pw", 0.1), ("right.pw", 0.2)):
+            controller = ZenohConfig(
+                connect=[f"tcp/127.0.0.1:{port}"],
+                listen=[],
+                user="controller",
+                password_file=users / password,
+            )
+            with ZenohRobotLink(ZenohLinkConfig(zenoh=controller)) as link:
+                time.sleep(0.5)
+                link.send(Twist(speed, 0.0))
+                time.sleep(0.3)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=20)
+        reader.join(timeout=5)
+    assert proc.returncode == 0, proc.stderr.read()
+    assert any(line.startswith("v_mps=+0.200") for line in lines)
+    assert not any(line.startswith("v_mps=+0.100") for line in lines)
