@@ -59,9 +59,9 @@ def bench_deployment(source: Path, model: str, work: Path) -> Path:
     cfg = read_yaml(source / "deployment.yaml")
     cfg["safety"] = {
         **cfg.get("safety", {}),
-        "corridor_sizes": 1e6,
+        "corridor_sizes": 10.0,  # the most lenient the schema allows
         "min_heading_confidence": 0.0,
-        "give_up_s": 1e6,
+        "give_up_s": 600.0,
         "stall_box_widths": 0.0,
     }
     (root / "deployment.yaml").write_text(yaml.safe_dump(cfg))

@@ -214,8 +214,9 @@ def live_run(args: argparse.Namespace, deploy, perception: NumberedPerception):
         w, h = cfg.sim.camera.width_px, cfg.sim.camera.height_px
         corners = [(10, h - 10), (w - 10, h - 10)]
         path = ImagePath(image_wh=(w, h), corners_px=corners, robot_size_px=60.0)
+        # The checks that need an obeying robot at their most lenient (their maximums).
         relaxed = SafetyConfig(
-            corridor_sizes=1e6, min_heading_confidence=0.0, give_up_s=1e6, stall_box_widths=0.0
+            corridor_sizes=10.0, min_heading_confidence=0.0, give_up_s=600.0, stall_box_widths=0.0
         )
         devices = Devices(camera, link, AbsentOperator())
         time.sleep(1.0)  # the first frames: the reader connects
