@@ -18,6 +18,7 @@ from camservo.control.follower import PathFollower
 from camservo.control.heading_filter import HeadingFilter
 from camservo.control.safety import CommandLimiter, SafetyMonitor
 from camservo.errors import CamservoError
+from camservo.geometry import check_drawing
 from camservo.interrupt import StopRequest, stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.recording import Recorder
@@ -83,7 +84,8 @@ def run_follow(
                 pose = None
                 if frame is not None and frame.t_s != last_frame_t:
                     if last_frame_t is None:
-                        _check_size(follower.path.image_wh, frame.size_wh)
+                        path_wh = follower.path.image_wh
+                        check_drawing("the path", "in use", path_wh, [], frame.size_wh)
                     last_frame_t = frame.t_s
                     pose = heading.observe(perception.observe(frame), frame.t_s)
                 reason = safety.check(now, last_frame_t, pose, sent.v_mps)
@@ -153,14 +155,6 @@ def run_follow(
             recorder.close()
     summary.stops = dict(safety.stops)
     return summary
-
-
-def _check_size(path_wh: tuple[int, int], camera_wh: tuple[int, int]) -> None:
-    if tuple(path_wh) != tuple(camera_wh):
-        raise CamservoError(
-            f"the path was drawn on a {path_wh[0]}x{path_wh[1]} picture; the camera's is "
-            f"{camera_wh[0]}x{camera_wh[1]}: draw it again"
-        )
 
 
 def _standstill(reason: str, stopped_s: float, cfg: SafetyConfig) -> Twist:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from camservo.detect.detector import Detector, RobotTracker
-from camservo.errors import CamservoError
 from camservo.events import EventSink, Loop, Message, Progress, ignore
+from camservo.geometry import check_drawing
 from camservo.interrupt import StopRequest, stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.recording import Recorder
@@ -36,15 +36,6 @@ class WanderSummary:
     interrupted: bool
     heading_learned: bool = False  # ended early: the heading network stopped improving
     heading_val_median_deg: float | None = None  # the background trainer's best
-
-
-def _check_size(frame: Frame, fence_wh: tuple[int, int]) -> None:
-    if tuple(frame.size_wh) != tuple(fence_wh):
-        w, h = frame.size_wh
-        raise CamservoError(
-            f"the geofence was drawn on a {fence_wh[0]}x{fence_wh[1]} picture; the camera's "
-            f"is {w}x{h}: draw it again"
-        )
 
 
 def run_wander(
@@ -70,7 +61,8 @@ def run_wander(
         try:
             for frame in camera:
                 if t_first is None:
-                    _check_size(frame, controller.fence.image_wh)
+                    fence_wh = controller.fence.image_wh
+                    check_drawing("the geofence", "in use", fence_wh, [], frame.size_wh)
                 t_s = frame.t_s
                 t_first = t_s if t_first is None else t_first
                 chosen = tracker.choose(detector.detect(frame))
