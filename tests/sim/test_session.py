@@ -104,3 +104,9 @@ def test_bad_drive_file_is_one_line(tmp_path):
     plan.write_text("segments:\n  - {v_mps: 0.3, seconds: -1}\n")
     with pytest.raises(CamservoError, match=r"drive.yaml.*segments.0.seconds"):
         make_drive(str(plan), (0, 0, 1, 1), 0)
+
+
+@pytest.mark.parametrize("seconds", [0.0, -1.0, float("nan"), float("inf")])
+def test_record_refuses_a_length_that_is_not_a_positive_finite_number(tmp_path, seconds):
+    with pytest.raises(CamservoError, match="positive finite"):
+        session.record(SimConfig(), seconds, "wander", tmp_path / "rec")

@@ -1,6 +1,8 @@
 """The spin step on any camera and robot: spans, stops, and what survives a fault."""
 
 import math
+import os
+import signal
 
 import pytest
 
@@ -107,3 +109,32 @@ def test_a_spin_said_done_on_its_first_frames_is_left_out_and_spins_json_still_l
     out = DeploymentPaths(tmp_path).spin_recording
     assert load_json(out / SPINS_FILE, SpinSession, "spins") == session
     assert world.cmd.is_zero
+
+
+class SignallingCamera(WorldCamera):
+    """Sends this process SIGTERM once the world reaches at_s, as systemctl stop would."""
+
+    def __init__(self, world, at_s):
+        super().__init__(world)
+        self.at_s, self.sent_at_frame = at_s, None
+
+    def read_within(self, timeout_s):
+        frame = super().read_within(timeout_s)
+        if self.sent_at_frame is None and self.world.t >= self.at_s:
+            self.sent_at_frame = self.count
+            os.kill(os.getpid(), signal.SIGTERM)
+        return frame
+
+
+def test_sigterm_mid_spin_stops_the_robot_at_once_and_leaves_that_spin_out(tmp_path):
+    world = TopDownWorld()
+    camera = SignallingCamera(world, ONE_TURN_S + 2 * CFG.settle_s + 1.0)  # in spin 2
+    out = DeploymentPaths(tmp_path).spin_recording
+    session, interrupted = record(tmp_path, world, TimedOperator(ONE_TURN_S), camera)
+    assert interrupted and len(session.spins) == 1
+    with Recording(out) as rec:
+        commands = [twist for _, twist in rec.commands()]
+    # The frame that brought the signal may still be answered by the turn; none after it.
+    assert all(t.is_zero for t in commands[camera.sent_at_frame :])
+    assert world.cmd.is_zero
+    assert load_json(out / SPINS_FILE, SpinSession, "spins") == session

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -143,8 +144,8 @@ def record(config: SimConfig, seconds: float, drive: str, out: Path) -> RecordSu
 
     An interrupted recording keeps what it had and the summary says so.
     """
-    if seconds <= 0:
-        raise CamservoError(f"--seconds must be positive, got {seconds}")
+    if not math.isfinite(seconds) or seconds <= 0:
+        raise CamservoError(f"--seconds must be a positive finite number, got {seconds}")
     out = Path(out)
     if out.exists():
         raise CamservoError(f"recording {str(out)!r} already exists; choose a new path")

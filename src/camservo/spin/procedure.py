@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from camservo.config import write_json
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, Progress, Result, ignore
-from camservo.interrupt import stop_on_signals
+from camservo.interrupt import StopRequest, stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.devices import Devices, Operator
 from camservo.io.recording import Recorder
@@ -60,20 +60,28 @@ class _Window:
         self.position += 1
         return frame.t_s
 
-    def still(self, seconds: float) -> None:
+    def still(self, seconds: float, stop: StopRequest) -> None:
         t0 = self.step(Twist())
-        while self.step(Twist()) - t0 < seconds:
+        while not stop.requested and self.step(Twist()) - t0 < seconds:
             pass
 
 
-def _one_spin(window: _Window, cfg: SpinConfig, operator: Operator) -> SpinSpan:
-    window.still(cfg.settle_s)
+def _one_spin(
+    window: _Window, cfg: SpinConfig, operator: Operator, stop: StopRequest
+) -> SpinSpan | None:
+    """One spin's span, or None when a stop came before it ended: the robot stops at
+    once, not after the turns, and a cut-short spin is not kept (its last frame does not
+    face as its first)."""
+    window.still(cfg.settle_s, stop)
     turn = Twist(0.0, cfg.omega_radps)
     nominal_s = cfg.turns * 2 * math.pi / cfg.omega_radps
     t_first = window.step(turn)
     first = window.position
     t_s = t_first
     while not operator.spin_finished(t_s - t_first):
+        if stop.requested:
+            window.robot.stop()
+            return None
         if t_s - t_first > OVERRUN_FACTOR * nominal_s:
             window.robot.stop()
             raise CamservoError(
@@ -82,7 +90,7 @@ def _one_spin(window: _Window, cfg: SpinConfig, operator: Operator) -> SpinSpan:
             )
         t_s = window.step(turn)
     span = SpinSpan(first_frame=first, last_frame=window.position, t_first_s=t_first, t_last_s=t_s)
-    window.still(cfg.settle_s)
+    window.still(cfg.settle_s, stop)
     return span
 
 
@@ -108,7 +116,10 @@ def spin(
                     events(Progress(STEP, "spin places", place, cfg.places))
                     if stop.requested or not operator.robot_placed(place, cfg.places):
                         break
-                    span = _one_spin(window, cfg, operator)
+                    span = _one_spin(window, cfg, operator, stop)
+                    if span is None:
+                        events(Message(STEP, f"spin {place + 1} cut short by a stop: left out"))
+                        break
                     if span.last_frame - span.first_frame < 2 or span.t_last_s <= span.t_first_s:
                         # No frame between its first and last: nothing to label, no time
                         # to calibrate with (spins.json refuses such a spin).
@@ -124,7 +135,8 @@ def spin(
             session = _session(window.image_wh, cfg, spans)
             write_json(session, out / SPINS_FILE)
     if window is None or window.image_wh is None:
-        raise CamservoError(f"spin procedure ended before the camera gave a frame; {out} kept")
+        why = "was stopped" if window is not None and stop.requested else "ended"
+        raise CamservoError(f"spin procedure {why} before the camera gave a frame; {out} kept")
     events(Progress(STEP, "spin places", len(spans), cfg.places))
     if spans and not stop.requested:
         operator.draw_spin_boxes(deploy, events)
