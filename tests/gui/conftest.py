@@ -9,7 +9,7 @@ from fastapi.testclient import TestClient
 
 from camservo.gui.browser import CHROMIUM, launch_chromium
 from camservo.gui.server import ServerThread, open_session
-from gui.kit import FakeCamera, FakeRobot, StillPerception, wait_for
+from gui.kit import LOCAL, FakeCamera, FakeRobot, StillPerception, wait_for
 from gui.truth import SimTruth, TruthPerception
 
 
@@ -42,7 +42,7 @@ def fake_session(deployment):
 
 @pytest.fixture
 def client(fake_session):
-    with TestClient(fake_session[0].app) as c:
+    with TestClient(fake_session[0].app, base_url=LOCAL) as c:
         yield c
 
 

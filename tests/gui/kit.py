@@ -16,6 +16,7 @@ from camservo.types import Box, Frame, RobotPose
 W, H = 160, 120
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts" / "gui"
 SPIN = (5, 20)  # first and last frame of the fixture's one spin
+LOCAL = "http://127.0.0.1"  # a session without a token answers only loopback Host names
 
 
 class FakeCamera(FrameSource):

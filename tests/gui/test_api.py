@@ -8,7 +8,7 @@ from fastapi.testclient import TestClient
 
 from camservo.gui.server import open_session, resolve_token
 from camservo.types import STOP, Twist
-from gui.kit import SPIN, H, W, wait_for, write_spin_recording
+from gui.kit import LOCAL, SPIN, H, W, wait_for, write_spin_recording
 
 A = {"X-Camservo-Client": "client-a"}
 B = {"X-Camservo-Client": "client-b"}
@@ -206,7 +206,7 @@ def test_closing_the_session_stops_the_robot_and_releases_the_devices(deployment
     camera, robot = FakeCamera(), FakeRobot()
     session = open_session(deployment, devices=(camera, robot))
     wait_for(lambda: session.hub.image_wh is not None, 5.0)
-    with TestClient(session.app) as c:
+    with TestClient(session.app, base_url=LOCAL) as c:
         c.post("/api/teleop", json={"v_mps": 0.2, "omega_radps": 0.0}, headers=A)
     assert robot.last() == Twist(0.2, 0.0)
     session.close()

@@ -184,6 +184,14 @@ class SpinFrames:
             SpinAnnotations(image_wh=session.image_wh, spins=[spin])
         except ValidationError as err:
             raise DrawnError(f"spin boxes: {describe_validation_error(err)}") from err
+        with self._lock:
+            n_frames = len(self._recording())
+        # The answer has one box per frame: only the recording's frames, however many asked.
+        if spin.last_frame >= n_frames:
+            raise DrawnError(
+                f"spin boxes: last_frame {spin.last_frame} is not in the spin recording "
+                f"({n_frames} frames)"
+            )
         linear = {i: list(b.xyxy_px) for i, b in linear_boxes(spin).items()}
         labelled: dict[int, list[float]] = {}
         if self.deploy.spin_labels.exists():

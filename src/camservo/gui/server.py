@@ -11,31 +11,27 @@ ends.
 from __future__ import annotations
 
 import importlib
-import ipaddress
 import secrets
+import socket
+import sys
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import uvicorn
+
 from camservo.deploy.devices import open_devices, override_devices
 from camservo.deployment import Deployment, open_deployment
 from camservo.errors import CamservoError
-from camservo.gui.app import create_app
+from camservo.gui.app import create_app, is_loopback
 from camservo.gui.hub import Hub
 from camservo.gui.steps import PerceptionFactory, StepRunner
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.devices import AbsentOperator, Devices
 
-
-def is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
+GIL_SLICE_S = 0.001
 
 
 def resolve_token(host: str, token: str | None) -> str | None:
@@ -68,6 +64,7 @@ class GuiSession:
                 self.hub.close()
             finally:
                 try:
+                    self.app.state.stopper.shutdown(wait=False)  # type: ignore[attr-defined]
                     self.app.state.spins.close()  # type: ignore[attr-defined]
                 finally:
                     self.devices.close()
@@ -120,16 +117,25 @@ def load_perception_factory(spec: str) -> PerceptionFactory:
     return factory
 
 
+class GuiServer(uvicorn.Server):
+    """uvicorn as the GUI serves: the GIL changes hands every GIL_SLICE_S."""
+
+    async def serve(self, sockets: list[socket.socket] | None = None) -> None:
+        # A request that computes on a worker thread keeps the GIL for a slice at a time,
+        # and the stop's answer needs it back on the event loop and on the stop's thread:
+        # with Python's 5 ms slices a pool full of such requests makes that tens of ms.
+        sys.setswitchinterval(GIL_SLICE_S)
+        await super().serve(sockets)
+
+
 class ServerThread:
     """uvicorn serving an app on a thread (tests, benchmarks); port 0 picks a free one."""
 
     def __init__(self, app, host: str = "127.0.0.1", port: int = 0) -> None:
-        import uvicorn
-
         config = uvicorn.Config(
             app, host=host, port=port, log_level="warning", timeout_graceful_shutdown=1
         )
-        self.server = uvicorn.Server(config)
+        self.server = GuiServer(config)
         self.thread = threading.Thread(target=self.server.run, name="gui-uvicorn", daemon=True)
         self.thread.start()
         deadline = time.monotonic() + 30
@@ -157,8 +163,6 @@ def run_gui(
     say: Callable[[str], None] = print,
 ) -> None:
     """`camservo gui`: serve the deployment's page until Ctrl-C; the robot stops on exit."""
-    import uvicorn
-
     factory = load_perception_factory(perception) if perception else None
     token = resolve_token(host, token)
     if (
@@ -174,7 +178,7 @@ def run_gui(
         config = uvicorn.Config(
             session.app, host=host, port=port, log_level="warning", timeout_graceful_shutdown=2
         )
-        uvicorn.Server(config).run()
+        GuiServer(config).run()
     except KeyboardInterrupt:
         pass  # uvicorn re-raises the Ctrl-C it handled; the session closes below
     finally:
