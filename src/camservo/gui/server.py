@@ -3,22 +3,28 @@
 The devices are the deployment's (`devices:`, the flags on top), opened by
 `camservo.deploy.devices.open_devices`. The simulator runs as `camservo sim serve` in a
 child process, reached exactly as a real camera and robot: OpenCvCamera on its MJPEG URL,
-ZenohRobotLink to its Zenoh port. On every way out (Ctrl-C, SIGTERM, an error) the
-running step is stopped, zero is sent, the link and camera are closed and the simulator
-ends.
+ZenohRobotLink to its Zenoh port. On every way out (Ctrl-C, SIGTERM, SIGHUP, an error)
+the running step is stopped, zero is sent, the link and camera are closed and the
+simulator ends. `camservo gui` handles those signals itself: uvicorn's own handlers
+re-raise the signal once it has served, which would end the process before the session
+closes, and uvicorn leaves SIGHUP (a closed terminal) to kill the process outright.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import os
 import secrets
+import signal
 import socket
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import FrameType
 
 import uvicorn
 
@@ -31,6 +37,7 @@ from camservo.gui.steps import PerceptionFactory, StepRunner
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.devices import AbsentOperator, Devices
 
+EXIT_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 GIL_SLICE_S = 0.001
 
 
@@ -117,8 +124,69 @@ def load_perception_factory(spec: str) -> PerceptionFactory:
     return factory
 
 
+class SignalStop:
+    """SIGINT, SIGTERM and SIGHUP end `camservo gui` one way: the robot gets zero at once,
+    the server ends, then the session closes (run_gui's cleanup).
+
+    A signal handler runs between two bytecodes of the main thread, which serves the page
+    and may hold any lock at that moment: the handler only notes the signal, tells the
+    server to end and wakes a thread of its own, which stops the robot. A second Ctrl-C
+    ends the server without waiting for open connections, or, before it serves, the
+    start-up (KeyboardInterrupt).
+    """
+
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self.server: uvicorn.Server | None = None
+        self.starting = False  # opening the devices: a second Ctrl-C interrupts it
+        self.on_signal: Callable[[], None] | None = None
+        self._wake_r = self._wake_w = -1
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        again = bool(self.received) and signum == signal.SIGINT
+        self.received.append(signum)
+        if self.server is not None:
+            self.server.should_exit = True
+            self.server.force_exit = self.server.force_exit or again
+        os.write(self._wake_w, b"!")
+        if again and self.starting:
+            raise KeyboardInterrupt
+
+    def _watch(self) -> None:
+        while os.read(self._wake_r, 1) == b"!":  # "." when the block ends
+            on_signal = self.on_signal
+            if on_signal is not None:
+                with contextlib.suppress(Exception):  # the session's close tries again
+                    on_signal()
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator[SignalStop]:
+        """The handlers within the block (the main thread only: elsewhere, none)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        self._wake_r, self._wake_w = os.pipe()
+        watcher = threading.Thread(target=self._watch, name="gui-signals", daemon=True)
+        watcher.start()
+        previous = {sig: signal.signal(sig, self._handle) for sig in EXIT_SIGNALS}
+        try:
+            yield self
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            os.write(self._wake_w, b".")
+            watcher.join(timeout=5.0)
+            os.close(self._wake_r)
+            os.close(self._wake_w)
+
+
 class GuiServer(uvicorn.Server):
-    """uvicorn as the GUI serves: the GIL changes hands every GIL_SLICE_S."""
+    """uvicorn as the GUI serves: the signals are SignalStop's (uvicorn's own handlers
+    re-raise them once served), and the GIL changes hands every GIL_SLICE_S."""
+
+    @contextlib.contextmanager
+    def capture_signals(self) -> Iterator[None]:
+        yield
 
     async def serve(self, sockets: list[socket.socket] | None = None) -> None:
         # A request that computes on a worker thread keeps the GIL for a slice at a time,
@@ -165,22 +233,27 @@ def run_gui(
     """`camservo gui`: serve the deployment's page until Ctrl-C; the robot stops on exit."""
     factory = load_perception_factory(perception) if perception else None
     token = resolve_token(host, token)
-    if (
-        camera is None
-        and open_deployment(deployment, create=True).load_config().devices.kind != "real"
-    ):
-        say("starting the simulator (camservo sim serve) for the deployment's room ...")
-    session = open_session(deployment, camera, zenoh_connect, key, token, factory)
-    try:
-        where = f"[{host}]" if ":" in host else host
-        url = f"http://{where}:{port}/" + (f"?token={token}" if token else "")
-        say(f"camservo gui: open {url}  (Ctrl-C stops the robot and the server)")
-        config = uvicorn.Config(
-            session.app, host=host, port=port, log_level="warning", timeout_graceful_shutdown=2
-        )
-        GuiServer(config).run()
-    except KeyboardInterrupt:
-        pass  # uvicorn re-raises the Ctrl-C it handled; the session closes below
-    finally:
-        session.close()
-        say("camservo gui: robot stopped, server closed")
+    signals = SignalStop()
+    with signals.installed():
+        if (
+            camera is None
+            and open_deployment(deployment, create=True).load_config().devices.kind != "real"
+        ):
+            say("starting the simulator (camservo sim serve) for the deployment's room ...")
+        signals.starting = True
+        session = open_session(deployment, camera, zenoh_connect, key, token, factory)
+        signals.starting = False
+        try:
+            signals.on_signal = session.runner.stop_motion
+            where = f"[{host}]" if ":" in host else host
+            url = f"http://{where}:{port}/" + (f"?token={token}" if token else "")
+            config = uvicorn.Config(
+                session.app, host=host, port=port, log_level="warning", timeout_graceful_shutdown=2
+            )
+            signals.server = server = GuiServer(config)
+            if not signals.received:  # else a signal came during the start-up
+                say(f"camservo gui: open {url}  (Ctrl-C stops the robot and the server)")
+                server.run()
+        finally:
+            session.close()
+            say("camservo gui: robot stopped, server closed")
