@@ -221,6 +221,29 @@ BENCHMARKS: dict[str, Benchmark] = {
             reads="orientation's wander recording and labels",
         ),
         Benchmark(
+            "reliability",
+            "issue 24's soak: the page follows paths on sim serve in real time while camera, "
+            "frozen-frame, router, perception and STOP-under-load faults are injected; zero "
+            "on SIGTERM per command",
+            ("reliability.json",),
+            (
+                "fuzz_cases",
+                "fuzz_tracebacks",
+                "http_5xx",
+                "hangs",
+                "stop_p99_ms_under_load",
+                "zero_on_sigterm",
+                "soak_minutes",
+                "soak_faults",
+                "soak_missed_stops",
+                "soak_max_fault_to_zero_s",
+                "soak_max_recording_loss_s",
+            ),
+            lambda ctx: ["--work", str(ctx.work / "bench_reliability"), *_orient(ctx)],
+            deps=("orientation",),
+            reads="orientation's office_1 deployment (detector, analysed model, spin recording)",
+        ),
+        Benchmark(
             "deploy_time",
             "the demo's deployment on this CPU: wall time per step, the heading and path "
             "figures it deploys, and the default's training minutes and Table I medians",
