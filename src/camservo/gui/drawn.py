@@ -15,6 +15,7 @@ from pydantic import BaseModel, ValidationError
 from camservo.config import describe_validation_error, load_json, write_json
 from camservo.control.path import ImagePath
 from camservo.errors import CamservoError
+from camservo.geometry import check_drawing
 from camservo.io.recording import Recording
 from camservo.io.recording_format import encode_jpeg
 from camservo.paths import DeploymentPaths as Deployment
@@ -48,12 +49,11 @@ def _validated(
         parsed = model.model_validate(data)
     except ValidationError as err:
         raise DrawnError(f"{what}: {describe_validation_error(err)}") from err
-    wh = tuple(parsed.image_wh)  # type: ignore[attr-defined]
-    if wh != tuple(image_wh):
-        raise DrawnError(
-            f"{what}: drawn on a {wh[0]}x{wh[1]} picture, the camera's is "
-            f"{image_wh[0]}x{image_wh[1]}"
-        )
+    try:
+        drawn_wh = parsed.image_wh  # type: ignore[attr-defined]
+        check_drawing(what, "from the page", drawn_wh, getattr(parsed, key), image_wh)
+    except CamservoError as err:
+        raise DrawnError(str(err)) from err
     return parsed
 
 
