@@ -41,6 +41,7 @@ def the_line(stderr):
         (["robot-agent", "--key", "robot/*"], "--key"),
         (["robot-agent", "--baud", "0"], "--baud"),
         (["sim", "serve", "--port", "99999"], "--port"),
+        (["gui", "--port", "99999"], "--port"),
         (["sim", "serve", "--port", "0"], "--port"),
         (["sim", "serve", "--key", ""], "--key"),
         (["sim", "record", "--seconds", "nan", "--out", "{tmp}/bag"], "--seconds"),

@@ -2,19 +2,21 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from camservo.cli.deploy import CameraOpt, DeployOpt, KeyOpt, ZenohConnectOpt, console
+from camservo.cli.params import port_option, zenoh_flags
 
 
+@zenoh_flags(listens=False)
 def gui(
     deployment: DeployOpt,
     host: Annotated[
         str, typer.Option(help="address to bind; any but loopback needs a token")
     ] = "127.0.0.1",
-    port: Annotated[int, typer.Option(help="port of the page")] = 8000,
+    port: Annotated[int, port_option("port of the page")] = 8000,
     camera: CameraOpt = None,
     zenoh_connect: ZenohConnectOpt = None,
     key: KeyOpt = None,
@@ -26,6 +28,7 @@ def gui(
         str | None,
         typer.Option(help="'module:function' giving the follow step's perception (tests)"),
     ] = None,
+    zenoh_settings: dict[str, Any] | None = None,
 ) -> None:
     """Serve the deployment to a browser: live view, teleop, spins, drawing, steps, stop.
 
@@ -36,4 +39,6 @@ def gui(
     def say(line: str) -> None:
         console.print(line, highlight=False)
 
-    run_gui(deployment, host, port, camera, zenoh_connect, key, token, perception, say)
+    run_gui(
+        deployment, host, port, camera, zenoh_connect, key, token, perception, say, zenoh_settings
+    )

@@ -85,6 +85,7 @@ def open_session(
     token: str | None = None,
     perception: PerceptionFactory | None = None,
     devices: tuple[FrameSource, RobotLink] | None = None,
+    zenoh: dict[str, object] | None = None,
 ) -> GuiSession:
     """A session on the deployment's devices (the flags on top), or on devices given.
 
@@ -94,7 +95,7 @@ def open_session(
     if devices is not None:
         opened = Devices(devices[0], devices[1], AbsentOperator())
     else:
-        chosen = override_devices(cfg.devices, None, camera, zenoh_connect, key)
+        chosen = override_devices(cfg.devices, None, camera, zenoh_connect, key, zenoh=zenoh)
         if chosen.kind == "sim":
             chosen = chosen.model_copy(update={"kind": "sim_service"})
         deploy.save_config(cfg.model_copy(update={"devices": chosen}))
@@ -229,6 +230,7 @@ def run_gui(
     token: str | None = None,
     perception: str | None = None,
     say: Callable[[str], None] = print,
+    zenoh: dict[str, object] | None = None,
 ) -> None:
     """`camservo gui`: serve the deployment's page until Ctrl-C; the robot stops on exit."""
     factory = load_perception_factory(perception) if perception else None
@@ -241,7 +243,7 @@ def run_gui(
         ):
             say("starting the simulator (camservo sim serve) for the deployment's room ...")
         signals.starting = True
-        session = open_session(deployment, camera, zenoh_connect, key, token, factory)
+        session = open_session(deployment, camera, zenoh_connect, key, token, factory, zenoh=zenoh)
         signals.starting = False
         try:
             signals.on_signal = session.runner.stop_motion
