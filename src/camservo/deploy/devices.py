@@ -87,11 +87,17 @@ class SimService:
         self.lines: deque[str] = deque(maxlen=50)
         self._ready = threading.Event()
         threading.Thread(target=self._read, name="sim-service-output", daemon=True).start()
+        try:
+            self._wait_ready(ready_timeout_s)
+        except BaseException:  # a Ctrl-C too: the child has its own session, end it
+            self.close()
+            raise
+
+    def _wait_ready(self, ready_timeout_s: float) -> None:
         deadline = time.monotonic() + ready_timeout_s
         while not self._ready.wait(0.1):
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 last = self.lines[-1] if self.lines else "no output"
-                self.close()
                 raise CamservoError(f"the simulator did not start serving: {last}")
 
     def _read(self) -> None:
