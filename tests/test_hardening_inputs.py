@@ -16,6 +16,7 @@ from camservo.deployment import DeploymentConfig, open_deployment
 from camservo.errors import CamservoError
 from camservo.geometry import MAX_DRAWING_POINTS, check_drawing
 from camservo.io.devices import Devices, TimedOperator
+from camservo.io.zenoh_link import ZenohLinkConfig
 from camservo.paths import DeploymentPaths
 from camservo.spin.config import SpinConfig
 from camservo.wander.controller import WanderConfig
@@ -55,7 +56,9 @@ def test_safety_settings_are_finite_and_bounded(tmp_path, text, match):
     refused(tmp_path, text, match)
 
 
-@pytest.mark.parametrize("model", [SafetyConfig, FollowerConfig, SpinConfig, FollowOptions])
+@pytest.mark.parametrize(
+    "model", [SafetyConfig, FollowerConfig, SpinConfig, FollowOptions, ZenohLinkConfig]
+)
 def test_every_number_of_the_safety_and_control_blocks_has_a_documented_maximum(model):
     for name, field in model.model_fields.items():
         if field.annotation not in (float, int):

@@ -62,7 +62,7 @@ def test_never_detected_means_never_moving():
 
 
 def test_outside_and_moving_out_turns_toward_the_centre():
-    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=100.0, motion_window_s=0.5))
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=60.0, motion_window_s=0.5))
     t, v = 0.0, 380.0
     cmd = Twist(0.25, 0.0)
     while cmd.omega_radps == 0.0 and t < 5.0:

@@ -28,9 +28,9 @@ RATE_WINDOW_S = 2.0
 class CameraConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     source: str = Field(description="USB index (0, 1, ...), rtsp:// or http:// URL, or a file")
-    give_up_s: float = Field(10.0, gt=0, description="no frame for this long: read() fails")
-    backoff_s: float = Field(0.25, gt=0, description="first wait before reconnecting")
-    backoff_max_s: float = Field(4.0, gt=0)
+    give_up_s: float = Field(10.0, gt=0, le=600, description="no frame for this long: read() fails")
+    backoff_s: float = Field(0.25, gt=0, le=60, description="first wait before reconnecting")
+    backoff_max_s: float = Field(4.0, gt=0, le=60, description="longest wait between tries")
     realtime_file: bool = Field(True, description="play files at their own frame rate")
 
 

@@ -213,10 +213,15 @@ class ZenohLinkConfig(BaseModel):
     key: ZenohKey = "cmd_vel"
     msg_type: TwistType = "Twist"
     zenoh: ZenohConfig = ZenohConfig()
-    repeat_hz: float = Field(10.0, gt=0, le=200)
-    watchdog_s: float = Field(0.5, gt=0, le=10)
-    max_v_mps: float = Field(0.7, gt=0)
-    max_omega_radps: float = Field(3.0, gt=0)
+    repeat_hz: float = Field(
+        10.0, gt=0, le=200, description="re-send the last command this often (lossy links)"
+    )
+    watchdog_s: float = Field(
+        0.5, gt=0, le=10, description="no send from the loop for this long: zero"
+    )
+    # The clamp on every command sent; bounded so that no value switches it off.
+    max_v_mps: float = Field(0.7, gt=0, le=5.0, description="most forward speed ever sent")
+    max_omega_radps: float = Field(3.0, gt=0, le=10.0, description="most turn rate ever sent")
 
 
 class ZenohRobotLink(RobotLink):

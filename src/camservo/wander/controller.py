@@ -50,7 +50,9 @@ class WanderConfig(BaseModel):
         le=3,
         description="turn when the box's ground point is this many box widths from the edge",
     )
-    grace_s: float = Field(2.0, ge=0, description="after a turn, drive this long before the next")
+    grace_s: float = Field(
+        2.0, ge=0, le=60, description="after a turn, drive this long before the next"
+    )
     motion_window_s: float = Field(
         1.0, gt=0, description="recent straight motion that gives heading"
     )
