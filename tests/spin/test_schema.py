@@ -4,7 +4,7 @@ import pytest
 
 from camservo.config import load_json
 from camservo.errors import CamservoError
-from camservo.spin.schema import SpinAnnotations, SpinSession
+from camservo.spin.schema import SpinAnnotations, SpinLabels, SpinSession
 
 GOOD_SPIN = {
     "first_frame": 10,
@@ -152,3 +152,30 @@ def test_a_good_spins_json_loads(tmp_path):
     path = tmp_path / "spins.json"
     path.write_text(json.dumps(session()))
     assert load_json(path, SpinSession, "spin session").turns == 3
+
+
+LABELLED = {"frame": 12, "spin": 0, "box_xyxy_px": [10, 10, 40, 60]}
+
+
+@pytest.mark.parametrize(
+    ("frames", "match"),
+    [
+        ([], "frames: List should have at least 1 item"),
+        ([{**LABELLED, "box_xyxy_px": [12, 10, 0, 22]}], "frame 12 box_xyxy_px needs u1 < u2"),
+        ([{**LABELLED, "box_xyxy_px": [150, 10, 170, 60]}], "outside the 160x120 image"),
+        ([{**LABELLED, "frame": -5}], "frame: Input should be greater than or equal to 0"),
+        ([{**LABELLED, "spin": -1}], "spin: Input should be greater than or equal to 0"),
+    ],
+)
+def test_a_labels_file_the_dataset_cannot_crop_is_refused_at_load(tmp_path, frames, match):
+    """Found by tests/fuzz: an inverted box in labels.json was a ValueError traceback
+    out of `camservo train detector`, no frames a max() of nothing."""
+    path = tmp_path / "labels.json"
+    doc = {"schema": "camservo.spin_labels", "version": 1, "method": "linear"}
+    path.write_text(json.dumps({**doc, "image_wh": [160, 120], "frames": frames}))
+    with pytest.raises(CamservoError, match=match) as err:
+        load_json(path, SpinLabels, "labels")
+    assert "\n" not in str(err.value)
+    thin = {**LABELLED, "box_xyxy_px": [10, 10, 10.5, 60]}  # refined boxes may be thin
+    path.write_text(json.dumps({**doc, "image_wh": [160, 120], "frames": [thin]}))
+    assert load_json(path, SpinLabels, "labels").frames[0].frame == 12

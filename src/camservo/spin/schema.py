@@ -37,16 +37,18 @@ class _Schema(BaseModel):
     )
 
 
-def check_box(name: str, box: BoxXyxy, image_wh: tuple[int, int]) -> None:
+def check_box(
+    name: str, box: BoxXyxy, image_wh: tuple[int, int], min_side_px: float = MIN_BOX_PX
+) -> None:
     u1, v1, u2, v2 = box
     if not all(math.isfinite(x) for x in box):
         raise ValueError(f"{name} has a value that is not a finite number: {list(box)}")
     if not (u1 < u2 and v1 < v2):
         raise ValueError(f"{name} needs u1 < u2 and v1 < v2, got {list(box)}")
-    if u2 - u1 < MIN_BOX_PX or v2 - v1 < MIN_BOX_PX:
+    if u2 - u1 < min_side_px or v2 - v1 < min_side_px:
         raise ValueError(
             f"{name} {list(box)} is {u2 - u1:g}x{v2 - v1:g} px; a box needs at least "
-            f"{MIN_BOX_PX:g} px a side"
+            f"{min_side_px:g} px a side"
         )
     w, h = image_wh
     if u1 < 0 or v1 < 0 or u2 > w or v2 > h:
@@ -122,19 +124,29 @@ class SpinAnnotations(_Schema):
 
 
 class LabelledFrame(_Schema):
-    frame: int
-    spin: int
+    frame: int = Field(ge=0)
+    spin: int = Field(ge=0)
     box_xyxy_px: BoxXyxy
 
 
 class SpinLabels(_Schema):
-    """labels.json: a box for every frame of every spin, and how it was made."""
+    """labels.json: a box for every frame of every spin, and how it was made.
+
+    The detector's dataset crops the picture around each box: a box that is not a box on
+    the picture (inverted, off it) is refused here, by frame, not deep in the crops."""
 
     schema_name: Literal["camservo.spin_labels"] = Field("camservo.spin_labels", alias="schema")
     version: Literal[1] = 1
     method: str
     image_wh: ImageWh
-    frames: list[LabelledFrame]
+    frames: list[LabelledFrame] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _check(self) -> SpinLabels:
+        for f in self.frames:
+            # Any size: a refined box may be thinner than a drawn one may.
+            check_box(f"frame {f.frame} box_xyxy_px", f.box_xyxy_px, self.image_wh, 0.0)
+        return self
 
 
 class RotationCalibration(_Schema):
