@@ -56,10 +56,22 @@ from benchmarks.reliability_parts.soak import KINDS, Bounds, Rig, Soak, Timing
 
 PERCEPTION = "benchmarks.reliability_parts.perception:stallable"
 PROFILES = {
-    "full": {"soak_s": 1200.0, "period_s": 60.0, "kinds": KINDS, "timing": Timing()},
-    "quick": {"soak_s": 300.0, "period_s": 60.0, "kinds": KINDS, "timing": Timing()},
+    "full": {
+        "soak_s": 1200.0,
+        "period_s": 60.0,
+        "kinds": KINDS,
+        "timing": Timing(),
+        "fuzz_timeout_s": 3600.0,
+    },
+    "quick": {
+        "soak_s": 300.0,
+        "period_s": 60.0,
+        "kinds": KINDS,
+        "timing": Timing(),
+        "fuzz_timeout_s": 1800.0,
+    },
     # The tiny models barely see the robot: their checks of confidence, corridor and
-    # stall are off, so that it drives at all.
+    # stall are off, so that it drives at all. The fuzz suite (minutes) is not run.
     "tiny": {
         "soak_s": 24.0,
         "period_s": 12.0,
@@ -68,6 +80,7 @@ PROFILES = {
             hold_s=1.5, settle_s=15.0, recover_s=15.0, flood_lead_s=0.5, flood_workers=4
         ),
         "safety": {"min_heading_confidence": 0.0, "corridor_sizes": 10.0, "stall_box_widths": 0},
+        "fuzz_timeout_s": None,
     },
 }
 SIGTERM_COMMANDS = ("spin", "wander", "follow")
@@ -223,6 +236,7 @@ def run(args, prof: dict, children: Children, stack: contextlib.ExitStack, work:
     zero["robot-agent"] = robot_agent_run(children, timeout_s)
     for row in zero.values():
         row.pop("term_at_s", None)
+    rig.monitor.save(work / "monitor.npz")
     fps = float(cfg["sim"].get("camera", {}).get("fps", 10.0))
     losses = recording_losses(
         work / "deployment", soak.runs, rig.relay.delivered_s, soak.stalls, 3.0 / fps
@@ -289,7 +303,7 @@ def main(argv: list[str] | None = None) -> int:
         "machine": f"{os.cpu_count()} CPU cores ({platform.machine()}), no GPU, Python "
         f"{platform.python_version()}",
         "load_1min_at_end": os.getloadavg()[0],
-        **run_fuzz(work),
+        **run_fuzz(work, prof["fuzz_timeout_s"]),
         **soak,
         "wall_s": round(time.monotonic() - t0, 1),
     }

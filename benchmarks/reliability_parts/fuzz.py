@@ -35,11 +35,14 @@ def examples_tried(output: str) -> int | None:
     return sum(int(p) + int(f) for p, f in found) if found else None
 
 
-def run_fuzz(work: Path, timeout_s: float = 1800.0) -> dict:
-    """The four figures and how they were got."""
+def run_fuzz(work: Path, timeout_s: float | None) -> dict:
+    """The four figures and how they were got; timeout_s None: the suite is not run."""
     out: dict = {key: None for key in KEYS.values()}
     if not SUITE.is_dir():
         out["fuzz_note"] = "tests/fuzz does not exist yet: no fuzz figures"
+        return out
+    if timeout_s is None:
+        out["fuzz_note"] = "not run on this profile"
         return out
     report = work / "fuzz_report.json"
     report.unlink(missing_ok=True)

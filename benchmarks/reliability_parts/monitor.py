@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -84,6 +85,11 @@ class Monitor:
             if not rows or time.monotonic() - rows[-1][0] > within_s:
                 return False
             return rows[-1][1] != 0.0 or rows[-1][2] != 0.0
+
+    def save(self, path: Path) -> None:
+        """Everything seen, for a look afterwards: an .npz of the arrays above."""
+        arrays = {f"commands_{k}": self.command_array(k) for k in self.commands}
+        np.savez_compressed(path, truth=self.truth_array(), **arrays)
 
     def close(self) -> None:
         for s in self.subs:

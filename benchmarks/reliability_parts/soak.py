@@ -86,7 +86,6 @@ class Soak:
     faults: list[dict] = field(default_factory=list)
     stalls: list[tuple[float, float]] = field(default_factory=list)
     stop_answers_ms: list[float] = field(default_factory=list)
-    flood_statuses: list[dict] = field(default_factory=list)
 
     # --- the page's follow runs ---------------------------------------------------------
 
@@ -158,9 +157,15 @@ class Soak:
         commands = m.command_array(since_s=t_inject - 5.0)
         until = t_inject + self.timing.hold_s
         zero_s, how = measure.zero_time(commands, t_inject, until, self.bounds.robot_timeout_s)
+        before = commands[commands[:, 0] <= t_inject]
+        if len(before):  # what the robot was doing when the fault began
+            t, v_mps, omega_radps = before[-1]
+            out_cmd = {"v_mps": v_mps, "omega_radps": omega_radps, "age_s": round(t_inject - t, 3)}
+        else:
+            out_cmd = None
         still = measure.standstill_time(m.truth_array(since_s=t_inject), t_inject)
         out: dict = {"fault_to_zero_s": None if zero_s is None else round(zero_s - t_inject, 3)}
-        out["zero_by"] = how
+        out["zero_by"], out["command_at_fault"] = how, out_cmd
         out["zero_held"] = zero_s is not None and not measure.moved_after(
             commands, zero_s, t_restored
         )
@@ -234,11 +239,17 @@ class Soak:
         return t
 
     def _stop_flood(self, record: dict) -> float:
+        """STOP once the robot drives under the flood (the flood alone may stop it: the
+        loop starves), then STOP again every stop_every_s for their answer times."""
         tm = self.timing
         flood = Flood(self.rig.gui.url, self.rig.image_wh, tm.flood_workers, tm.spin_frames)
         answers, statuses = [], set()
         with flood:
             time.sleep(tm.flood_lead_s)
+            lead_end = time.monotonic() + tm.settle_s
+            while not self.rig.monitor.moving() and time.monotonic() < lead_end:
+                time.sleep(0.02)
+            record["moving_under_flood"] = self.rig.monitor.moving()
             first = None
             end = time.monotonic() + tm.hold_s
             while time.monotonic() < end:
@@ -248,7 +259,6 @@ class Soak:
                 statuses.add(status)
                 time.sleep(tm.stop_every_s)
         self.stop_answers_ms += answers
-        self.flood_statuses.append(flood.statuses)
         record["stop_answer_ms"] = [round(a, 1) for a in answers]
         record["stop_statuses"] = sorted(statuses)
         record["flood_requests"] = flood.statuses
