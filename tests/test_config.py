@@ -35,3 +35,58 @@ def test_bad_config_is_one_line_naming_file_and_key(tmp_path, text, match):
 def test_missing_config(tmp_path):
     with pytest.raises(CamservoError, match="does not exist"):
         load_config(tmp_path / "nope.yaml", SimConfig)
+
+
+# Found by tests/fuzz: PyYAML raises its scalars' own errors, and recurses.
+@pytest.mark.parametrize(
+    "text",
+    [
+        "seed: 2001-13-01\n",  # ValueError: month must be in 1..12
+        "seed: 2001-02-30\n",  # ValueError: day is out of range for month
+        "seed: !!int x\n",  # ValueError
+        "seed: !!float x\n",  # ValueError
+        "seed: !!timestamp x\n",  # AttributeError
+        "camera: " + "[" * 3000 + "]" * 3000 + "\n",  # RecursionError
+    ],
+)
+def test_yaml_that_pyyaml_cannot_build_is_one_line_in_load_config_and_section(tmp_path, text):
+    from camservo.paths import DeploymentPaths
+
+    path = tmp_path / "deployment.yaml"
+    path.write_text(text)
+    with pytest.raises(CamservoError, match="is not valid YAML") as err:
+        load_config(path, SimConfig)
+    assert "\n" not in str(err.value)
+    with pytest.raises(CamservoError, match="is not valid YAML") as err:
+        DeploymentPaths(tmp_path).section("sim", SimConfig)
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_yaml_error_read_by_one_section_is_one_line(tmp_path):
+    from camservo.paths import DeploymentPaths
+
+    (tmp_path / "deployment.yaml").write_text("sim:\n  room: x\n   robot: y\n")
+    with pytest.raises(CamservoError, match="is not valid YAML: mapping values") as err:
+        DeploymentPaths(tmp_path).section("sim", SimConfig)
+    assert "\n" not in str(err.value)
+
+
+def test_anchors_that_repeat_a_list_a_billion_times_or_hold_themselves_are_quick(tmp_path):
+    import time
+
+    from camservo.deployment import DeploymentConfig
+
+    laughs = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{k}: &{k} [{', '.join(['*' + p] * 10)}]\n"
+        for p, k in zip("abcdefghi", "bcdefghij", strict=True)
+    )
+    path = tmp_path / "deployment.yaml"
+    for text, match in [(laughs, "a: Extra inputs"), ("sim: &s {camera: *s}\n", "sim.camera")]:
+        path.write_text(text)
+        t0 = time.monotonic()
+        with pytest.raises(CamservoError, match=match):
+            load_config(path, DeploymentConfig)
+        assert time.monotonic() - t0 < 1.0
+    path.write_text("gui: &g {deadman_s: 0.3}\nsafety: {stall_box_widths: 0}\nx: [*g, .nan]\n")
+    with pytest.raises(CamservoError, match=r"x\[1\]: nan is not a finite number"):
+        load_config(path, DeploymentConfig)

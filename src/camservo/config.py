@@ -30,19 +30,31 @@ def check_numbers(data: object, where: str = "") -> None:
     """Raise ValueError naming the key of the first NaN or infinite number, or of a seed
     outside 0..2**32 - 1, anywhere in a config's raw mapping (lists and nested mappings too).
 
-    Every section of deployment.yaml passes here, whatever base its schema has."""
-    if isinstance(data, dict):
-        for key, value in data.items():
-            name = f"{where}.{key}" if where else str(key)
-            is_seed = str(key) == "seed" or str(key).endswith("_seed")
-            if is_seed and isinstance(value, int) and not 0 <= value <= SEED_MAX:
-                raise ValueError(f"{name}: {value} is not a seed (0 to {SEED_MAX})")
-            check_numbers(value, name)
-    elif isinstance(data, list | tuple):
-        for k, value in enumerate(data):
-            check_numbers(value, f"{where}[{k}]")
-    elif isinstance(data, float) and not math.isfinite(data):
-        raise ValueError(f"{where}: {data} is not a finite number")
+    Every section of deployment.yaml passes here, whatever base its schema has. A YAML
+    anchor makes one list or mapping appear at many places (ten lists of ten aliases,
+    nine deep, are 10**9 places in a few lines), or inside itself: each is checked once,
+    where it first appears, so that no file makes this walk forever."""
+    seen: set[int] = set()
+    stack = [(where, data)]
+    while stack:
+        name, value = stack.pop()
+        if isinstance(value, dict | list | tuple):
+            if id(value) in seen:
+                continue
+            seen.add(id(value))
+        if isinstance(value, dict):
+            children = []
+            for key, child in value.items():
+                is_seed = str(key) == "seed" or str(key).endswith("_seed")
+                child_name = f"{name}.{key}" if name else str(key)
+                if is_seed and isinstance(child, int) and not 0 <= child <= SEED_MAX:
+                    raise ValueError(f"{child_name}: {child} is not a seed (0 to {SEED_MAX})")
+                children.append((child_name, child))
+            stack.extend(reversed(children))  # the first key is checked first
+        elif isinstance(value, list | tuple):
+            stack.extend(reversed([(f"{name}[{k}]", child) for k, child in enumerate(value)]))
+        elif isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"{name}: {value} is not a finite number")
 
 
 def describe_validation_error(err: ValidationError) -> str:
@@ -54,16 +66,33 @@ def describe_validation_error(err: ValidationError) -> str:
     return "; ".join(parts)
 
 
+# What PyYAML raises on text it cannot read: its own errors, and for some scalars the
+# error of the Python type it builds (a date 2001-13-01, `!!int x`, `!!timestamp x`), or a
+# RecursionError for nesting a few hundred deep.
+_YAML_ERRORS = (yaml.YAMLError, ValueError, TypeError, AttributeError, RecursionError)
+
+
+def read_yaml(path: Path, what: str = "config") -> object:
+    """The data of a YAML file (None when empty); a file that cannot be read or is not
+    YAML is one CamservoError line naming it."""
+    try:
+        text = Path(path).read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        reason = getattr(err, "strerror", None) or str(err)
+        raise CamservoError(f"{what} {str(path)!r} cannot be read: {reason}") from err
+    try:
+        return yaml.safe_load(text)
+    except _YAML_ERRORS as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise CamservoError(f"{what} {str(path)!r} is not valid YAML: {first}") from err
+
+
 def load_config(path: Path, model: type[M]) -> M:
     """Read a YAML file into a pydantic model; any problem is one CamservoError line."""
     path = Path(path)
     if not path.is_file():
         raise CamservoError(f"config {str(path)!r} does not exist")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except (yaml.YAMLError, UnicodeDecodeError) as err:
-        first = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise CamservoError(f"config {str(path)!r} is not valid YAML: {first}") from err
+    data = read_yaml(path) or {}
     if not isinstance(data, dict):
         raise CamservoError(f"config {str(path)!r} must be a mapping of keys to values")
     try:

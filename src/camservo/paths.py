@@ -21,10 +21,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
 
-import yaml
 from pydantic import BaseModel, ValidationError
 
-from camservo.config import check_numbers, describe_validation_error
+from camservo.config import check_numbers, describe_validation_error, read_yaml
 from camservo.errors import CamservoError
 
 M = TypeVar("M", bound=BaseModel)
@@ -89,10 +88,7 @@ class DeploymentPaths:
         the section is missing. Bad values are one line naming the file and the key."""
         if not self.config_path.is_file():
             return model()
-        try:
-            data = yaml.safe_load(self.config_path.read_text()) or {}
-        except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
-            raise CamservoError(f"config {str(self.config_path)!r} cannot be read: {err}") from err
+        data = read_yaml(self.config_path) or {}
         part = data.get(name, {}) if isinstance(data, dict) else None
         if not isinstance(part, dict):
             raise CamservoError(f"config {str(self.config_path)!r}: {name} must be a mapping")
