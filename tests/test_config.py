@@ -90,3 +90,32 @@ def test_anchors_that_repeat_a_list_a_billion_times_or_hold_themselves_are_quick
     path.write_text("gui: &g {deadman_s: 0.3}\nsafety: {stall_box_widths: 0}\nx: [*g, .nan]\n")
     with pytest.raises(CamservoError, match=r"x\[1\]: nan is not a finite number"):
         load_config(path, DeploymentConfig)
+
+
+# Found by tests/fuzz: each of these built a simulator that rendered from a NaN camera or
+# started the robot in (or beyond) a wall.
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("camera: {eye_m: [1, 1, 2], target_m: [1, 1, 2]}\n", "0 m apart, at least 0.1 m"),
+        ("camera: {eye_m: [3, 3, 2.3], target_m: [3, 3, 0]}\n", "straight up or down"),
+        ("room: empty_room\ncamera: {target_m: [3.0, 0.2, 5]}\n", "straight up or down"),
+        ("start_xy_m: [0.0, -1.0]\n", r"start_xy_m \(0, -1\) is not on the floor of office_1"),
+        ("room: workshop\nstart_xy_m: [13.5, 3]\n", r"x 0.6 to 13.4 m"),
+    ],
+)
+def test_a_sim_config_without_a_picture_or_a_floor_to_start_on_is_refused(tmp_path, text, match):
+    path = tmp_path / "sim.yaml"
+    path.write_text(text)
+    with pytest.raises(CamservoError, match=match) as err:
+        load_config(path, SimConfig)
+    assert "\n" not in str(err.value)
+
+
+def test_a_sim_config_built_in_code_refuses_nan_and_seeds_numpy_cannot_take():
+    from pydantic import ValidationError
+
+    for bad in ({"seed": -1}, {"seed": 2**40}, {"start_yaw_deg": float("nan")}):
+        with pytest.raises(ValidationError):
+            SimConfig(**bad)
+    assert SimConfig(start_xy_m=(0.6, 0.6), seed=2**32 - 1).seed == 2**32 - 1

@@ -2,18 +2,24 @@
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
+from camservo.config import ConfigModel, Seed
 from camservo.errors import CamservoError
 from camservo.sim.robots import get_robot
-from camservo.sim.rooms import ROOMS
+from camservo.sim.rooms import ROOMS, WALL_CLEARANCE_M
+
+# A camera looking closer to straight down (or up) than this has no "up" in its picture:
+# its view matrix is made from the cross product of the view direction and the vertical.
+MIN_TILT_FROM_VERTICAL_RAD = math.radians(0.5)
+MIN_EYE_TO_TARGET_M = 0.1
 
 
-class _Strict(BaseModel):
-    # A misspelt key in a YAML file must be an error, not silently ignored.
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Strict(ConfigModel):
+    """A misspelt key in a YAML file is an error, not silently ignored; numbers finite."""
 
 
 class CameraConfig(_Strict):
@@ -46,7 +52,7 @@ class MotionConfig(_Strict):
 class SimConfig(_Strict):
     room: str = "office_1"
     robot: str = Field("turtlebot2", description="turtlebot2, husky, or a path to a URDF")
-    seed: int = 0
+    seed: Seed = 0
     clock: Literal["lockstep", "realtime"] = "lockstep"
     camera: CameraConfig = CameraConfig()
     motion: MotionConfig = MotionConfig()
@@ -70,3 +76,36 @@ class SimConfig(_Strict):
         except CamservoError as err:
             raise ValueError(str(err)) from err
         return robot
+
+    @model_validator(mode="after")
+    def _fits_the_room(self) -> SimConfig:
+        room = ROOMS[self.room]
+        eye = self.camera.eye_m or room.camera_eye_m
+        target = self.camera.target_m or room.camera_target_m
+        check_camera_pose(eye, target)
+        if self.start_xy_m is not None:
+            x, y = self.start_xy_m
+            c = WALL_CLEARANCE_M
+            if not (c <= x <= room.size_x_m - c and c <= y <= room.size_y_m - c):
+                raise ValueError(
+                    f"start_xy_m ({x:g}, {y:g}) is not on the floor of {self.room} "
+                    f"(x {c:g} to {room.size_x_m - c:g} m, y {c:g} to {room.size_y_m - c:g} m)"
+                )
+        return self
+
+
+def check_camera_pose(eye_m: tuple[float, ...], target_m: tuple[float, ...]) -> None:
+    """Raise ValueError unless the camera at eye_m looking at target_m has a picture: the
+    two apart, and the view not straight up or down."""
+    d = [t - e for t, e in zip(target_m, eye_m, strict=True)]
+    length_m = math.hypot(*d)
+    if length_m < MIN_EYE_TO_TARGET_M:
+        raise ValueError(
+            f"camera: eye_m {list(eye_m)} and target_m {list(target_m)} are "
+            f"{length_m:g} m apart, at least {MIN_EYE_TO_TARGET_M:g} m needed"
+        )
+    if math.hypot(d[0], d[1]) < length_m * math.sin(MIN_TILT_FROM_VERTICAL_RAD):
+        raise ValueError(
+            f"camera: from eye_m {list(eye_m)} to target_m {list(target_m)} is straight up "
+            "or down; tilt it, the picture needs an up"
+        )

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from camservo.errors import CamservoError
 
 Rgb = tuple[int, int, int]
+# Keep the robot's centre this far inside the walls (the start too).
+WALL_CLEARANCE_M = 0.6
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ from camservo.sim.motion import (
     step_unicycle,
 )
 from camservo.sim.robots import get_robot
-from camservo.sim.rooms import RoomSpec, get_room
+from camservo.sim.rooms import WALL_CLEARANCE_M, RoomSpec, get_room
 from camservo.sim.scene import (
     actor_pose,
     build_actor,
@@ -49,8 +49,6 @@ from camservo.types import Box, Twist
 # so a robot half out of view still has its whole outline counted.
 SILHOUETTE_MARGIN = 1.6
 SILHOUETTE_WIDTH_PX = 256
-# Keep the robot's centre this far inside the walls.
-WALL_CLEARANCE_M = 0.6
 
 
 @dataclass(frozen=True)
