@@ -260,6 +260,7 @@ def summary(soak: Soak, soak_minutes: float, zero: dict, losses: list[dict]) -> 
                 "max_fault_to_zero_s": max(measured) if measured else None,
                 "missed_stops": sum(not within_bound(f) for f in mine),
                 "recovered": sum(bool(f["recovered"]) for f in mine),
+                "run_went_on": sum(bool(f["run_went_on"]) for f in mine),
             }
     return {
         "stop_p99_ms_under_load": measure.percentile(soak.stop_answers_ms, 99),
@@ -273,6 +274,12 @@ def summary(soak: Soak, soak_minutes: float, zero: dict, losses: list[dict]) -> 
         "soak_max_fault_to_zero_s": max(times) if times else None,
         "soak_max_recording_loss_s": max((r["loss_s"] for r in losses), default=None),
         "soak_unrecovered": sum(not f["recovered"] for f in faults),
+        # A STOP ends its run by design; of the other faults, those whose run did not go
+        # on by itself (the benchmark started a new one).
+        "soak_runs_ended_by_faults": sum(
+            not f["run_went_on"] for f in faults if f["kind"] != "stop_flood"
+        ),
+        "soak_runs": len(soak.runs),
         "per_kind": per_kind,
         "faults": faults,
         "recordings": losses,

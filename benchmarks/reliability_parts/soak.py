@@ -146,6 +146,7 @@ class Soak:
         record["runs_started_before"] = started
         t_inject = getattr(self, f"_{kind}")(record)
         t_restored = time.monotonic()
+        record["t_monotonic_s"] = round(t_inject, 3)  # the clock of monitor.npz
         record.update(self._zero(t_inject, t_restored))
         record.update(self._recover(t_restored))
         record["moving_before"] = moving
@@ -189,6 +190,7 @@ class Soak:
             ):
                 return {
                     "recovered": True,
+                    "run_went_on": started == 0,  # the same run drove on, none was started
                     "recovery_s": round(now - t_restored, 2),
                     "runs_started_after": started,
                     "run_end": self._end_of(ended, started),
@@ -196,6 +198,7 @@ class Soak:
             time.sleep(0.2)
         return {
             "recovered": False,
+            "run_went_on": False,
             "recovery_s": None,
             "runs_started_after": started,
             "run_end": self._end_of(ended, started),
