@@ -36,3 +36,22 @@ def test_nan_travels_as_null():
 def test_progress_fraction_is_clipped_and_unknown_without_a_total():
     assert Progress("s", "u", 15, 10).fraction == 1.0
     assert Progress("s", "u", 5, None).fraction is None
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        '{"event": ["loop"]}',  # was a TypeError: unhashable list
+        '{"event": "result", "a": ' + "[" * 5000 + "]" * 5000 + "}",  # was a RecursionError
+        '{"event": "message", "step": "s", "text": "t", "level": ""}',
+        '{"event": "progress", "step": "s", "what": "epochs", "done": NaN}',
+        '{"event": "progress", "step": "s", "what": "epochs", "done": "three"}',
+        '{"event": "loop", "step": "f", "t_s": 1, "frame_t_s": null, "box_xyxy_px": [1, 2],'
+        ' "point_px": null, "detection_score": null, "phi_rad": null,'
+        ' "heading_confidence": null, "v_mps": 0, "omega_radps": 0, "mode": "x"}',
+    ],
+)
+def test_a_line_with_fields_not_of_their_declared_types_is_no_event(line):
+    """Found by tests/fuzz: each of these raised, or came back as an event the page would
+    fail on (a level that is neither info nor warn, a box of two numbers)."""
+    assert from_json_line(line) is None

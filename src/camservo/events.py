@@ -9,16 +9,24 @@ progress bars.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Literal
 
+from pydantic import ConfigDict, TypeAdapter, ValidationError
+
+# How from_json_line checks an event's fields (pydantic reads it from each dataclass).
+_AS_DECLARED = ConfigDict(extra="forbid", allow_inf_nan=False)
+
 
 @dataclass(frozen=True)
 class Progress:
     """`done` of `total` units of `what`; total None when it is not known."""
+
+    __pydantic_config__ = _AS_DECLARED
 
     step: str
     what: str
@@ -36,6 +44,8 @@ class Progress:
 class Message:
     """A line for the operator; `level` warn for something they should act on."""
 
+    __pydantic_config__ = _AS_DECLARED
+
     step: str
     text: str
     level: Literal["info", "warn"] = "info"
@@ -48,6 +58,8 @@ class Loop:
     box_xyxy_px, point_px (the point that stands for the robot) and phi_rad are None when
     the robot was not seen (phi_rad also when the step has no heading); frame_t_s is the
     capture time of the frame it answered."""
+
+    __pydantic_config__ = _AS_DECLARED
 
     step: str
     t_s: float
@@ -69,6 +81,8 @@ class Loop:
 @dataclass(frozen=True)
 class Result:
     """A finished step's figures (JSON-safe values)."""
+
+    __pydantic_config__ = _AS_DECLARED
 
     step: str
     figures: dict[str, object] = field(default_factory=dict)
@@ -102,18 +116,26 @@ def to_json_line(event: Event) -> str:
 
 
 def from_json_line(line: str) -> Event | None:
-    """The event a line holds, or None for a line that is not one (other output)."""
+    """The event a line holds, or None for a line that is not one (other output).
+
+    A line is an event when its fields are those its kind declares, of their types: a
+    line a library printed in the child, or a damaged one, is no event rather than one
+    that fails where it is read."""
     try:
         data = json.loads(line)
-    except ValueError:
+    except (ValueError, RecursionError):  # RecursionError: nested thousands deep
         return None
-    if not isinstance(data, dict) or data.get("event") not in KINDS:
+    if not isinstance(data, dict) or not isinstance(data.get("event"), str):
         return None
-    cls = KINDS[data.pop("event")]
-    for key in ("box_xyxy_px", "point_px", "target_px"):
-        if isinstance(data.get(key), list):
-            data[key] = tuple(data[key])
+    cls = KINDS.get(data.pop("event"))
+    if cls is None:
+        return None
     try:
-        return cls(**data)
-    except TypeError:
+        return _adapter(cls).validate_python(data)
+    except (ValidationError, RecursionError):
         return None
+
+
+@functools.cache
+def _adapter(cls: type) -> TypeAdapter:
+    return TypeAdapter(cls)
