@@ -119,3 +119,19 @@ def test_a_sim_config_built_in_code_refuses_nan_and_seeds_numpy_cannot_take():
         with pytest.raises(ValidationError):
             SimConfig(**bad)
     assert SimConfig(start_xy_m=(0.6, 0.6), seed=2**32 - 1).seed == 2**32 - 1
+
+
+def test_a_key_with_a_line_break_is_named_in_one_line(tmp_path):
+    """Found by tests/fuzz: a path.json holding {"\\n": null} gave a two-line error."""
+    from camservo.config import load_json
+    from camservo.control.path import ImagePath
+
+    path = tmp_path / "path.json"
+    path.write_text('{"\\n": null, " x": 1}')
+    with pytest.raises(CamservoError, match=r"'\\n': Extra inputs .*' x': Extra") as err:
+        load_json(path, ImagePath, "path")
+    assert "\n" not in str(err.value)
+    (tmp_path / "sim.yaml").write_text('"a\\nb": .nan\n')
+    with pytest.raises(CamservoError, match=r"'a\\nb': nan is not a finite number") as err:
+        load_config(tmp_path / "sim.yaml", SimConfig)
+    assert "\n" not in str(err.value)

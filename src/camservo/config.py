@@ -26,6 +26,13 @@ class ConfigModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
+def _key(part: object) -> str:
+    """A key of the place an error is at, as it reads in one line: quoted when it is
+    empty, has spaces around it or holds a character that is not printable ("\n")."""
+    text = str(part)
+    return text if text and text.isprintable() and text.strip() == text else repr(text)
+
+
 def check_numbers(data: object, where: str = "") -> None:
     """Raise ValueError naming the key of the first NaN or infinite number, or of a seed
     outside 0..2**32 - 1, anywhere in a config's raw mapping (lists and nested mappings too).
@@ -46,7 +53,7 @@ def check_numbers(data: object, where: str = "") -> None:
             children = []
             for key, child in value.items():
                 is_seed = str(key) == "seed" or str(key).endswith("_seed")
-                child_name = f"{name}.{key}" if name else str(key)
+                child_name = f"{name}.{_key(key)}" if name else _key(key)
                 if is_seed and isinstance(child, int) and not 0 <= child <= SEED_MAX:
                     raise ValueError(f"{child_name}: {child} is not a seed (0 to {SEED_MAX})")
                 children.append((child_name, child))
@@ -58,10 +65,11 @@ def check_numbers(data: object, where: str = "") -> None:
 
 
 def describe_validation_error(err: ValidationError) -> str:
+    """One line: each error's place (keys joined by dots) and message."""
     parts = []
     for e in err.errors():
-        where = ".".join(str(x) for x in e["loc"])
-        msg = e["msg"].removeprefix("Value error, ")
+        where = ".".join(_key(x) for x in e["loc"])
+        msg = " ".join(e["msg"].removeprefix("Value error, ").split())
         parts.append(f"{where}: {msg}" if where else msg)
     return "; ".join(parts)
 
