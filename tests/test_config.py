@@ -135,3 +135,24 @@ def test_a_key_with_a_line_break_is_named_in_one_line(tmp_path):
     with pytest.raises(CamservoError, match=r"'a\\nb': nan is not a finite number") as err:
         load_config(tmp_path / "sim.yaml", SimConfig)
     assert "\n" not in str(err.value)
+
+
+def test_a_seed_written_as_a_float_is_held_to_the_same_bounds(tmp_path):
+    """Found by tests/fuzz: wander.seed 4294967296.0 loaded (the schema took the float
+    as an int), and the deployment.yaml written back from it could not be read."""
+    from pydantic import ValidationError
+
+    from camservo.deployment import DeploymentConfig
+    from camservo.detect.config import DetectorTrainConfig
+    from camservo.orient.config import OrientTrainConfig
+    from camservo.wander.controller import WanderConfig
+
+    path = tmp_path / "deployment.yaml"
+    for seed in ("4294967296.0", "-1.0", ".nan"):
+        path.write_text(f"wander: {{seed: {seed}}}\n")
+        with pytest.raises(CamservoError, match="wander.seed: .* is not a seed"):
+            load_config(path, DeploymentConfig)
+    for model in (WanderConfig, DetectorTrainConfig, OrientTrainConfig):
+        with pytest.raises(ValidationError):
+            model(seed=2**32)
+        assert model(seed=2**32 - 1).seed == 2**32 - 1

@@ -54,7 +54,9 @@ def check_numbers(data: object, where: str = "") -> None:
             for key, child in value.items():
                 is_seed = str(key) == "seed" or str(key).endswith("_seed")
                 child_name = f"{name}.{_key(key)}" if name else _key(key)
-                if is_seed and isinstance(child, int) and not 0 <= child <= SEED_MAX:
+                # A float too: 4294967296.0 is the integer 4294967296 to a schema.
+                number = isinstance(child, int | float) and not isinstance(child, bool)
+                if is_seed and number and not 0 <= child <= SEED_MAX:
                     raise ValueError(f"{child_name}: {child} is not a seed (0 to {SEED_MAX})")
                 children.append((child_name, child))
             stack.extend(reversed(children))  # the first key is checked first

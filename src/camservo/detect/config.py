@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from camservo.config import Seed
+
 
 class DetectorTrainConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -33,7 +35,7 @@ class DetectorTrainConfig(BaseModel):
     warmup_epochs: float = Field(3.0, ge=0, le=100, description="Ultralytics' warm-up")
     batch: int = Field(16, ge=1, le=256)
     patience: int = Field(100, ge=1)
-    seed: int = 0
+    seed: Seed = 0
     infer_imgsz: int = Field(640, ge=64, le=2048, description="inference on the whole frame")
     window_px: int = Field(
         224, ge=64, le=1024, description="while tracking, search this square around the last box"

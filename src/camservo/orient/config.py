@@ -6,6 +6,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from camservo.config import Seed
+
 
 class OrientNetConfig(BaseModel):
     """The network, as DESIGN.md section 3 and the paper's Table I name its variants."""
@@ -52,7 +54,7 @@ class OrientTrainConfig(BaseModel):
     lr: float = Field(1e-3, gt=0)
     weight_decay: float = Field(1e-4, ge=0)
     workers: int = Field(2, ge=0, le=16)
-    seed: int = 0
+    seed: Seed = 0
     test_minutes: float = Field(5.0, ge=0, description="the recording's last minutes: test")
     val_share: float = Field(0.1, ge=0, lt=1, description="the rest's last share: validation")
     scarce_minutes: float | None = Field(

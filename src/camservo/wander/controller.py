@@ -24,6 +24,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from camservo.angles import angle_diff, image_heading
+from camservo.config import Seed
 from camservo.spin.schema import RotationCalibration
 from camservo.stall import StillBoxWatch
 from camservo.types import STOP, Box, Twist
@@ -65,7 +66,7 @@ class WanderConfig(BaseModel):
     stall_box_widths: float = Field(
         0.05, ge=0, le=1, description="a box that moved less than this many widths is still"
     )
-    seed: int = 0
+    seed: Seed = 0
 
 
 @dataclass
