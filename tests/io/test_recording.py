@@ -194,6 +194,28 @@ def test_missing_or_stale_sidecar_falls_back_to_a_scan(bag: Path, tmp_path: Path
         assert_frame(rec.frame(-2), 28)
 
 
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [
+        (b"'shape': (30,), }", b"'shape': (30,, }"),  # tokenize.TokenError
+        (b"(30,),", b"(9999999999999,)"),  # 73 TiB to allocate, MemoryError
+    ],
+)
+def test_a_sidecar_with_a_damaged_header_falls_back_to_a_scan(
+    bag: Path, tmp_path: Path, old: bytes, new: bytes
+) -> None:
+    """Found by tests/fuzz: numpy parses the header as Python, and a flipped byte there
+    was a TokenError (or an allocation of terabytes) out of Recording()."""
+    copy = tmp_path / "copy"
+    shutil.copytree(bag, copy)
+    index = copy / FRAME_INDEX_FILENAME
+    assert old in index.read_bytes()
+    index.write_bytes(index.read_bytes().replace(old, new))
+    with Recording(copy) as rec:
+        assert len(rec) == 30
+        assert_frame(rec.frame(17), 17)
+
+
 def test_frames_sharing_a_timestamp(tmp_path: Path) -> None:
     path = tmp_path / "dup"
     with Recorder(path) as rec:

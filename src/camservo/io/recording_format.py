@@ -17,6 +17,7 @@ import functools
 import math
 import os
 import re
+import tokenize
 import zlib
 from pathlib import Path
 from typing import Any
@@ -289,11 +290,17 @@ def write_frame_index(bag_dir: Path, stamps_ns: list[int] | np.ndarray) -> None:
     os.replace(tmp, target)
 
 
+# What numpy raises on a damaged .npy: its header is parsed as Python literals.
+_NPY_ERRORS = (OSError, ValueError, EOFError, SyntaxError, tokenize.TokenError, MemoryError)
+
+
 def read_frame_index(bag_dir: Path, expected_count: int) -> np.ndarray | None:
     """The sidecar's timestamps, or None when it is missing, unreadable or does not fit."""
     try:
-        stamps = np.load(bag_dir / FRAME_INDEX_FILENAME, allow_pickle=False)
-    except (OSError, ValueError, EOFError):
+        # Mapped, then copied: a damaged header may claim any length, and mapping refuses
+        # one longer than the file where loading would first allocate it (terabytes).
+        stamps = np.array(np.load(bag_dir / FRAME_INDEX_FILENAME, mmap_mode="r"))
+    except _NPY_ERRORS:
         return None
     ok = (
         stamps.dtype == np.int64
