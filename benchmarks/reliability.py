@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import os
 import platform
 import shutil
@@ -194,21 +193,15 @@ def sigterm_deployments(args, prof: dict, work: Path, router: str) -> dict[str, 
 
 
 def draw_path_here(soak: Soak):
-    """A path file from where the robot stands, for the follow command."""
+    """Before each command: for follow, a path file from where the robot stands."""
 
-    def prepare(deploy: Path) -> None:
-        if deploy.name != "sigterm_follow":
-            return
-        truth = soak.rig.monitor.latest_truth()
-        u1, v1, u2, v2 = truth["box_xyxy_px"]
-        size_px = math.sqrt((u2 - u1) * (v2 - v1))
-        corners = measure.out_and_back(
-            ((u1 + u2) / 2, (v1 + v2) / 2), truth["phi_image_rad"], size_px,
-            soak.rig.image_wh, soak.rig.fence_px, 6,
-        )  # fmt: skip
-        path = {"image_wh": list(soak.rig.image_wh), "corners_px": corners}
-        (deploy / "follow").mkdir(exist_ok=True)
-        (deploy / "follow" / "path.json").write_text(json.dumps({**path, "robot_size_px": size_px}))
+    def prepare(name: str, deploy: Path) -> None:
+        if name == "follow":
+            corners, size_px = soak.path_here(legs=6)
+            path = {"image_wh": list(soak.rig.image_wh), "corners_px": corners}
+            (deploy / "follow").mkdir(exist_ok=True)
+            path_file = deploy / "follow" / "path.json"
+            path_file.write_text(json.dumps({**path, "robot_size_px": size_px}))
 
     return prepare
 
@@ -230,9 +223,10 @@ def run(args, prof: dict, children: Children, stack: contextlib.ExitStack, work:
     if soak.runs and soak.runs[-1].ended_s is None and term_at_s is not None:
         soak.runs[-1].ended_s, soak.runs[-1].state = term_at_s, "ended by the page's SIGTERM"
     timeout_s = 60.0 if args.profile == "tiny" else 120.0
-    deploys = sigterm_deployments(args, prof, work, endpoint(rig.router.port))
-    zero |= command_runs(children, rig.monitor, camera_url, endpoint(rig.router.port), deploys,
-                         draw_path_here(soak), timeout_s)  # fmt: skip
+    router = endpoint(rig.router.port)
+    deploys = sigterm_deployments(args, prof, work, router)
+    prepare = draw_path_here(soak)
+    zero |= command_runs(children, rig.monitor, camera_url, router, deploys, prepare, timeout_s)
     zero["robot-agent"] = robot_agent_run(children, timeout_s)
     for row in zero.values():
         row.pop("term_at_s", None)

@@ -1,8 +1,8 @@
 """The operator's page as the soak drives it (its HTTP API), and the flood of heavy requests
 that STOP must cut through.
 
-The flood's requests are the page's heaviest: the interpolated boxes of a very long spin
-(`POST /api/spins/boxes`, computed on the server's event loop), the current frame
+The flood's requests are the page's heaviest: the interpolated boxes of the spin
+recording's longest spin (`POST /api/spins/boxes`), the current frame
 (`/api/frame.jpg`), a second or so of the live view (`/api/stream.mjpg`), and bodies just
 under the 1 MiB limit (`PUT /api/path`, `PUT /api/geofence`, refused after parsing).
 """

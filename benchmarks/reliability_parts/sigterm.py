@@ -63,7 +63,7 @@ def command_runs(
     camera_url: str,
     router: str,
     deployments: dict[str, Path],
-    prepare: Callable[[Path], None],
+    prepare: Callable[[str, Path], None],
     start_timeout_s: float,
 ) -> dict[str, dict]:
     """spin, wander and follow, one after the other, each on a deployment of its own."""
@@ -74,7 +74,7 @@ def command_runs(
     }
     out = {}
     for name, deploy in deployments.items():
-        prepare(deploy)
+        prepare(name, deploy)
         args = [name, "-d", str(deploy), "--camera", camera_url, "--zenoh-connect", router]
         t0 = time.monotonic()
         child = children.cli(f"sigterm_{name}", [*args, *extra[name]])

@@ -89,8 +89,9 @@ class Soak:
 
     # --- the page's follow runs ---------------------------------------------------------
 
-    def start_follow(self) -> None:
-        """A new path from where the robot stands (as the operator draws it), then follow."""
+    def path_here(self, legs: int = PATH_LEGS) -> tuple[list, float]:
+        """An out-and-back path from where the robot stands, as the operator draws it on
+        the picture: (corners, the robot's size in pixels)."""
         truth = self.rig.monitor.latest_truth()
         if truth is None or truth["box_xyxy_px"] is None:
             raise RuntimeError("the robot is not in the camera's picture: no path to draw")
@@ -98,8 +99,13 @@ class Soak:
         size_px = math.sqrt((u2 - u1) * (v2 - v1))
         start = ((u1 + u2) / 2, (v1 + v2) / 2)
         corners = measure.out_and_back(
-            start, truth["phi_image_rad"], size_px, self.rig.image_wh, self.rig.fence_px, PATH_LEGS
+            start, truth["phi_image_rad"], size_px, self.rig.image_wh, self.rig.fence_px, legs
         )
+        return corners, size_px
+
+    def start_follow(self) -> None:
+        """A new path from where the robot stands, then a follow run along it."""
+        corners, size_px = self.path_here()
         self.rig.gui.put_path(corners, size_px)
         posted = time.monotonic()
         self.rig.gui.start_follow(FOLLOW_MAX_S)
