@@ -1,4 +1,5 @@
-"""A box that stands still while the robot drives: a stop shared by the wander and the follow loop.
+"""A box, or a picture, that stands still while the robot drives: stops shared by the
+wander and the follow loop.
 
 A detector that has latched on to something else (office_2's chair back, which once led
 a wander 2.2 m out of its fence) gives a box every frame, so no blind timeout fires; a
@@ -14,7 +15,10 @@ varies, metres of commanded travel (a robot told to creep is still told to move)
 from __future__ import annotations
 
 import math
+import zlib
 from collections import deque
+
+import numpy as np
 
 
 class StillBoxWatch:
@@ -39,3 +43,35 @@ class StillBoxWatch:
         moved_px = max(math.hypot(u_px - u, v_px - v) for _, u, v in self.points)
         covered = driven - self.points[0][0]
         return covered >= self.window - 1e-6 and moved_px < self.still_box_widths * width_px
+
+
+class FrozenPictureWatch:
+    """A picture that does not change at all while the robot is told to move.
+
+    A stream stuck upstream (an encoder or a relay repeating its last JPEG) hands out
+    one picture again and again with fresh arrival stamps, so no frame timeout fires. A
+    real sensor's noise, or the robot's own motion, changes some pixel of every frame;
+    so a picture unchanged for timeout_s of commanded motion is a frozen camera. It stays
+    frozen until a changed picture comes: standing still, a stuck picture never changes.
+    """
+
+    def __init__(self, timeout_s: float) -> None:
+        self.timeout_s = timeout_s
+        self.digest: int | None = None
+        self.changed_s = self.moving_since_s = -math.inf
+        self.frozen = False
+
+    def update(self, t_s: float, image: np.ndarray, moving: bool) -> bool:
+        """This frame's picture at t_s; `moving`: the robot was told to move. Frozen?"""
+        # Every other row and column: a stuck stream repeats every byte, and a quarter
+        # of the pixels costs ~0.1 ms at 640x480.
+        digest = zlib.crc32(np.ascontiguousarray(image[::2, ::2]).data)
+        if digest != self.digest:
+            self.digest, self.changed_s, self.frozen = digest, t_s, False
+        if not moving:
+            self.moving_since_s = -math.inf
+        elif self.moving_since_s == -math.inf:
+            self.moving_since_s = t_s
+        if moving and t_s - max(self.changed_s, self.moving_since_s) > self.timeout_s:
+            self.frozen = True
+        return self.frozen

@@ -1,5 +1,6 @@
 """A top-down image world for control tests: the camera sees a unicycle, 1 px per cm."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -87,3 +88,22 @@ class WorldPerception:
             return None
         conf = 0.1 if self.unsure[0] is not None and self.unsure[0] <= t < self.unsure[1] else 0.9
         return self.world.pose(conf)
+
+
+class StuckStream(WorldCamera):
+    """A stream that can repeat its picture: each frame differs (one pixel of sensor
+    noise) except from stuck_s to unstuck_s, when it repeats the picture it had."""
+
+    repeats_pictures = True
+
+    def __init__(self, world, stuck=(3.0, 4.5)):
+        super().__init__(world)
+        self.stuck, self.last = stuck, self.image.copy()
+
+    def read_within(self, timeout_s):
+        frame = super().read_within(timeout_s)
+        lo, hi = self.stuck
+        if not lo <= self.world.t < hi:
+            self.last = self.image.copy()
+            self.last[0, self.count % 400] = 255
+        return dataclasses.replace(frame, image_bgr=self.last)

@@ -14,7 +14,7 @@ from camservo.control.run import run_follow
 from camservo.errors import CamservoError
 from camservo.interrupt import StopRequest
 from camservo.types import Box
-from control.fakes import TopDownWorld, WorldCamera, WorldPerception, WorldRobot
+from control.fakes import StuckStream, TopDownWorld, WorldCamera, WorldPerception, WorldRobot
 
 PATH = ImagePath(image_wh=(400, 400), corners_px=[(50, 200), (300, 200), (300, 60)])
 SAFETY = SafetyConfig()
@@ -268,3 +268,11 @@ def test_a_path_drawn_on_another_picture_is_refused_before_the_robot_moves():
     with pytest.raises(CamservoError, match="drawn on a 400x400 picture; the camera's is 320x240"):
         follow(world, camera=camera)
     assert all(twist.is_zero for _, twist in world.sent)
+
+
+def test_a_stuck_stream_stops_the_robot_and_it_resumes_when_pictures_change():
+    world = TopDownWorld()
+    summary, world, steps, _ = follow(world, camera=StuckStream(world))
+    during = [s.command for s in steps if 3.0 + SAFETY.frame_timeout_s + 0.1 <= s.t_s < 4.5]
+    assert during and all(c.is_zero for c in during)
+    assert summary.completed and summary.stops["frozen picture"] > 0

@@ -21,7 +21,7 @@ from camservo.paths import DeploymentPaths
 from camservo.wander.controller import WanderConfig
 from camservo.wander.geofence import Geofence
 from camservo.wander.step import wander
-from control.fakes import TopDownWorld, WorldCamera, WorldRobot
+from control.fakes import StuckStream, TopDownWorld, WorldCamera, WorldRobot
 from wander.kit import ROTATION
 
 FENCE = Geofence(image_wh=(400, 400), polygon_px=[(10, 10), (390, 10), (390, 390), (10, 390)])
@@ -35,13 +35,14 @@ class WorldDetector(Detector):
         return [Detection(self.world.pose().box, 0.9)]
 
 
-def wander_on(tmp_path, image_wh, fence=FENCE, world=None):
+def wander_on(tmp_path, image_wh, fence=FENCE, world=None, camera=None):
     deploy = DeploymentPaths(tmp_path)
     write_json(ROTATION, deploy.rotation_calibration)
     if fence is not None:
         write_json(fence, deploy.geofence)
     world = world or TopDownWorld(u=200.0, v=200.0)
-    devices = Devices(WorldCamera(world, image_wh=image_wh), WorldRobot(world), TimedOperator(1))
+    camera = camera or WorldCamera(world, image_wh=image_wh)
+    devices = Devices(camera, WorldRobot(world), TimedOperator(1))
     summary = wander(deploy, devices, WanderConfig(minutes=0.1), detector=WorldDetector(world))
     return summary, world
 
@@ -50,6 +51,16 @@ def test_wanders_for_its_minutes_and_leaves_the_robot_stopped(tmp_path):
     summary, world = wander_on(tmp_path, (400, 400))
     assert summary.seconds == pytest.approx(6.0, abs=0.2) and summary.detected_share == 1.0
     assert any(not twist.is_zero for _, twist in world.sent) and world.cmd.is_zero
+
+
+def test_a_stuck_stream_stops_the_wander_until_pictures_change(tmp_path):
+    world = TopDownWorld(u=200.0, v=200.0)
+    summary, world = wander_on(tmp_path, (400, 400), world=world, camera=StuckStream(world))
+    blind_s = WanderConfig().blind_timeout_s
+    during = [twist for t, twist in world.sent if 3.0 + blind_s + 0.15 <= t < 4.5]
+    assert during and all(twist.is_zero for twist in during)
+    assert any(not twist.is_zero for t, twist in world.sent if t > 4.6)  # and it went on
+    assert summary.frozen_stops >= 1
 
 
 def test_a_geofence_drawn_on_another_picture_is_refused_before_the_robot_moves(tmp_path):

@@ -23,6 +23,7 @@ from camservo.interrupt import StopRequest, stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.recording import Recorder
 from camservo.perception.pose import Perception
+from camservo.stall import FrozenPictureWatch
 from camservo.types import STOP, RobotPose, Twist
 
 
@@ -69,6 +70,7 @@ def run_follow(
     recorder = Recorder(out) if out is not None else None
     t0 = last_frame_t = faulted_since = clean_since = None
     sent = STOP
+    picture = FrozenPictureWatch(safety_cfg.frame_timeout_s) if camera.repeats_pictures else None
     fault_s, last_now = 0.0, None  # time in faults since the last real recovery
     try:
         with stop_on_signals() as signals:
@@ -87,8 +89,11 @@ def run_follow(
                         path_wh = follower.path.image_wh
                         check_drawing("the path", "in use", path_wh, [], frame.size_wh)
                     last_frame_t = frame.t_s
+                    if picture is not None:
+                        picture.update(now, frame.image_bgr, not sent.is_zero)
                     pose = heading.observe(perception.observe(frame), frame.t_s)
-                reason = safety.check(now, last_frame_t, pose, sent.v_mps)
+                frozen = picture is not None and picture.frozen
+                reason = safety.check(now, last_frame_t, pose, sent.v_mps, frozen)
                 if reason is not None:
                     faulted_since = now if faulted_since is None else faulted_since
                     fault_s += 0.0 if last_now is None else now - last_now

@@ -34,15 +34,23 @@ class SafetyMonitor:
         frame_t_s: float | None,
         pose: RobotPose | None,
         driving_v_mps: float = 0.0,
+        frozen_picture: bool = False,
     ) -> str | None:
         """Why the robot must stand still now, or None when it may move.
 
-        driving_v_mps is the speed the robot was last sent, which moved it to this pose.
+        driving_v_mps is the speed the robot was last sent, which moved it to this pose;
+        frozen_picture: the camera's picture stopped changing while the robot was told to
+        move (camservo.stall.FrozenPictureWatch).
         """
         if self.last_check_s is not None:
             self.travel_m += abs(driving_v_mps) * max(0.0, now_s - self.last_check_s)
         self.last_check_s = now_s
-        reason = self.latched or self._reason(now_s, frame_t_s, pose)
+        frozen = (
+            f"frozen picture: unchanged through {self.cfg.frame_timeout_s:g} s of commanded motion"
+            if frozen_picture
+            else None
+        )
+        reason = self.latched or frozen or self._reason(now_s, frame_t_s, pose)
         if reason is not None:
             key = reason.split(":")[0]
             self.stops[key] = self.stops.get(key, 0) + 1

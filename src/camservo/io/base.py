@@ -37,6 +37,11 @@ class ClosedOnExit:
 class FrameSource(ClosedOnExit, abc.ABC):
     """Yields timestamped frames; a live source hands out its newest, never a stale queue."""
 
+    # Whether this source can hand out one picture again as a new frame (a stream stuck
+    # upstream): the loops then stop a robot told to move whose picture never changes
+    # (camservo.stall.FrozenPictureWatch). A renderer draws every frame anew.
+    repeats_pictures: bool = False
+
     @abc.abstractmethod
     def read(self) -> Frame:
         """Block until the next frame and return it; raise StopIteration when the source ends."""

@@ -39,6 +39,8 @@ def _is_stream(source: str) -> bool:
 
 
 class OpenCvCamera(FrameSource):
+    repeats_pictures = True  # a stuck encoder or relay repeats its last picture
+
     def __init__(self, cfg: CameraConfig) -> None:
         self.cfg = cfg
         self.source = cfg.source

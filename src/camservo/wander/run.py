@@ -18,7 +18,8 @@ from camservo.interrupt import StopRequest, stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.recording import Recorder
 from camservo.orient.live import HeadingLearner
-from camservo.types import Frame, Twist
+from camservo.stall import FrozenPictureWatch
+from camservo.types import STOP, Frame, Twist
 from camservo.wander.controller import WanderController
 
 STEP = "wander"
@@ -36,6 +37,7 @@ class WanderSummary:
     interrupted: bool
     heading_learned: bool = False  # ended early: the heading network stopped improving
     heading_val_median_deg: float | None = None  # the background trainer's best
+    frozen_stops: int = 0  # stops because the camera's picture stopped changing
 
 
 def run_wander(
@@ -56,6 +58,9 @@ def run_wander(
     frames = detected = turns = 0
     t_first: float | None = None
     t_s, last_progress_s = 0.0, -PROGRESS_EVERY_S
+    blind_s = controller.cfg.blind_timeout_s
+    picture = FrozenPictureWatch(blind_s) if camera.repeats_pictures else None
+    sent, frozen_stops = STOP, 0
     with stop_on_signals() as signals, Recorder(out) as rec:
         requests = [r for r in (signals, stop_request) if r is not None]
         try:
@@ -68,7 +73,12 @@ def run_wander(
                 chosen = tracker.choose(detector.detect(frame))
                 box = chosen.box if chosen else None
                 was_turning = controller.mode == "turn"
-                sent = robot.send(controller.step(t_s, box))
+                moving = not sent.is_zero
+                if picture is not None and picture.update(t_s, frame.image_bgr, moving):
+                    frozen_stops += int(moving)
+                    sent = robot.send(STOP)
+                else:
+                    sent = robot.send(controller.step(t_s, box))
                 turns += int(controller.mode == "turn" and not was_turning)
                 rec.write_frame(frame)
                 camera.write_extras(rec)
@@ -100,6 +110,7 @@ def run_wander(
         heading_val_median_deg=learner.latest.best_median_deg
         if learner is not None and learner.latest is not None
         else None,
+        frozen_stops=frozen_stops,
     )
 
 
