@@ -361,6 +361,7 @@ class HubCamera(FrameSource):
         self.hub, self.link, self.end_on_halt = hub, link, end_on_halt
         self._seq = hub._seq  # only frames that arrive from now on
         self.last_frame_t_s: float | None = None
+        self.repeats_pictures = hub.camera.repeats_pictures  # the hub's camera's, passed on
 
     def read_within(self, timeout_s: float) -> Frame | None:
         deadline = time.monotonic() + timeout_s
