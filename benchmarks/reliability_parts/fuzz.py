@@ -2,7 +2,8 @@
 
 The suite runs as `python -m pytest tests/fuzz -q -p no:cacheprovider
 --hypothesis-show-statistics`. The examples it tried are read from hypothesis's
-statistics ("N passing examples, M failing examples, K invalid examples"). The other
+statistics ("N passing, M failing, and K invalid test cases", or in older
+hypothesis "N passing examples, M failing examples, K invalid examples"). The other
 figures only the suite itself can tell: if it writes a JSON object to the file named by
 $CAMSERVO_FUZZ_REPORT with any of the keys "cases", "tracebacks", "http_5xx", "hangs",
 those are taken as they are. Without the suite every figure is null.
@@ -20,7 +21,7 @@ from benchmarks.reliability_parts.procs import REPO, child_env
 
 SUITE = REPO / "tests" / "fuzz"
 REPORT_ENV = "CAMSERVO_FUZZ_REPORT"
-EXAMPLES = re.compile(r"(\d+) passing examples?, (\d+) failing examples?")
+EXAMPLES = re.compile(r"(\d+) passing(?: examples?)?, (\d+) failing")
 KEYS = {
     "cases": "fuzz_cases",
     "tracebacks": "fuzz_tracebacks",

@@ -155,7 +155,7 @@ def test_examples_tried_sums_hypothesis_statistics():
     out = (
         "  - during generate phase (0.50 seconds):\n"
         "    - 100 passing examples, 2 failing examples, 5 invalid examples\n"
-        "    - 40 passing examples, 0 failing examples, 0 invalid examples\n"
+        "    - 40 passing, 0 failing, and 0 invalid test cases\n"
     )
     assert examples_tried(out) == 142
     assert examples_tried("1 passed in 0.1s") is None

@@ -156,28 +156,6 @@ def would_start_a_step(template: str, name: str, body: bytes) -> bool:
     return True
 
 
-def unhashable_spin_frames(template: str, body: bytes) -> bool:
-    """Annotations whose spin names its frames with a list or an object: a 500 today
-    (gui/drawn.py, SpinFrames.save looks the pair up in a set), which the test below
-    holds on its own; drop this once that test passes."""
-    if template != "/api/spins/annotations":
-        return False
-    try:
-        spins = json.loads(body).get("spins")
-    except (ValueError, RecursionError, AttributeError):
-        return False
-    return isinstance(spins, list) and any(
-        isinstance(spin, dict)
-        and any(isinstance(spin.get(k), list | dict) for k in ("first_frame", "last_frame"))
-        for spin in spins
-    )
-
-
-@pytest.mark.xfail(
-    strict=False,
-    reason="gui/drawn.py SpinFrames.save: (first_frame, last_frame) looked up in a set "
-    "raises TypeError for a list: a 500, not a 422",
-)
 @pytest.mark.parametrize("frame", [[], {}, [2]])
 def test_spin_frames_that_are_lists_or_objects_are_a_422(gui, frame):
     spin = {**SPIN_ANNOTATIONS["spins"][0], "first_frame": frame}
@@ -197,7 +175,6 @@ def test_every_post_and_put_route_answers_any_body_with_no_5xx(gui, data):
     }
     body = data.draw(bodies(template), label="body")
     assume(not would_start_a_step(template, params.get("name", ""), body))
-    assume(not unhashable_spin_frames(template, body))  # test_spin_frames_that_are_lists...
     content_type = data.draw(
         st.sampled_from(["application/json", "text/plain", "application/x-www-form-urlencoded"])
         | st.text(max_size=20),

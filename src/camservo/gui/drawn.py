@@ -161,7 +161,9 @@ class SpinFrames:
             if spin.get("first_box_xyxy_px") is None or spin.get("last_box_xyxy_px") is None:
                 left_out.append(k)
                 continue
-            if (spin.get("first_frame"), spin.get("last_frame")) not in recorded:
+            frames = (spin.get("first_frame"), spin.get("last_frame"))
+            whole = all(isinstance(f, int) and not isinstance(f, bool) for f in frames)
+            if not whole or frames not in recorded:
                 raise DrawnError(f"annotations: spin {k}'s frames are not a recorded spin")
             spins.append(spin)
         if not spins:
