@@ -111,8 +111,8 @@ def test_each_stop_signal_mid_spin_sends_zero_and_ends_spin(stand_in, tmp_path, 
             proc.communicate()
     assert proc.returncode == 0, err
     assert "interrupted, kept" in out
-    # The spin under way runs to its end (at most SPIN_S) before the robot stops.
-    assert assert_stopped_for_good(stand_in, t_signal) < SPIN_S + 0.5
+    # The spin under way stops at once (it used to run to its end, up to SPIN_S).
+    assert assert_stopped_for_good(stand_in, t_signal) < 0.5
     assert (tmp_path / "d" / "spin" / "recording" / "spins.json").is_file()
 
 
