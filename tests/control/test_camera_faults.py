@@ -39,9 +39,13 @@ class Commands(RobotLink):
 
 
 def publish_until(server, stop):
-    image = np.full((48, 64, 3), 90, np.uint8)
+    """A live camera: sensor noise makes every frame differ (an unchanged picture while
+    the robot is told to move is a frozen camera, and stops it)."""
+    rng = np.random.default_rng(0)
     while not stop.is_set():
-        server.publish(image)
+        server.publish(
+            np.full((48, 64, 3), 90, np.uint8) + rng.integers(0, 8, (48, 64, 3), np.uint8)
+        )
         time.sleep(0.05)
 
 
