@@ -13,7 +13,7 @@ from camservo.control.path import ImagePath, distance_to_path_px
 from camservo.control.run import run_follow
 from camservo.errors import CamservoError
 from camservo.interrupt import StopRequest
-from camservo.types import Box
+from camservo.types import STOP, Box
 from control.fakes import StuckStream, TopDownWorld, WorldCamera, WorldPerception, WorldRobot
 
 PATH = ImagePath(image_wh=(400, 400), corners_px=[(50, 200), (300, 200), (300, 60)])
@@ -276,3 +276,32 @@ def test_a_stuck_stream_stops_the_robot_and_it_resumes_when_pictures_change():
     during = [s.command for s in steps if 3.0 + SAFETY.frame_timeout_s + 0.1 <= s.t_s < 4.5]
     assert during and all(c.is_zero for c in during)
     assert summary.completed and summary.stops["frozen picture"] > 0
+
+
+class CutOffRobot(WorldRobot):
+    """A robot whose link has no receiver from cut_s to back_s (a router restarting):
+    nothing it is sent arrives, and its own timeout has stopped it."""
+
+    def __init__(self, world, cut=(3.0, 6.0)):
+        super().__init__(world)
+        self.cut = cut
+
+    @property
+    def reachable(self):
+        return not self.cut[0] <= self.world.t < self.cut[1]
+
+    def send(self, twist):
+        if not self.reachable:
+            self.world.cmd = STOP
+            return twist
+        return super().send(twist)
+
+
+def test_a_robot_cut_off_is_a_fault_that_clears_and_its_silence_is_no_stall():
+    world = TopDownWorld()
+    summary, world, steps, _ = follow(world, robot=CutOffRobot(world))
+    during = [s.command for s in steps if 3.0 <= s.t_s < 6.0]
+    assert during and all(c.is_zero for c in during)
+    # Three seconds of commands nobody got are no travel: the stall latch stays off.
+    assert summary.completed and summary.stops["robot link down"] > 0
+    assert "stalled" not in summary.stops

@@ -63,6 +63,22 @@ def test_commands_arrive_clipped_and_are_repeated(robot_side):
         assert all(tw.v_mps <= 0.5 for _, tw in got)
 
 
+def wait_until(predicate, timeout_s=3.0):
+    deadline = time.monotonic() + timeout_s
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return predicate()
+
+
+def test_the_link_is_reachable_only_while_a_subscriber_matches_its_key(robot_side):
+    port, rx = robot_side
+    with link_to(port) as link:
+        assert wait_until(lambda: link.reachable)
+        rx.sub.undeclare()  # the robot's bridge or agent goes away
+        assert wait_until(lambda: not link.reachable)
+    assert not link.reachable  # closed: nothing receives
+
+
 def test_watchdog_sends_zero_when_the_loop_stops_calling(robot_side):
     port, rx = robot_side
     with link_to(port, repeat_hz=20, watchdog_s=0.3) as link:

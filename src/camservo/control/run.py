@@ -93,7 +93,8 @@ def run_follow(
                         picture.update(now, frame.image_bgr, not sent.is_zero)
                     pose = heading.observe(perception.observe(frame), frame.t_s)
                 frozen = picture is not None and picture.frozen
-                reason = safety.check(now, last_frame_t, pose, sent.v_mps, frozen)
+                linked = robot.reachable
+                reason = safety.check(now, last_frame_t, pose, sent.v_mps, frozen, linked)
                 if reason is not None:
                     faulted_since = now if faulted_since is None else faulted_since
                     fault_s += 0.0 if last_now is None else now - last_now

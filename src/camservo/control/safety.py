@@ -35,13 +35,16 @@ class SafetyMonitor:
         pose: RobotPose | None,
         driving_v_mps: float = 0.0,
         frozen_picture: bool = False,
+        linked: bool = True,
     ) -> str | None:
         """Why the robot must stand still now, or None when it may move.
 
         driving_v_mps is the speed the robot was last sent, which moved it to this pose;
         frozen_picture: the camera's picture stopped changing while the robot was told to
-        move (camservo.stall.FrozenPictureWatch).
+        move (camservo.stall.FrozenPictureWatch); linked: the robot link has a receiver
+        (RobotLink.reachable); cut off, the robot is told nothing and drives no travel.
         """
+        driving_v_mps = driving_v_mps if linked else 0.0
         if self.last_check_s is not None:
             self.travel_m += abs(driving_v_mps) * max(0.0, now_s - self.last_check_s)
         self.last_check_s = now_s
@@ -50,7 +53,8 @@ class SafetyMonitor:
             if frozen_picture
             else None
         )
-        reason = self.latched or frozen or self._reason(now_s, frame_t_s, pose)
+        down = None if linked else "robot link down: nothing receives the commands"
+        reason = self.latched or down or frozen or self._reason(now_s, frame_t_s, pose)
         if reason is not None:
             key = reason.split(":")[0]
             self.stops[key] = self.stops.get(key, 0) + 1

@@ -347,6 +347,10 @@ class HubRobot(RobotLink):
             self.on_sent(sent)
         return sent
 
+    @property
+    def reachable(self) -> bool:
+        return self.hub.robot.reachable
+
     def close(self) -> None:
         with self.hub.robot_lock:
             self.hub.robot.stop()

@@ -80,6 +80,13 @@ class RobotLink(ClosedOnExit, abc.ABC):
         """Command zero velocity at once."""
         return self.send(STOP)
 
+    @property
+    def reachable(self) -> bool:
+        """Whether anything receives the commands now. A link that cannot tell says yes;
+        one that can (Zenoh: a subscriber matches the key) lets the loops stop counting
+        undelivered commands as motion while the robot is cut off."""
+        return True
+
     def close(self) -> None:
         """Stop the robot and release the link. Safe to call more than once."""
         self.stop()

@@ -252,6 +252,14 @@ class ZenohRobotLink(RobotLink):
             self._publish(sent)
         return sent
 
+    @property
+    def reachable(self) -> bool:
+        """A subscriber matches the key: the robot (its bridge, agent or rmw) is there."""
+        try:
+            return bool(self.publisher.matching_status.matching)
+        except zenoh.ZError:  # a closed session: nothing receives
+            return False
+
     def _repeat(self) -> None:
         period_s = 1.0 / self.cfg.repeat_hz
         while not self._closed.wait(period_s):

@@ -74,8 +74,9 @@ def run_wander(
                 box = chosen.box if chosen else None
                 was_turning = controller.mode == "turn"
                 moving = not sent.is_zero
-                if picture is not None and picture.update(t_s, frame.image_bgr, moving):
-                    frozen_stops += int(moving)
+                frozen = picture is not None and picture.update(t_s, frame.image_bgr, moving)
+                if frozen or not robot.reachable:  # a robot cut off is told nothing
+                    frozen_stops += int(moving and frozen)
                     sent = robot.send(STOP)
                 else:
                     sent = robot.send(controller.step(t_s, box))
