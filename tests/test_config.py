@@ -150,7 +150,7 @@ def test_a_seed_written_as_a_float_is_held_to_the_same_bounds(tmp_path):
     path = tmp_path / "deployment.yaml"
     for seed in ("4294967296.0", "-1.0", ".nan"):
         path.write_text(f"wander: {{seed: {seed}}}\n")
-        with pytest.raises(CamservoError, match="wander.seed: .* is not a seed"):
+        with pytest.raises(CamservoError, match=r"wander.seed: .* is not a seed"):
             load_config(path, DeploymentConfig)
     for model in (WanderConfig, DetectorTrainConfig, OrientTrainConfig):
         with pytest.raises(ValidationError):
