@@ -35,8 +35,9 @@ from camservo.wander.step import wander
 Profile = Literal["default", "small", "tiny"]
 
 # default: 640x480 as in the benchmarks, a 6-minute wander.
-# small: the end-to-end test's, fewer detector epochs, a wander of at most 4 minutes and
-# fewer training steps.
+# small: the end-to-end test's, fewer detector epochs; its heading network gets the
+# default's wander and training steps: on a 4-minute wander (775 to 812 labelled frames,
+# 5.3 to 5.4 degrees) the run gave up for low heading confidence by its first corner.
 # tiny: a smoke run of every step at 320x240 in a few minutes; its heading network does
 # not learn at that size (a median of 16 to 22 degrees at 48 px crops), so its run stops
 # for low heading confidence.
@@ -50,9 +51,9 @@ PROFILES: dict[str, dict] = {
     "small": {
         "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
         "detector": {"epochs": 15},
-        "wander": {"minutes": 4.0},
+        "wander": {"minutes": 6.0},
         "wander_fps": 5,
-        "orient": {"epochs": 6, "min_steps": 300, "test_minutes": 0.5},
+        "orient": {"epochs": 6, "min_steps": 450, "test_minutes": 1.0},
     },
     "tiny": {
         "sim": {"camera": {"width_px": 320, "height_px": 240, "fps": 10}},
