@@ -23,7 +23,8 @@ import yaml
 
 from camservo.deployment import DeploymentConfig
 from camservo.errors import CamservoError
-from camservo.events import EventSink, ignore
+from camservo.events import EventSink, Message, ignore
+from camservo.io.base import RobotLink
 from camservo.io.camera import CameraConfig, OpenCvCamera
 from camservo.io.devices import ConsoleOperator, DeviceKind, Devices, DevicesConfig, Operator
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink
@@ -40,10 +41,15 @@ def override_devices(
     zenoh_connect: list[str] | None = None,
     key: str | None = None,
     zenoh: dict[str, object] | None = None,
+    msg_type: str | None = None,
+    wire: str | None = None,
+    ros_domain_id: int | None = None,
 ) -> DevicesConfig:
-    """The block with the command line's choices on top; a camera means a real one.
+    """The block with the command line's choices on top (None keeps the block's); a
+    camera means a real one.
 
     zenoh: fields of the robot link's ZenohConfig (credentials, TLS files, a config file).
+    msg_type, wire, ros_domain_id: the robot link's message (ZenohLinkConfig's fields).
     """
     data = cfg.model_dump()
     if camera is not None:
@@ -55,6 +61,8 @@ def override_devices(
         data["robot"]["zenoh"]["connect"] = list(zenoh_connect)
     if key is not None:
         data["robot"]["key"] = key
+    message = {"msg_type": msg_type, "wire": wire, "ros_domain_id": ros_domain_id}
+    data["robot"].update({name: value for name, value in message.items() if value is not None})
     data["robot"]["zenoh"].update(zenoh or {})
     return DevicesConfig.model_validate(data)
 
@@ -65,10 +73,26 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-class SimService:
-    """`camservo sim serve` with the deployment's simulator settings, in a child process."""
+def _message_args(link: ZenohLinkConfig) -> list[str]:
+    """`sim serve`'s flags for the message the link sends: its robot must decode it."""
+    return [
+        *("--key", link.key, "--msg-type", link.msg_type, "--wire", link.wire),
+        *("--ros-domain-id", str(link.ros_domain_id)),
+    ]
 
-    def __init__(self, sim: SimConfig, ready_timeout_s: float = 120.0) -> None:
+
+class SimService:
+    """`camservo sim serve` with the deployment's simulator settings, in a child process.
+
+    link: the robot link that will drive it; its simulated robot takes that link's key,
+    message type, wire and ROS domain."""
+
+    def __init__(
+        self,
+        sim: SimConfig,
+        ready_timeout_s: float = 120.0,
+        link: ZenohLinkConfig | None = None,
+    ) -> None:
         self.http_port, zenoh_port = _free_port(), _free_port()
         self.zenoh_endpoint = f"tcp/127.0.0.1:{zenoh_port}"
         self.camera_url = f"http://127.0.0.1:{self.http_port}/stream.mjpg"
@@ -76,7 +100,7 @@ class SimService:
         cfg_file = Path(self._dir.name) / "sim.yaml"
         cfg_file.write_text(yaml.safe_dump(sim.model_dump(mode="json")))
         args = ["sim", "serve", "--config", str(cfg_file), "--port", str(self.http_port)]
-        args += ["--zenoh-listen", self.zenoh_endpoint]
+        args += ["--zenoh-listen", self.zenoh_endpoint, *_message_args(link or ZenohLinkConfig())]
         self.proc = subprocess.Popen(
             [sys.executable, "-c", CLI, *args],
             stdout=subprocess.PIPE,
@@ -142,6 +166,38 @@ def open_real(camera: CameraConfig, link: ZenohLinkConfig, operator: Operator) -
         raise
 
 
+LISTENER_WAIT_S = 1.0  # how long a link may take to learn of a subscriber that is there
+_POLL_S = 0.02
+
+
+def nobody_listens(link: ZenohLinkConfig) -> str:
+    """The warning for a link whose key no subscriber matches, and what to check."""
+    zenoh = link.zenoh
+    where = f"config {str(zenoh.config_file)!r}" if zenoh.config_file else f"{zenoh.connect or []}"
+    return (
+        f"nothing subscribes to '{link.key}' ({link.msg_type}, wire {link.wire}, ROS domain "
+        f"{link.ros_domain_id}, via {where}): the robot will not move. Check that the robot's "
+        "zenoh-bridge-ros2dds, its rmw_zenoh router or camservo robot-agent runs and is "
+        "reachable there, with the same key, message type, wire and domain"
+    )
+
+
+def warn_if_nobody_listens(
+    robot: RobotLink, link: ZenohLinkConfig, events: EventSink, wait_s: float = LISTENER_WAIT_S
+) -> bool:
+    """Before anything moves: wait up to wait_s for a subscriber to match the link's key
+    (Zenoh's matching status, `RobotLink.reachable`); one warning if none does.
+
+    Whether one listens. The steps stop the robot while none does; this says why early."""
+    deadline = time.monotonic() + wait_s
+    while not robot.reachable:
+        if time.monotonic() >= deadline:
+            events(Message("devices", nobody_listens(link), "warn"))
+            return False
+        time.sleep(_POLL_S)
+    return True
+
+
 def open_devices(
     cfg: DeploymentConfig,
     events: EventSink = ignore,
@@ -169,8 +225,24 @@ def open_devices(
     link = cfg.devices.robot
     if kind == "real":
         assert cfg.devices.camera is not None  # DevicesConfig checks it
-        return open_real(cfg.devices.camera, link, operator)
-    service = SimService(cfg.sim)  # it runs in real time
+        devices = open_real(cfg.devices.camera, link, operator)
+    else:
+        devices = _open_service(cfg.sim, link, operator)
+    try:
+        warn_if_nobody_listens(devices.robot, link_of(devices, link), events)
+    except BaseException:
+        devices.close()
+        raise
+    return devices
+
+
+def link_of(devices: Devices, link: ZenohLinkConfig) -> ZenohLinkConfig:
+    """The config the devices' link was opened with (a service's: its own endpoint)."""
+    return devices.robot.cfg if isinstance(devices.robot, ZenohRobotLink) else link
+
+
+def _open_service(sim: SimConfig, link: ZenohLinkConfig, operator: Operator) -> Devices:
+    service = SimService(sim, link=link)  # it runs in real time
     try:
         zenoh = ZenohConfig(connect=[service.zenoh_endpoint], listen=[])
         link = link.model_copy(update={"zenoh": zenoh})
