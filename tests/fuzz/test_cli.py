@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 
 import pytest
 import typer
@@ -104,6 +105,8 @@ def values(option: str, root):
         "--profile": ["default", "small"],
         "--driver": ["print", "serial"],
         "--msg-type": ["Twist", "TwistStamped"],
+        "--wire": ["bridge", "rmw_zenoh"],
+        "--ros-domain-id": ["0", "232", "233", "-1"],
         "--drive": ["straight", "spin", "square", "random", str(root / "drive.yaml")],
         "--model": ["yolov8n.yaml", "x.pt"],
         "--host": ["127.0.0.1", "0.0.0.0", "::1", "no.such.host"],
@@ -129,6 +132,7 @@ def command_lines(draw, root):
     args = []
     if draw(st.integers(0, 5)) == 0:
         args += ["--events", draw(values("--events", root))]
+    args += draw(st.lists(st.sampled_from(["--json", "-q", "-v"]), max_size=2, unique=True))
     args += list(path)
     free = [o for o in options if o.opts[0] not in ANCHORED]
     for option in draw(st.lists(st.sampled_from(free), max_size=6)) if free else []:
@@ -159,12 +163,18 @@ def test_a_command_line_is_help_or_one_line_never_a_traceback(places, data):
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             code = run(args)
+        json_on = Settings.json  # --json parsed: the rich lines went to stderr
     finally:
-        Settings.events = "rich"
+        Settings.events, Settings.json = "rich", False
     said = out.getvalue() + err.getvalue()
     assert "Traceback" not in said, said
-    assert code in (0, 1, 2), (code, said)
+    assert code in (0, 2), (code, said)  # 1 is an internal error: camservo's bug
     lines = [line for line in err.getvalue().splitlines() if line.strip()]
+    if json_on:
+        if code == 2:  # its summary ends stdout
+            summary = json.loads(out.getvalue().splitlines()[-1])
+            assert summary["exit_code"] == 2 and summary["error"], summary
+        return
     if code == 2:
         assert len(lines) == 1 and lines[0].startswith("error: "), err.getvalue()
         event("ran to its end" if "fuzz: would" in lines[0] else "refused")

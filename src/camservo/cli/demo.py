@@ -8,8 +8,8 @@ from typing import Annotated, Literal
 import typer
 from rich.table import Table
 
-from camservo.cli.deploy import console
-from camservo.cli.events import make_sink
+from camservo.cli.events import console, make_sink
+from camservo.cli.events import report as keep_result
 
 
 def demo(
@@ -45,4 +45,7 @@ def demo(
         table.add_row(k, f"{v:.3f}" if isinstance(v, float) else str(v))
     table.add_row("total time (s)", f"{report.total_s:.0f}")
     console.print(table)
-    console.print(f"report: {report.root / 'report.md'}")
+    written = report.root / "report.md"
+    console.print(f"report: {written}")
+    figures = {**report.figures, "total_s": report.total_s, "report": str(written)}
+    keep_result(Result("demo", figures, f"report: {written}"))

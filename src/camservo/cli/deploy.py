@@ -1,28 +1,38 @@
 """The deployment's steps on the command line: `camservo spin`, `label ...`, `train ...`,
 `wander`, `follow`. Each is the library's step function on the deployment's devices, its
-events shown by `camservo.cli.events`."""
+events shown by `camservo.cli.events`. What a step needs loads when it runs (`-h` and
+the robot agent load none of it)."""
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import typer
-from pydantic import ValidationError
-from rich.console import Console
 
-from camservo.cli.events import make_sink
-from camservo.cli.params import folder_name, number, positive, zenoh_flags, zenoh_key
+from camservo.cli.events import console, make_sink
+from camservo.cli.outcome import follow_exit_code
+from camservo.cli.params import (
+    DeployDomainOpt,
+    DeployMsgTypeOpt,
+    DeployWireOpt,
+    DeviceKindName,
+    folder_name,
+    message_fields,
+    number,
+    positive,
+    zenoh_flags,
+    zenoh_key,
+)
 from camservo.cli.sim import ConfigOpt, RobotOpt, RoomOpt, SeedOpt, resolve_config
-from camservo.config import describe_validation_error
-from camservo.deployment import Deployment, DeploymentConfig, open_deployment
-from camservo.errors import CamservoError
-from camservo.io.devices import DeviceKind
 
-console = Console(soft_wrap=True)
+if TYPE_CHECKING:
+    from camservo.deployment import Deployment, DeploymentConfig
+
 DeployOpt = Annotated[Path, typer.Option("--deployment", "-d", help="the deployment's folder")]
 DevicesOpt = Annotated[
-    DeviceKind | None,
+    DeviceKindName | None,
     typer.Option("--devices", help="sim, sim_service or real; the deployment's devices.kind"),
 ]
 CameraOpt = Annotated[
@@ -44,18 +54,25 @@ train_app = typer.Typer(help="Train the deployment's networks.", no_args_is_help
 def with_devices(
     deploy: Deployment,
     cfg: DeploymentConfig,
-    kind: DeviceKind | None,
+    kind: str | None,
     camera: str | None,
     zenoh_connect: list[str] | None,
     key: str | None,
     zenoh_settings: dict[str, Any] | None = None,
+    message: dict[str, object] | None = None,
 ) -> DeploymentConfig:
-    """cfg with the command line's devices on top, written back to the deployment."""
+    """cfg with the command line's devices on top, written back to the deployment.
+
+    message: the robot message's fields the command line set (`params.message_fields`)."""
+    from pydantic import ValidationError
+
+    from camservo.config import describe_validation_error
     from camservo.deploy.devices import override_devices
+    from camservo.errors import CamservoError
 
     try:
         devices = override_devices(
-            cfg.devices, kind, camera, zenoh_connect, key, zenoh=zenoh_settings
+            cfg.devices, kind, camera, zenoh_connect, key, zenoh=zenoh_settings, **(message or {})
         )
     except ValidationError as err:
         raise CamservoError(f"devices: {describe_validation_error(err)}") from err
@@ -64,8 +81,35 @@ def with_devices(
     return cfg
 
 
+def _open(root: Path, create: bool = False) -> Deployment:
+    from camservo.deployment import open_deployment
+
+    return open_deployment(root, create=create)
+
+
+# What every command that moves the robot says of its message (the flags' help has more).
+MOVES_HELP = (
+    "Commands go out as ROS 2 TwistStamped (the Jazzy default) unless the deployment's "
+    "devices.robot.msg_type or --msg-type says Twist; over a zenoh-bridge-ros2dds (or "
+    "camservo robot-agent) by default, or with --wire rmw_zenoh straight to a robot running "
+    "ROS 2's rmw_zenoh, which needs no bridge."
+)
+
+
+def _moves(command):
+    """The command's help with MOVES_HELP after its first paragraph."""
+    first, _, rest = inspect.cleandoc(command.__doc__ or "").partition("\n\n")
+    command.__doc__ = "\n\n".join(part for part in (first, MOVES_HELP, rest) if part)
+    return command
+
+
 def _updated(config, **chosen):
     """config with the options given (not None) on top, validated."""
+    from pydantic import ValidationError
+
+    from camservo.config import describe_validation_error
+    from camservo.errors import CamservoError
+
     updates = {k: v for k, v in chosen.items() if v is not None}
     try:
         return config.model_validate({**config.model_dump(), **updates})
@@ -73,6 +117,7 @@ def _updated(config, **chosen):
         raise CamservoError(describe_validation_error(err)) from err
 
 
+@_moves
 @zenoh_flags(listens=False)
 def spin(
     deployment: DeployOpt,
@@ -88,6 +133,9 @@ def spin(
     camera: CameraOpt = None,
     zenoh_connect: ZenohConnectOpt = None,
     key: KeyOpt = None,
+    msg_type: DeployMsgTypeOpt = None,
+    wire: DeployWireOpt = None,
+    ros_domain_id: DeployDomainOpt = None,
     spin_seconds: Annotated[
         float | None,
         typer.Option(
@@ -107,12 +155,13 @@ def spin(
     from camservo.io.devices import TimedOperator
     from camservo.spin.procedure import spin as spin_step
 
-    deploy = open_deployment(deployment, create=True)
+    deploy = _open(deployment, create=True)
     current = deploy.load_config()
     # The deployment's own simulator settings, with the command line's on top.
     sim_cfg = resolve_config(config, room, robot, seed, base=current.sim)
     cfg = current.model_copy(update={"sim": sim_cfg})
-    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings)
+    message = message_fields(msg_type, wire, ros_domain_id)
+    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings, message)
     operator = TimedOperator(spin_seconds) if spin_seconds is not None else None
     sink = make_sink(console)
     with open_devices(cfg, sink, operator, draw_boxes=simulated_operator) as opened:
@@ -130,7 +179,7 @@ def label_spins(
     """A box for every spin frame from the two drawn per spin; calibrates the turn model."""
     from camservo.spin.steps import label_spins as run
 
-    deploy = open_deployment(deployment)
+    deploy = _open(deployment)
     cfg = deploy.load_config()
     cfg = cfg.model_copy(update={"spin": _updated(cfg.spin, interpolation=method)})
     run(deploy, cfg.spin.interpolation, make_sink(console))
@@ -150,7 +199,7 @@ def train_detector(
     from camservo.detect.steps import train_detector as run
     from camservo.events import Message
 
-    deploy = open_deployment(deployment)
+    deploy = _open(deployment)
     cfg = deploy.load_config()
     detector = _updated(cfg.detector, epochs=epochs, model=model, crop_px=crop_px)
     cfg = cfg.model_copy(update={"detector": detector})
@@ -166,6 +215,7 @@ def train_detector(
     deploy.save_config(cfg)
 
 
+@_moves
 @zenoh_flags(listens=False)
 def wander(
     deployment: DeployOpt,
@@ -186,17 +236,21 @@ def wander(
     camera: CameraOpt = None,
     zenoh_connect: ZenohConnectOpt = None,
     key: KeyOpt = None,
+    msg_type: DeployMsgTypeOpt = None,
+    wire: DeployWireOpt = None,
+    ros_domain_id: DeployDomainOpt = None,
     zenoh_settings: dict[str, Any] | None = None,
 ) -> None:
     """Wander inside the geofence on the trained detector alone, recording it."""
     from camservo.deploy.devices import open_devices
     from camservo.wander.step import wander as wander_step
 
-    deploy = open_deployment(deployment)
+    deploy = _open(deployment)
     cfg = deploy.load_config()
     wander_cfg = _updated(cfg.wander, minutes=minutes, learn_heading=learn)
     cfg = cfg.model_copy(update={"wander": wander_cfg})
-    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings)
+    message = message_fields(msg_type, wire, ros_domain_id)
+    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings, message)
     sink = make_sink(console)
     with open_devices(cfg, sink) as opened:
         wander_step(deploy, opened, cfg.wander, sink, heading=cfg.heading_training())
@@ -207,7 +261,7 @@ def label_orientation(deployment: DeployOpt) -> None:
     """Heading labels from the vector between detected boxes a short time apart."""
     from camservo.orient.steps import label_orientation as run
 
-    deploy = open_deployment(deployment)
+    deploy = _open(deployment)
     cfg = deploy.load_config()
     run(deploy, cfg.orient_labels, events=make_sink(console))
     deploy.save_config(cfg)
@@ -225,13 +279,14 @@ def train_orientation(
     """Train the orientation estimator on the wander labels; exports ONNX beside it."""
     from camservo.orient.steps import train_orientation_step
 
-    deploy = open_deployment(deployment)
+    deploy = _open(deployment)
     cfg = deploy.load_config()
     orient = _updated(cfg.orient, epochs=epochs, scarce_minutes=5.0 if scarce else None)
     train_orientation_step(deploy, orient, name, events=make_sink(console))
     deploy.save_config(cfg.model_copy(update={"orient": orient}))
 
 
+@_moves
 @zenoh_flags(listens=False)
 def follow(
     deployment: DeployOpt,
@@ -239,6 +294,9 @@ def follow(
     camera: CameraOpt = None,
     zenoh_connect: ZenohConnectOpt = None,
     key: KeyOpt = None,
+    msg_type: DeployMsgTypeOpt = None,
+    wire: DeployWireOpt = None,
+    ros_domain_id: DeployDomainOpt = None,
     seed: Annotated[int | None, typer.Option(min=0, help="simulator: the run's seed")] = None,
     max_seconds: Annotated[
         float, typer.Option(callback=number(gt=0, le=7200), help="give up after this long")
@@ -247,18 +305,22 @@ def follow(
 ) -> None:
     """Follow the path (follow/path.json) with the trained detector and orientation model.
 
-    Exits with 1 when the robot stopped for a fault before the last corner."""
+    Exits with 3 when the robot stopped for a fault before the last corner (a safety stop
+    that latched or did not clear within safety.give_up_s, the robot link failing, or
+    --max-seconds passing)."""
     from camservo.control.step import FollowOptions
     from camservo.control.step import follow as follow_step
     from camservo.deploy.devices import open_devices
 
-    deploy = open_deployment(deployment)
+    deploy = _open(deployment)
     cfg = deploy.load_config()
     cfg = cfg.model_copy(update={"sim": _updated(cfg.sim, seed=seed)})
-    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings)
+    message = message_fields(msg_type, wire, ros_domain_id)
+    cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings, message)
     options = _updated(FollowOptions(follow=cfg.follow, safety=cfg.safety), max_seconds=max_seconds)
     sink = make_sink(console)
     with open_devices(cfg, sink) as opened:
         summary = follow_step(deploy, opened, options, sink)
-    if not summary.completed and not summary.interrupted:
-        raise typer.Exit(1)
+    code = follow_exit_code(summary)
+    if code:
+        raise typer.Exit(code)

@@ -6,10 +6,18 @@ from typing import Annotated, Any
 
 import typer
 
-from camservo.cli.deploy import CameraOpt, DeployOpt, KeyOpt, ZenohConnectOpt, console
-from camservo.cli.params import port_option, zenoh_flags
+from camservo.cli.deploy import CameraOpt, DeployOpt, KeyOpt, ZenohConnectOpt, _moves, console
+from camservo.cli.params import (
+    DeployDomainOpt,
+    DeployMsgTypeOpt,
+    DeployWireOpt,
+    message_fields,
+    port_option,
+    zenoh_flags,
+)
 
 
+@_moves
 @zenoh_flags(listens=False)
 def gui(
     deployment: DeployOpt,
@@ -20,6 +28,9 @@ def gui(
     camera: CameraOpt = None,
     zenoh_connect: ZenohConnectOpt = None,
     key: KeyOpt = None,
+    msg_type: DeployMsgTypeOpt = None,
+    wire: DeployWireOpt = None,
+    ros_domain_id: DeployDomainOpt = None,
     token: Annotated[
         str | None,
         typer.Option(help="token every request must carry; made and printed once if needed"),
@@ -34,7 +45,13 @@ def gui(
 
     Without --camera it starts the simulator as a service for the deployment's room.
     """
+    from camservo.cli.deploy import _open, with_devices
     from camservo.gui.server import run_gui
+
+    message = message_fields(msg_type, wire, ros_domain_id)
+    if message:  # the page opens the deployment's devices: the block says the message
+        deploy = _open(deployment, create=True)
+        with_devices(deploy, deploy.load_config(), None, None, None, None, None, message)
 
     def say(line: str) -> None:
         console.print(line, highlight=False)

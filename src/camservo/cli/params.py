@@ -12,7 +12,7 @@ import inspect
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 import typer
 
@@ -136,3 +136,61 @@ def zenoh_flags(listens: bool) -> Callable[[F], F]:
         return run  # type: ignore[return-value]
 
     return wrap
+
+
+# The devices' kinds (camservo.io.devices.DeviceKind, which loads the camera's OpenCV).
+DeviceKindName = Literal["sim", "sim_service", "real"]
+
+# The message a robot takes, as the command line names it. Spelt out here rather than
+# imported so that parsing loads no ROS or Zenoh code (a test holds them equal to
+# camservo.io.ros2's TwistType and Wire).
+TwistTypeName = Literal["TwistStamped", "Twist"]
+WireName = Literal["bridge", "rmw_zenoh"]
+MAX_ROS_DOMAIN_ID = 232  # ROS 2's highest domain id on Linux (ports stay below 65535)
+
+_MSG_TYPE_HELP = (
+    "ROS 2 message on the key: TwistStamped (ROS 2 Jazzy's default) or Twist (Humble and "
+    "older, or a robot set up so)"
+)
+_WIRE_HELP = (
+    "how the ROS 2 side is reached: bridge (zenoh-bridge-ros2dds or camservo robot-agent "
+    "on the robot) or rmw_zenoh (ROS 2's own Zenoh middleware: no bridge needed)"
+)
+_DOMAIN_HELP = f"ROS_DOMAIN_ID of the robot's ROS 2 (0 to {MAX_ROS_DOMAIN_ID})"
+_OF_DEPLOYMENT = "; default: the deployment's devices.robot.{}"
+
+# For the commands on a deployment (spin, wander, follow, gui): None keeps the block's.
+DeployMsgTypeOpt = Annotated[
+    TwistTypeName | None,
+    typer.Option(
+        help=_MSG_TYPE_HELP
+        + _OF_DEPLOYMENT.format("msg_type")
+        + " (TwistStamped unless it says Twist)"
+    ),
+]
+DeployWireOpt = Annotated[
+    WireName | None, typer.Option(help=_WIRE_HELP + _OF_DEPLOYMENT.format("wire") + " (bridge)")
+]
+DeployDomainOpt = Annotated[
+    int | None,
+    typer.Option(
+        min=0, max=MAX_ROS_DOMAIN_ID, help=_DOMAIN_HELP + _OF_DEPLOYMENT.format("ros_domain_id")
+    ),
+]
+# For the processes that stand for the robot (robot-agent, sim serve): None is their
+# config's default (TwistStamped, bridge, domain 0), said in the help.
+AgentMsgTypeOpt = Annotated[
+    TwistTypeName | None, typer.Option(help=_MSG_TYPE_HELP + "; default TwistStamped")
+]
+AgentWireOpt = Annotated[WireName | None, typer.Option(help=_WIRE_HELP + "; default bridge")]
+AgentDomainOpt = Annotated[
+    int | None, typer.Option(min=0, max=MAX_ROS_DOMAIN_ID, help=_DOMAIN_HELP + "; default 0")
+]
+
+
+def message_fields(
+    msg_type: str | None, wire: str | None, ros_domain_id: int | None
+) -> dict[str, object]:
+    """The robot message's config fields the command line set (those given)."""
+    chosen = {"msg_type": msg_type, "wire": wire, "ros_domain_id": ros_domain_id}
+    return {name: value for name, value in chosen.items() if value is not None}

@@ -2,14 +2,24 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import typer
-from rich.console import Console
 
-from camservo.cli.params import number, zenoh_flags, zenoh_key
+from camservo.cli.events import console, report
+from camservo.cli.params import (
+    AgentDomainOpt,
+    AgentMsgTypeOpt,
+    AgentWireOpt,
+    message_fields,
+    number,
+    zenoh_flags,
+    zenoh_key,
+)
+from camservo.events import Result
 
-console = Console(soft_wrap=True)
+if TYPE_CHECKING:
+    from camservo.agent.agent import AgentConfig
 
 
 @zenoh_flags(listens=True)
@@ -20,9 +30,9 @@ def robot_agent(
     key: Annotated[
         str, typer.Option(callback=zenoh_key, help="Zenoh key of the commands")
     ] = "cmd_vel",
-    msg_type: Annotated[
-        Literal["Twist", "TwistStamped"], typer.Option(help="message type")
-    ] = "Twist",
+    msg_type: AgentMsgTypeOpt = None,
+    wire: AgentWireOpt = None,
+    ros_domain_id: AgentDomainOpt = None,
     listen: Annotated[
         list[str] | None,
         typer.Option(help="Zenoh endpoint to listen on (repeatable); loopback unless given"),
@@ -46,6 +56,9 @@ def robot_agent(
     Beyond loopback it needs peers to authenticate: --zenoh-users-file (with
     --zenoh-user and --zenoh-password-file on the controller), or mutual TLS on tls/
     endpoints (--tls-ca, --tls-cert and --tls-key on both sides); or --insecure.
+
+    It takes what a controller's --msg-type, --wire and --ros-domain-id send: give it the
+    same ones (a robot on ROS 2's rmw_zenoh needs no agent and no bridge).
     """
     from camservo.agent.agent import AgentConfig, RobotAgent, check_guarded
     from camservo.agent.drivers import PrintDriver, SerialDriver
@@ -56,7 +69,11 @@ def robot_agent(
         listen=listen or default_listen, connect=connect, **(zenoh_settings or {})
     )
     cfg = AgentConfig(
-        key=key, msg_type=msg_type, zenoh=zenoh_cfg, timeout_s=timeout_s, insecure=insecure
+        key=key,
+        zenoh=zenoh_cfg,
+        timeout_s=timeout_s,
+        insecure=insecure,
+        **message_fields(msg_type, wire, ros_domain_id),
     )
     check_guarded(cfg)  # before a driver opens: a refusal touches no motor
     chosen = SerialDriver(port, baud) if driver == "serial" else PrintDriver()
@@ -68,8 +85,16 @@ def robot_agent(
     with agent:
         where = zenoh_cfg.config_file or (zenoh_cfg.listen or []) + (zenoh_cfg.connect or [])
         console.print(
-            f"robot agent: {msg_type} on '{key}' via {where}, driver {driver}; Ctrl-C to stop"
+            f"robot agent: {_message(cfg)} on '{key}' via {where}, driver {driver}; Ctrl-C to stop"
         )
         agent.run_forever()
     s = agent.stats
-    console.print(f"stopped: {s.received} commands, {s.malformed} malformed, {s.timeouts} timeouts")
+    line = f"stopped: {s.received} commands, {s.malformed} malformed, {s.timeouts} timeouts"
+    console.print(line)
+    figures = {"received": s.received, "malformed": s.malformed, "timeouts": s.timeouts}
+    report(Result("robot-agent", figures, line))
+
+
+def _message(cfg: AgentConfig) -> str:
+    """The message the agent takes, as its first line says it: type, wire and domain."""
+    return f"{cfg.msg_type} ({cfg.wire}, ROS domain {cfg.ros_domain_id})"

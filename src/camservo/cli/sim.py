@@ -1,23 +1,30 @@
-"""`camservo sim ...`: the simulator's commands."""
+"""`camservo sim ...`: the simulator's commands; PyBullet loads only when one runs."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from pydantic import ValidationError
-from rich.console import Console
-from rich.table import Table
 
-from camservo.cli.params import port_option, positive, zenoh_flags, zenoh_key
-from camservo.config import describe_validation_error, load_config
-from camservo.errors import CamservoError
-from camservo.sim.config import SimConfig
-from camservo.sim.drive import DRIVES
+from camservo.cli.events import console, report
+from camservo.cli.params import (
+    AgentDomainOpt,
+    AgentMsgTypeOpt,
+    AgentWireOpt,
+    message_fields,
+    port_option,
+    positive,
+    zenoh_flags,
+    zenoh_key,
+)
+from camservo.events import Result
+from camservo.sim.drive import DRIVES  # numpy only: its names are in --drive's help
+
+if TYPE_CHECKING:
+    from camservo.sim.config import SimConfig
 
 app = typer.Typer(help="The PyBullet simulator: rooms, robots, snapshots, recordings.")
-console = Console(soft_wrap=True)
 
 ConfigOpt = Annotated[
     Path | None, typer.Option("--config", help="YAML file with simulator settings (SimConfig)")
@@ -37,6 +44,12 @@ def resolve_config(
     base: SimConfig | None = None,
 ) -> SimConfig:
     """The config file (else base, else defaults) with the command line's choices on top."""
+    from pydantic import ValidationError
+
+    from camservo.config import describe_validation_error, load_config
+    from camservo.errors import CamservoError
+    from camservo.sim.config import SimConfig
+
     if config:
         base = load_config(config, SimConfig)
     base = base or SimConfig()
@@ -51,6 +64,8 @@ def resolve_config(
 @app.command()
 def rooms() -> None:
     """List the rooms and the built-in robots."""
+    from rich.table import Table
+
     from camservo.sim.robots import BUILTIN_ROBOTS
     from camservo.sim.rooms import ROOMS
 
@@ -89,6 +104,7 @@ def snapshot(
     else:
         path = session.snapshot(cfg, out)
     console.print(f"wrote {path}")
+    report(Result("snapshot", {"path": str(path)}, f"wrote {path}"))
 
 
 @app.command()
@@ -111,9 +127,15 @@ def record(
     cfg = resolve_config(config, room, robot, seed)
     summary = session.record(cfg, seconds, drive, out)
     state = "interrupted, kept" if summary.interrupted else "wrote"
-    console.print(
-        f"{state} {summary.path}: {summary.frames} frames, {summary.sim_seconds:.1f} s simulated"
-    )
+    line = f"{state} {summary.path}: {summary.frames} frames, {summary.sim_seconds:.1f} s simulated"
+    console.print(line)
+    figures = {
+        "path": str(summary.path),
+        "frames": summary.frames,
+        "sim_seconds": summary.sim_seconds,
+        "interrupted": summary.interrupted,
+    }
+    report(Result("record", figures, line))
 
 
 @app.command()
@@ -131,9 +153,16 @@ def serve(
     key: Annotated[
         str, typer.Option(callback=zenoh_key, help="Zenoh key of the commands")
     ] = "cmd_vel",
+    msg_type: AgentMsgTypeOpt = None,
+    wire: AgentWireOpt = None,
+    ros_domain_id: AgentDomainOpt = None,
     zenoh_settings: dict[str, Any] | None = None,
 ) -> None:
-    """Run the simulator in real time as a camera (HTTP MJPEG) and a robot (Zenoh cmd_vel)."""
+    """Run the simulator in real time as a camera (HTTP MJPEG) and a robot (Zenoh cmd_vel).
+
+    Its robot takes what a controller's --msg-type, --wire and --ros-domain-id send (as
+    a ROS 2 robot behind a bridge or on rmw_zenoh would): give it the same ones.
+    """
     from camservo.interrupt import stop_on_signals
     from camservo.io.zenoh_link import ZenohConfig
     from camservo.sim.serve import ServeConfig, ServeStats
@@ -143,18 +172,28 @@ def serve(
     settings = zenoh_settings or {}
     listen = zenoh_listen or (None if settings.get("config_file") else ["tcp/127.0.0.1:7447"])
     zenoh_cfg = ZenohConfig(listen=listen, **settings)
-    serve_cfg = ServeConfig(host=host, port=port, key=key, zenoh=zenoh_cfg)
+    message = message_fields(msg_type, wire, ros_domain_id)
+    serve_cfg = ServeConfig(host=host, port=port, key=key, zenoh=zenoh_cfg, **message)
 
     def ready(url: str) -> None:
         where = zenoh_cfg.config_file or listen
-        console.print(f"camera {url}  robot: Twist on Zenoh '{key}' at {where}  (Ctrl-C stops)")
+        said = f"{serve_cfg.msg_type} ({serve_cfg.wire}, ROS domain {serve_cfg.ros_domain_id})"
+        console.print(f"camera {url}  robot: {said} on Zenoh '{key}' at {where}  (Ctrl-C stops)")
 
     def rate(stats: ServeStats) -> None:
         console.print(f"serving {stats.rate_hz:.1f} frames/s, {stats.commands} commands")
 
     with stop_on_signals() as stop:
         stats = run(cfg, serve_cfg, stop, ready, rate)
-    console.print(
+    line = (
         f"served {stats.frames} frames; {stats.commands} commands, {stats.malformed} malformed, "
         f"{stats.timeouts} safety stops"
     )
+    console.print(line)
+    figures = {
+        "frames": stats.frames,
+        "commands": stats.commands,
+        "malformed": stats.malformed,
+        "timeouts": stats.timeouts,
+    }
+    report(Result("serve", figures, line))
