@@ -11,13 +11,17 @@ STAMP := $(VENV)/.camservo-installed
 
 setup: $(STAMP)
 
-# torch first, from this machine's disk (DESIGN.md section 9); then the pinned rest;
-# Ultralytics last and without its dependencies (see pyproject.toml for why).
+# torch first, from this machine's disk (DESIGN.md section 9); then the laptop side and
+# the dev tools, pinned in pyproject.toml (the robot's own computer needs only
+# `pip install "camservo[agent]"`).
 $(STAMP): pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet torch==2.14.1 torchvision==0.29.1
-	$(BIN)/pip install --quiet -e ".[dev]"
-	$(BIN)/pip install --quiet --no-deps ultralytics==8.4.190
+	# A venv made before this has Ultralytics' opencv-python build, installed with
+	# --no-deps: the very files of ultralytics-opencv-headless under another name. Gone
+	# first, so one distribution owns them (on a fresh venv this only warns).
+	$(BIN)/pip uninstall --quiet --yes ultralytics
+	$(BIN)/pip install --quiet -e ".[laptop,dev]"
 	# The GUI's browser tests drive Debian's chromium (Playwright's own download fails here).
 	test -x /usr/bin/chromium || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium)
 	touch $(STAMP)
