@@ -4,25 +4,30 @@ import threading
 import time
 
 import pytest
+from rosbags.typesys import Stores, get_typestore
 
 from camservo.io.ros2 import cdr_to_twist
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
 from camservo.types import Twist
 from netutil import free_port
 
+JAZZY = get_typestore(Stores.ROS2_JAZZY)
+
 
 class Receiver:
     """A robot-side Zenoh peer listening on loopback, recording what arrives."""
 
-    def __init__(self, port, key="cmd_vel", msg_type="Twist"):
+    def __init__(self, port, key="cmd_vel", msg_type="TwistStamped"):
         self.session = open_session(ZenohConfig(listen=[f"tcp/127.0.0.1:{port}"]))
         self.got = []
         self.lock = threading.Lock()
         self.msg_type = msg_type
+        self.raw = []
         self.sub = self.session.declare_subscriber(key, self._on)
 
     def _on(self, sample):
         with self.lock:
+            self.raw.append((sample.payload.to_bytes(), sample.attachment))
             self.got.append(
                 (time.monotonic(), cdr_to_twist(sample.payload.to_bytes(), self.msg_type))
             )
@@ -103,14 +108,35 @@ def test_close_and_stop_send_zero(robot_side):
     link.close()  # twice is fine
 
 
-def test_twist_stamped_on_another_key():
+def test_the_default_is_twist_stamped_on_the_bridge_wire(robot_side):
+    port, rx = robot_side
+    with link_to(port) as link:
+        assert (link.cfg.msg_type, link.cfg.wire) == ("TwistStamped", "bridge")
+        time.sleep(0.3)
+        t0_s = time.time()
+        link.send(Twist(0.2, -0.4))
+        rx.wait_for(lambda g: any(tw == Twist(0.2, -0.4) for _, tw in g))
+    with rx.lock:
+        raw = [(payload, att) for payload, att in rx.raw if cdr_to_twist(payload).v_mps == 0.2]
+    assert all(att is None for _, att in raw)  # the bridge's plain payload
+    msg = JAZZY.deserialize_cdr(raw[0][0], "geometry_msgs/msg/TwistStamped")
+    assert msg.header.frame_id == "base_link"
+    stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    assert t0_s - 0.01 <= stamp_s <= time.time()
+    assert (msg.twist.linear.x, msg.twist.angular.z) == (0.2, -0.4)
+
+
+def test_twist_as_a_setting_on_another_key():
     port = free_port()
-    rx = Receiver(port, key="robot1/cmd_vel", msg_type="TwistStamped")
+    rx = Receiver(port, key="robot1/cmd_vel", msg_type="Twist")
     try:
-        with link_to(port, key="robot1/cmd_vel", msg_type="TwistStamped") as link:
+        with link_to(port, key="robot1/cmd_vel", msg_type="Twist") as link:
             time.sleep(0.3)
             link.send(Twist(0.2, -0.4))
             rx.wait_for(lambda g: any(tw == Twist(0.2, -0.4) for _, tw in g))
+        with rx.lock:
+            msg = JAZZY.deserialize_cdr(rx.raw[-1][0], "geometry_msgs/msg/Twist")
+        assert (msg.linear.x, msg.angular.z) == (0.0, 0.0)  # the zero on close
     finally:
         rx.close()
 

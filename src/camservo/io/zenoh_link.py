@@ -1,8 +1,13 @@
-"""A ROS 2 robot over Zenoh: Twist or TwistStamped CDR on a key, as the ROS 2 bridges carry.
+"""A ROS 2 robot over Zenoh: TwistStamped (or Twist) CDR on cmd_vel, on one of two wires.
 
-zenoh-bridge-ros2dds maps the ROS 2 topic /cmd_vel to the Zenoh key `cmd_vel` with the
-plain CDR payload, so a robot running the bridge takes these commands with no ROS on this
-machine. The link re-sends the last command at a fixed rate (a dropped packet is replaced
+Wire "bridge": zenoh-bridge-ros2dds maps the ROS 2 topic /cmd_vel to the Zenoh key
+`cmd_vel` with the plain CDR payload, so a robot running the bridge takes these commands
+with no ROS on this machine. Wire "rmw_zenoh": the robot's ROS 2 runs rmw_zenoh_cpp, and
+the link publishes as one of its publishers does (camservo.io.rmw_zenoh: the key with the
+domain, type and type hash, an attachment on every sample, the node's and publisher's
+liveliness tokens), so its ROS 2 graph sees a node `camservo` publishing /cmd_vel.
+
+The link re-sends the last command at a fixed rate (a dropped packet is replaced
 within a period), and its own watchdog sends zero when the control loop stops calling
 `send` for watchdog_s: a hung loop cannot leave the robot driving. Zero also goes out on
 `stop` and `close`.
@@ -15,6 +20,7 @@ import json
 import re
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -23,8 +29,11 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validat
 
 from camservo.errors import CamservoError
 from camservo.io.base import RobotLink
-from camservo.io.ros2 import TwistType, twist_to_cdr
+from camservo.io.rmw_zenoh import RmwEndpoint, RmwTopic, ros_topic_problem, sample_attachment
+from camservo.io.ros2 import TwistType, Wire, cdr_to_twist, twist_to_cdr
 from camservo.types import STOP, Twist
+
+LINK_NODE_NAME = "camservo"
 
 
 class ZenohConfig(BaseModel):
@@ -208,10 +217,37 @@ ZenohKey = Annotated[str, AfterValidator(_valid_key)]
 """A Zenoh key for one robot's commands: `cmd_vel`, `robot1/cmd_vel`; no leading '/'."""
 
 
-class ZenohLinkConfig(BaseModel):
+class CmdVelWire(BaseModel):
+    """Which topic carries the commands, as which message, on which wire.
+
+    key is the ROS topic name without its leading '/' (`cmd_vel`, `robot1/cmd_vel`): the
+    Zenoh key itself on the bridge wire; on rmw_zenoh, part of a key that also names the
+    ROS domain, the message type and its hash."""
+
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     key: ZenohKey = "cmd_vel"
-    msg_type: TwistType = "Twist"
+    msg_type: TwistType = Field("TwistStamped", description="Jazzy's cmd_vel is TwistStamped")
+    wire: Wire = Field("bridge", description="bridge: zenoh-bridge-ros2dds; rmw_zenoh: ROS 2's")
+    ros_domain_id: int = Field(0, ge=0, le=232, description="ROS_DOMAIN_ID, for rmw_zenoh")
+
+    @model_validator(mode="after")
+    def _ros_topic(self) -> CmdVelWire:
+        problem = ros_topic_problem(self.key) if self.wire == "rmw_zenoh" else None
+        if problem:
+            raise ValueError(problem)
+        return self
+
+    @property
+    def rmw_topic(self) -> RmwTopic:
+        return RmwTopic(self.key, self.msg_type, self.ros_domain_id)
+
+    @property
+    def wire_key(self) -> str:
+        """The Zenoh key the commands travel on."""
+        return self.rmw_topic.data_key if self.wire == "rmw_zenoh" else self.key
+
+
+class ZenohLinkConfig(CmdVelWire):
     zenoh: ZenohConfig = ZenohConfig()
     repeat_hz: float = Field(
         10.0, gt=0, le=200, description="re-send the last command this often (lossy links)"
@@ -224,12 +260,55 @@ class ZenohLinkConfig(BaseModel):
     max_omega_radps: float = Field(3.0, gt=0, le=10.0, description="most turn rate ever sent")
 
 
+def sample_twist(sample: zenoh.Sample, cfg: CmdVelWire) -> Twist:
+    """The command in a sample from cfg's key; CamservoError for anything else (on
+    rmw_zenoh, a sample without a well-formed attachment included)."""
+    if cfg.wire == "rmw_zenoh":
+        sample_attachment(sample)
+    return cdr_to_twist(sample.payload.to_bytes(), cfg.msg_type)
+
+
+class CommandSubscription:
+    """The robot's side of cmd_vel: a Zenoh subscriber on cfg's wire key calling on_sample
+    and, on rmw_zenoh, the liveliness tokens of node_name and its subscription."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        cfg: CmdVelWire,
+        node_name: str,
+        on_sample: Callable[[zenoh.Sample], None],
+    ) -> None:
+        self.subscriber = session.declare_subscriber(cfg.wire_key, on_sample)
+        self.rmw: RmwEndpoint | None = None
+        if cfg.wire == "rmw_zenoh":
+            try:
+                self.rmw = RmwEndpoint(session, cfg.rmw_topic, "MS", node_name)
+            except BaseException:
+                self.subscriber.undeclare()
+                raise
+
+    def undeclare(self) -> None:
+        self.subscriber.undeclare()
+        if self.rmw is not None:
+            self.rmw.undeclare()
+
+
 class ZenohRobotLink(RobotLink):
     def __init__(self, cfg: ZenohLinkConfig, session: zenoh.Session | None = None) -> None:
         self.cfg = cfg
         self._own_session = session is None
         self.session = open_session(cfg.zenoh) if session is None else session
-        self.publisher = self.session.declare_publisher(cfg.key)
+        self.rmw: RmwEndpoint | None = None
+        self.publisher = self.session.declare_publisher(cfg.wire_key)
+        try:
+            if cfg.wire == "rmw_zenoh":
+                self.rmw = RmwEndpoint(self.session, cfg.rmw_topic, "MP", LINK_NODE_NAME)
+        except BaseException:
+            self.publisher.undeclare()
+            if self._own_session:
+                self.session.close()
+            raise
         self._lock = threading.Lock()
         self._last: Twist = STOP
         self._last_call_s = time.monotonic()
@@ -240,7 +319,10 @@ class ZenohRobotLink(RobotLink):
         self._thread.start()
 
     def _publish(self, twist: Twist) -> None:
-        self.publisher.put(twist_to_cdr(twist, self.cfg.msg_type, time.time()))
+        t_ns = time.time_ns()  # the header's stamp and the attachment's, one instant
+        payload = twist_to_cdr(twist, self.cfg.msg_type, t_ns / 1e9)
+        attachment = None if self.rmw is None else self.rmw.next_attachment(t_ns)
+        self.publisher.put(payload, attachment=attachment)
         self.sent_count += 1
 
     def send(self, twist: Twist) -> Twist:
@@ -254,7 +336,8 @@ class ZenohRobotLink(RobotLink):
 
     @property
     def reachable(self) -> bool:
-        """A subscriber matches the key: the robot (its bridge, agent or rmw) is there."""
+        """A subscriber matches the wire's key: the robot (its bridge, agent or rmw_zenoh
+        subscription, which subscribes to exactly that key) is there."""
         try:
             return bool(self.publisher.matching_status.matching)
         except zenoh.ZError:  # a closed session: nothing receives
@@ -279,5 +362,7 @@ class ZenohRobotLink(RobotLink):
             self._publish(STOP)
         self._thread.join(timeout=2.0)
         self.publisher.undeclare()
+        if self.rmw is not None:
+            self.rmw.undeclare()
         if self._own_session:
             self.session.close()
