@@ -8,9 +8,12 @@ import pytest
 from camservo.agent.agent import AgentConfig, RobotAgent
 from camservo.agent.drivers import Driver, PrintDriver, SerialDriver
 from camservo.errors import CamservoError
+from camservo.io.rmw_zenoh import Attachment
+from camservo.io.ros2 import twist_to_cdr
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
 from camservo.types import Twist
 from netutil import free_port
+from rmw_peer import RmwPeer
 
 
 class RecordingDriver(Driver):
@@ -86,6 +89,78 @@ def test_malformed_payloads_are_counted_and_dropped(agent_and_port):
         wait_until(lambda: agent.stats.received >= 1)
 
 
+def test_the_agent_takes_twist_stamped_by_default_and_twist_as_a_setting():
+    assert AgentConfig().msg_type == "TwistStamped"
+    port = free_port()
+    driver = RecordingDriver()
+    cfg = AgentConfig(zenoh=ZenohConfig(listen=[f"tcp/127.0.0.1:{port}"]), msg_type="Twist")
+    with RobotAgent(cfg, driver) as agent, controller_link(port, msg_type="Twist") as link:
+        time.sleep(0.3)
+        link.send(Twist(0.2, 0.1))
+        wait_until(lambda: any(tw == Twist(0.2, 0.1) for _, tw in driver.applied))
+        assert agent.stats.malformed == 0
+
+
+@pytest.fixture
+def rmw_agent():
+    port = free_port()
+    driver = RecordingDriver()
+    cfg = AgentConfig(zenoh=ZenohConfig(listen=[f"tcp/127.0.0.1:{port}"]), wire="rmw_zenoh")
+    agent = RobotAgent(cfg, driver)
+    yield agent, driver, port
+    agent.close()
+
+
+def test_rmw_zenoh_commands_reach_the_driver(rmw_agent):
+    agent, driver, port = rmw_agent
+    with controller_link(port, wire="rmw_zenoh") as link:
+        wait_until(lambda: link.reachable)
+        link.send(Twist(0.3, -0.5))
+        wait_until(lambda: any(tw == Twist(0.3, -0.5) for _, tw in driver.applied))
+    assert agent.stats.malformed == 0
+
+
+def test_rmw_zenoh_agent_drops_samples_without_a_good_attachment(rmw_agent):
+    agent, driver, port = rmw_agent
+    session = open_session(ZenohConfig(connect=[f"tcp/127.0.0.1:{port}"], listen=[]))
+    try:
+        pub = session.declare_publisher(agent.cfg.wire_key)
+        wait_until(lambda: pub.matching_status.matching)
+        payload = twist_to_cdr(Twist(0.2, 0.0), t_s=5.0)
+        pub.put(payload)  # a bridge-style publisher on the rmw key: no attachment
+        pub.put(payload, attachment=b"\x01" * 32)
+        pub.put(payload, attachment=b"sequence_number")
+        wait_until(lambda: agent.stats.malformed == 3)
+        assert driver.applied == [] and agent.stats.received == 0
+        pub.put(payload, attachment=Attachment(1, 5 * 10**9, bytes(16)).to_bytes())
+        wait_until(lambda: agent.stats.received == 1)
+        assert driver.applied[-1][1] == Twist(0.2, 0.0)
+    finally:
+        session.close()
+
+
+def test_rmw_zenoh_agent_shows_its_node_and_subscription(rmw_agent):
+    agent, _, port = rmw_agent
+    peer = RmwPeer(port, connect=True)
+    try:
+        wait_until(lambda: sorted(t.kind for t in peer.live_tokens()) == ["MS", "NN"])
+        tokens = {t.kind: t for t in peer.live_tokens()}
+        zid = str(agent.session.info.zid())
+        for token in tokens.values():
+            assert (token.zid, token.node_name, token.namespace) == (zid, "camservo_agent", "%")
+        sub = tokens["MS"]
+        assert (sub.topic, sub.type_name, sub.depth) == (
+            "/cmd_vel",
+            "geometry_msgs::msg::dds_::TwistStamped_",
+            10,
+        )
+        assert sub.node_id == tokens["NN"].node_id
+        agent.close()
+        wait_until(lambda: peer.live_tokens() == [])
+    finally:
+        peer.close()
+
+
 def test_print_driver_prints_each_command():
     out = io.StringIO()
     PrintDriver(out).apply(Twist(0.25, -1.0))
@@ -128,7 +203,10 @@ def test_robot_agent_command_runs_and_stops_on_each_stop_signal(name):
     port = free_port()
     code = "from camservo.cli.main import main; main()"
     proc = subprocess.Popen(
-        [sys.executable, "-c", code, "robot-agent", "--listen", f"tcp/127.0.0.1:{port}"],
+        [
+            *(sys.executable, "-c", code, "robot-agent"),
+            *("--listen", f"tcp/127.0.0.1:{port}", "--msg-type", "TwistStamped"),
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

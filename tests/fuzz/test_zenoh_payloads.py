@@ -1,5 +1,6 @@
 """Fuzz what arrives on a cmd_vel key over Zenoh: any bytes, a Twist or TwistStamped with
-its bytes damaged, or well-formed CDR carrying NaN, infinity or huge numbers.
+its bytes damaged, or well-formed CDR carrying NaN, infinity or huge numbers; and on the
+rmw_zenoh wire, a good command with no attachment, any bytes or a damaged one.
 
 The decoding gives a finite Twist or refuses in one line; the robot agent and the
 simulator's subscriber never raise from their callback (that would kill Zenoh's thread
@@ -17,8 +18,9 @@ from hypothesis import strategies as st
 
 from camservo.agent.agent import AgentConfig, RobotAgent
 from camservo.agent.drivers import Driver
+from camservo.io.rmw_zenoh import Attachment
 from camservo.io.ros2 import cdr_to_twist, twist_to_cdr
-from camservo.sim.serve import ServeStats, _Commands
+from camservo.sim.serve import ServeConfig, ServeStats, _Commands
 from camservo.types import Twist
 from fuzz.kit import SPECIAL_NUMBERS, damaged_bytes, fuzz, refused_or_done
 
@@ -69,8 +71,9 @@ class Payload:
 
 
 class Sample:
-    def __init__(self, data: bytes):
+    def __init__(self, data: bytes, attachment: bytes | None = None):
         self.payload = Payload(data)
+        self.attachment = None if attachment is None else Payload(attachment)
 
 
 class RecordingDriver(Driver):
@@ -84,26 +87,53 @@ class RecordingDriver(Driver):
 
 
 class FakeSession:
-    """What the agent needs of a Zenoh session: a subscriber it can undeclare."""
+    """What the agent needs of a Zenoh session: a subscriber and liveliness tokens it can
+    undeclare, and an id for the tokens."""
 
-    class Subscriber:
+    class Declared:
         def undeclare(self):
             pass
 
+    class Info:
+        def zid(self):
+            return "1f2e3d"
+
+    info = Info()
+
     def declare_subscriber(self, key, callback):
-        return self.Subscriber()
+        return self.Declared()
+
+    def liveliness(self):
+        return self
+
+    def declare_token(self, key):
+        return self.Declared()
 
 
 @pytest.fixture(scope="module")
 def agents():
-    """A robot agent per message type, on a fake session (samples are handed in)."""
+    """A robot agent per wire and message type, on a fake session (samples are handed in)."""
     made = {}
-    for msg_type in MSG_TYPES:
-        cfg = AgentConfig(msg_type=msg_type, timeout_s=10.0)
-        made[msg_type] = RobotAgent(cfg, RecordingDriver(), session=FakeSession())
+    for wire in ("bridge", "rmw_zenoh"):
+        for msg_type in MSG_TYPES:
+            cfg = AgentConfig(msg_type=msg_type, wire=wire, timeout_s=10.0)
+            made[wire, msg_type] = RobotAgent(cfg, RecordingDriver(), session=FakeSession())
     yield made
     for agent in made.values():
         agent.close()
+
+
+def taken_or_counted(agent: RobotAgent, sample: Sample) -> bool:
+    """Hand the sample to the agent: whether it drove; it must drive or count a drop."""
+    before = (agent.stats.received, agent.stats.malformed, len(agent.driver.applied))
+    agent._on_sample(sample)
+    after = (agent.stats.received, agent.stats.malformed, len(agent.driver.applied))
+    assert sum(after[:2]) == sum(before[:2]) + 1  # taken or counted as malformed
+    assert after[2] - before[2] == after[0] - before[0]
+    for applied in agent.driver.applied[before[2] :]:
+        assert abs(applied.v_mps) <= agent.cfg.max_v_mps
+        assert abs(applied.omega_radps) <= agent.cfg.max_omega_radps
+    return after[0] > before[0]
 
 
 @fuzz(250)
@@ -113,19 +143,39 @@ def test_a_cmd_vel_payload_is_a_finite_twist_or_dropped_and_counted(agents, payl
     if twist is not None:
         assert math.isfinite(twist.v_mps) and math.isfinite(twist.omega_radps)
 
-    agent = agents[msg_type]
-    before = (agent.stats.received, agent.stats.malformed, len(agent.driver.applied))
-    agent._on_sample(Sample(payload))
-    after = (agent.stats.received, agent.stats.malformed, len(agent.driver.applied))
-    assert sum(after[:2]) == sum(before[:2]) + 1  # taken or counted as malformed
-    assert after[2] - before[2] == after[0] - before[0]
-    for applied in agent.driver.applied[before[2] :]:
-        assert abs(applied.v_mps) <= agent.cfg.max_v_mps
-        assert abs(applied.omega_radps) <= agent.cfg.max_omega_radps
+    assert taken_or_counted(agents["bridge", msg_type], Sample(payload)) == (twist is not None)
 
     stats = ServeStats()
-    commands = _Commands(msg_type, stats)
+    commands = _Commands(ServeConfig(msg_type=msg_type), stats)
     commands.on_sample(Sample(payload))
     assert stats.commands + stats.malformed == 1
     pending, _ = commands.take()
     assert (pending is None) == (twist is None)
+
+
+GOOD_ATTACHMENT = Attachment(7, 1_765_000_000_000_000_000, bytes(range(16))).to_bytes()
+attachments = st.one_of(
+    st.none(),
+    st.binary(max_size=48),
+    st.just(GOOD_ATTACHMENT),
+    damaged_bytes(GOOD_ATTACHMENT),
+)
+
+
+def well_formed(attachment: bytes | None) -> bool:
+    """The layout by hand: two int64s (any 16 bytes are), the GID's length 16, the GID."""
+    return attachment is not None and len(attachment) == 33 and attachment[16] == 16
+
+
+@fuzz(200)
+@given(attachment=attachments, msg_type=st.sampled_from(MSG_TYPES))
+def test_an_rmw_zenoh_command_is_taken_only_with_a_well_formed_attachment(
+    agents, attachment, msg_type
+):
+    sample = Sample(VALID[MSG_TYPES.index(msg_type)], attachment)
+    assert taken_or_counted(agents["rmw_zenoh", msg_type], sample) == well_formed(attachment)
+
+    stats = ServeStats()
+    commands = _Commands(ServeConfig(msg_type=msg_type, wire="rmw_zenoh"), stats)
+    commands.on_sample(sample)
+    assert (stats.commands, stats.malformed) == ((1, 0) if well_formed(attachment) else (0, 1))

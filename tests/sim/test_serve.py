@@ -12,8 +12,10 @@ import pytest
 from camservo.io.camera import CameraConfig, OpenCvCamera
 from camservo.io.ros2 import twist_to_cdr
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
+from camservo.sim.serve import ServeConfig, ServeStats, _Commands, subscribe_commands
 from camservo.types import Twist
 from netutil import free_port
+from rmw_peer import RmwPeer
 
 
 @pytest.fixture
@@ -111,3 +113,50 @@ def test_served_robot_stops_by_itself_when_commands_stop(served):
     assert drift < 0.02
     before = positions_since(served, t0 + 0.5)
     assert ((before[-1][1] - before[0][1]) ** 2 + (before[-1][2] - before[0][2]) ** 2) ** 0.5 > 0.2
+
+
+def wait_until(predicate, timeout_s=3.0):
+    deadline = time.monotonic() + timeout_s
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return predicate()
+
+
+def test_the_served_robots_rmw_zenoh_subscriber_takes_rmw_zenoh_commands():
+    """The subscriber serve() declares, on its own (no simulated world needed)."""
+    port = free_port()
+    cfg = ServeConfig(
+        zenoh=ZenohConfig(listen=[f"tcp/127.0.0.1:{port}"]), wire="rmw_zenoh", ros_domain_id=5
+    )
+    assert cfg.msg_type == "TwistStamped"
+    stats = ServeStats()
+    commands = _Commands(cfg, stats)
+    session = open_session(cfg.zenoh)
+    subscription = subscribe_commands(session, cfg, commands)
+    peer = RmwPeer(port, domain_id=5, connect=True)
+    taken = []
+
+    def took(twist):
+        taken.append(commands.take()[0])
+        return twist in taken
+
+    try:
+        connect = ZenohConfig(connect=[f"tcp/127.0.0.1:{port}"], listen=[])
+        link_cfg = ZenohLinkConfig(zenoh=connect, wire="rmw_zenoh", ros_domain_id=5)
+        with ZenohRobotLink(link_cfg) as link:
+            assert wait_until(lambda: link.reachable)
+            link.send(Twist(0.4, 0.1))
+            assert wait_until(lambda: took(Twist(0.4, 0.1)))
+        assert stats.malformed == 0
+        bridge_style = peer.session.declare_publisher(cfg.wire_key)
+        bridge_style.put(twist_to_cdr(Twist(0.4, 0.1)))  # no attachment: dropped, counted
+        assert wait_until(lambda: stats.malformed == 1)
+        tokens = {t.kind: t for t in peer.live_tokens()}
+        assert sorted(tokens) == ["MS", "NN"]
+        assert (tokens["MS"].node_name, tokens["MS"].domain_id) == ("camservo_sim", 5)
+        assert tokens["MS"].type_name == "geometry_msgs::msg::dds_::TwistStamped_"
+        subscription.undeclare()
+        assert wait_until(lambda: peer.live_tokens() == [])
+    finally:
+        peer.close()
+        session.close()

@@ -1,7 +1,11 @@
 """`camservo robot-agent`: runs on the robot's computer, takes cmd_vel from Zenoh.
 
-Each valid command goes to the driver. A payload that is not the configured message is
-counted and dropped; nothing a peer sends can crash the agent. No valid command for
+It takes TwistStamped (or Twist) as the bridge wire carries it (the plain payload on
+`cmd_vel`) or as rmw_zenoh's publishers send it (its key, a sample only with a well-formed
+attachment; the agent's node `camservo_agent` and its subscription are in the ROS 2
+graph by their liveliness tokens). Each valid command goes to the driver. A payload that
+is not the configured message is counted and dropped; nothing a peer sends can crash the
+agent. No valid command for
 timeout_s (the controller gone, the network down) stops the robot, and the agent stops
 it again on exit.
 
@@ -17,20 +21,25 @@ import time
 from dataclasses import dataclass, field
 
 import zenoh
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from camservo.agent.drivers import Driver
 from camservo.errors import CamservoError
 from camservo.io.base import ClosedOnExit
-from camservo.io.ros2 import TwistType, cdr_to_twist
-from camservo.io.zenoh_link import ZenohConfig, ZenohKey, open_session, unguarded_listeners
+from camservo.io.zenoh_link import (
+    CmdVelWire,
+    CommandSubscription,
+    ZenohConfig,
+    open_session,
+    sample_twist,
+    unguarded_listeners,
+)
 from camservo.types import Twist
 
+AGENT_NODE_NAME = "camservo_agent"
 
-class AgentConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-    key: ZenohKey = "cmd_vel"
-    msg_type: TwistType = "Twist"
+
+class AgentConfig(CmdVelWire):
     zenoh: ZenohConfig = ZenohConfig(listen=["tcp/127.0.0.1:7447"])
     timeout_s: float = Field(0.5, gt=0, le=10)
     max_v_mps: float = Field(0.7, gt=0)
@@ -75,7 +84,9 @@ class RobotAgent(ClosedOnExit):
         self.session = open_session(cfg.zenoh) if session is None else session
         self._done = threading.Event()
         try:
-            self.subscriber = self.session.declare_subscriber(cfg.key, self._on_sample)
+            self.subscription = CommandSubscription(
+                self.session, cfg, AGENT_NODE_NAME, self._on_sample
+            )
         except BaseException:
             if self._own_session:
                 self.session.close()
@@ -85,7 +96,7 @@ class RobotAgent(ClosedOnExit):
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         try:
-            twist = cdr_to_twist(sample.payload.to_bytes(), self.cfg.msg_type)
+            twist = sample_twist(sample, self.cfg)
         except CamservoError:
             with self._lock:
                 self.stats.malformed += 1
@@ -118,7 +129,7 @@ class RobotAgent(ClosedOnExit):
         self._done.set()
         self._watchdog.join(timeout=2.0)
         with self._lock:
-            self.subscriber.undeclare()
+            self.subscription.undeclare()
             self.driver.close()
         if self._own_session:
             self.session.close()

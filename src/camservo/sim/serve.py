@@ -1,11 +1,12 @@
 """`camservo sim serve`: the simulator as its own process behind real interfaces.
 
 Its camera is an HTTP MJPEG stream on 127.0.0.1 (as an IP camera's would be) and it takes
-ROS 2 Twist commands from a Zenoh subscriber on cmd_vel (as a robot behind
-zenoh-bridge-ros2dds would), so the pipeline drives it exactly as it would drive a real
-robot. It runs in real time and serves what it can render; with no valid command for
-timeout_s the simulated robot stops by itself. Ground truth goes out on its own Zenoh key,
-as JSON, for evaluation only.
+ROS 2 TwistStamped (or Twist) commands from a Zenoh subscriber on cmd_vel, as a robot
+behind zenoh-bridge-ros2dds would (wire "bridge") or as a ROS 2 node on rmw_zenoh would
+(wire "rmw_zenoh": its key, attachment and liveliness tokens), so the pipeline drives it
+exactly as it would drive a real robot. It runs in real time and serves what it can
+render; with no valid command for timeout_s the simulated robot stops by itself. Ground
+truth goes out on its own Zenoh key, as JSON, for evaluation only.
 """
 
 from __future__ import annotations
@@ -18,25 +19,29 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import zenoh
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from camservo.errors import CamservoError
 from camservo.interrupt import StopRequest
 from camservo.io.mjpeg import MjpegServer
-from camservo.io.ros2 import TwistType, cdr_to_twist
-from camservo.io.zenoh_link import ZenohConfig, ZenohKey, open_session
+from camservo.io.zenoh_link import (
+    CmdVelWire,
+    CommandSubscription,
+    ZenohConfig,
+    open_session,
+    sample_twist,
+)
 from camservo.sim.config import SimConfig
 from camservo.sim.world import Simulation
 from camservo.truth import GroundTruth
 from camservo.types import STOP, Twist
 
+SIM_NODE_NAME = "camservo_sim"
 
-class ServeConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+class ServeConfig(CmdVelWire):
     host: str = "127.0.0.1"
     port: int = Field(8090, ge=0, le=65535, description="0: any free port")
-    key: ZenohKey = "cmd_vel"
-    msg_type: TwistType = "Twist"
     zenoh: ZenohConfig = ZenohConfig(listen=["tcp/127.0.0.1:7447"])
     timeout_s: float = Field(0.5, gt=0, le=10)
     truth_key: str = "camservo/sim/truth"
@@ -69,15 +74,15 @@ def truth_json(truth: GroundTruth) -> bytes:
 class _Commands:
     """The newest command from the Zenoh thread, taken by the simulation loop."""
 
-    def __init__(self, msg_type: TwistType, stats: ServeStats) -> None:
-        self.msg_type, self.stats = msg_type, stats
+    def __init__(self, wire: CmdVelWire, stats: ServeStats) -> None:
+        self.wire, self.stats = wire, stats
         self.lock = threading.Lock()
         self.pending: Twist | None = None
         self.last_valid_s: float | None = None
 
     def on_sample(self, sample: zenoh.Sample) -> None:
         try:
-            twist = cdr_to_twist(sample.payload.to_bytes(), self.msg_type)
+            twist = sample_twist(sample, self.wire)
         except CamservoError:
             with self.lock:
                 self.stats.malformed += 1
@@ -90,6 +95,13 @@ class _Commands:
         with self.lock:
             pending, self.pending = self.pending, None
             return pending, self.last_valid_s
+
+
+def subscribe_commands(
+    session: zenoh.Session, cfg: ServeConfig, commands: _Commands
+) -> CommandSubscription:
+    """The simulated robot's cmd_vel subscriber on cfg's wire, feeding commands."""
+    return CommandSubscription(session, cfg, SIM_NODE_NAME, commands.on_sample)
 
 
 def stream_server(host: str, port: int) -> MjpegServer:
@@ -115,7 +127,7 @@ def serve(
     on_ready gets the stream's URL once serving; on_rate gets the stats every 2 s.
     """
     stats = ServeStats()
-    commands = _Commands(cfg.msg_type, stats)
+    commands = _Commands(cfg, stats)
     # The stream and the session first: a port in use fails before the slow world builds.
     server = stream_server(cfg.host, cfg.port)
     try:
@@ -125,12 +137,12 @@ def serve(
         raise
     try:
         with Simulation(sim_config.model_copy(update={"clock": "realtime"})) as sim:
-            subscriber = session.declare_subscriber(cfg.key, commands.on_sample)
+            subscription = subscribe_commands(session, cfg, commands)
             truth_pub = session.declare_publisher(cfg.truth_key)
             if on_ready is not None:
                 on_ready(server.url)
             _run(sim, server, truth_pub, commands, cfg.timeout_s, stop, on_rate)
-            subscriber.undeclare()
+            subscription.undeclare()
     finally:
         server.close()
         session.close()
