@@ -232,3 +232,53 @@ def test_quiet_hides_the_progress_bars_not_the_messages(capsys):
     shown = events._made[-1]
     assert isinstance(shown, RichEvents) and shown.bars is None
     assert "place 1/3" in capsys.readouterr().out
+
+
+def test_the_message_flags_are_written_to_the_deployment_s_robot_block(tmp_path, capsys):
+    flags = ["--msg-type", "Twist", "--wire", "rmw_zenoh", "--ros-domain-id", "7"]
+    assert run(["wander", "-d", str(tmp_path), *flags]) == 2  # no turn model yet
+    assert "rotation.json" in capsys.readouterr().err
+    from camservo.deployment import Deployment
+
+    robot = Deployment(tmp_path).load_config().devices.robot
+    assert (robot.msg_type, robot.wire, robot.ros_domain_id) == ("Twist", "rmw_zenoh", 7)
+    assert run(["wander", "-d", str(tmp_path)]) == 2  # no flags: the block's stay
+    robot = Deployment(tmp_path).load_config().devices.robot
+    assert (robot.msg_type, robot.wire, robot.ros_domain_id) == ("Twist", "rmw_zenoh", 7)
+
+
+def test_the_page_opens_the_devices_with_the_message_flags(tmp_path, monkeypatch):
+    from camservo.deployment import Deployment
+
+    seen = []
+
+    def run_gui(deployment, *args):
+        seen.append(Deployment(deployment).load_config().devices.robot)
+
+    monkeypatch.setattr("camservo.gui.server.run_gui", run_gui)
+    assert run(["gui", "-d", str(tmp_path), "--msg-type", "Twist", "--ros-domain-id", "9"]) == 0
+    assert (seen[0].msg_type, seen[0].ros_domain_id) == ("Twist", 9)
+
+
+@pytest.mark.parametrize(
+    ("command", "target"),
+    [
+        (["robot-agent"], "camservo.agent.agent.RobotAgent"),
+        (["sim", "serve"], "camservo.sim.serve.serve"),
+    ],
+)
+def test_the_robot_s_stand_ins_take_the_message_flags(monkeypatch, command, target):
+    configs = []
+
+    def stand_in(*args, **kwargs):
+        configs.extend(a for a in args if hasattr(a, "wire"))
+        raise typer.Exit(0)
+
+    monkeypatch.setattr(target, stand_in)
+    flags = ["--msg-type", "Twist", "--wire", "rmw_zenoh", "--ros-domain-id", "4"]
+    assert run([*command, *flags]) == 0
+    (cfg,) = configs
+    assert (cfg.msg_type, cfg.wire, cfg.ros_domain_id) == ("Twist", "rmw_zenoh", 4)
+    configs.clear()
+    assert run(command) == 0
+    assert (configs[0].msg_type, configs[0].wire) == ("TwistStamped", "bridge")  # the defaults
