@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from camservo.cli.events import console, report
+from camservo.cli.events import Settings, console, report
 from camservo.cli.params import (
     AgentDomainOpt,
     AgentMsgTypeOpt,
@@ -181,7 +181,8 @@ def serve(
         console.print(f"camera {url}  robot: {said} on Zenoh '{key}' at {where}  (Ctrl-C stops)")
 
     def rate(stats: ServeStats) -> None:
-        console.print(f"serving {stats.rate_hz:.1f} frames/s, {stats.commands} commands")
+        if not Settings.quiet:  # its progress, every few seconds
+            console.print(f"serving {stats.rate_hz:.1f} frames/s, {stats.commands} commands")
 
     with stop_on_signals() as stop:
         stats = run(cfg, serve_cfg, stop, ready, rate)
