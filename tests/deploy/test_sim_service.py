@@ -13,7 +13,9 @@ def test_a_ctrl_c_while_the_simulator_starts_ends_it(monkeypatch):
     real_popen = subprocess.Popen
 
     def popen(*args, **kwargs):
-        started.append(real_popen(["sleep", "60"], start_new_session=True, text=True))
+        started.append(
+            real_popen(["sleep", "60"], start_new_session=True, text=True, stdout=subprocess.PIPE)
+        )
         return started[-1]
 
     def interrupted(self, ready_timeout_s):
