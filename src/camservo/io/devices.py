@@ -41,8 +41,11 @@ class DevicesConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     kind: DeviceKind = "sim"
     camera: CameraConfig | None = Field(None, description="real: the camera")
+    # A client of the robot's router (rmw_zenohd, zenoh-bridge-ros2dds) or of its agent:
+    # two peers that listen nowhere, each connected to one router, did not reach each
+    # other here (zenoh 1.10); a client gets whatever the router routes to it.
     robot: ZenohLinkConfig = ZenohLinkConfig(
-        zenoh=ZenohConfig(connect=["tcp/127.0.0.1:7447"], listen=[])
+        zenoh=ZenohConfig(mode="client", connect=["tcp/127.0.0.1:7447"], listen=[])
     )
 
     @model_validator(mode="after")
