@@ -244,6 +244,22 @@ BENCHMARKS: dict[str, Benchmark] = {
             reads="orientation's office_1 deployment (detector, analysed model, spin recording)",
         ),
         Benchmark(
+            "ros2_robots",
+            "issue 25: follow drives sim serve over rmw_zenoh and over the bridge's wire, each "
+            "watched by a peer decoding as that robot side does; the agent with the heavy "
+            "modules blocked; an agent-only venv's size",
+            ("ros2_robots.json",),
+            (
+                "agent_venv_mb",
+                "agent_blocked_modules_ok",
+                "msg_types",
+                "rmw_zenoh_e2e_ok",
+                "bridge_e2e_ok",
+            ),
+            lambda ctx: ["--work", str(ctx.work / "bench_ros2")],
+            reads="the simulator; the package index, for the agent-only venv (full profile)",
+        ),
+        Benchmark(
             "deploy_time",
             "the demo's deployment on this CPU: wall time per step, the heading and path "
             "figures it deploys, and the default's training minutes and Table I medians",

@@ -28,7 +28,7 @@ class Monitor:
         router: str,
         sim: str,
         keys: tuple[str, ...] = ("cmd_vel",),
-        msg_type: TwistType = "Twist",
+        msg_type: TwistType = "TwistStamped",  # the link's and sim serve's default
     ) -> None:
         self.msg_type = msg_type
         self.lock = threading.Lock()

@@ -139,10 +139,13 @@ def endpoint(port: int) -> str:
     return f"tcp/127.0.0.1:{port}"
 
 
-def start_sim_serve(children: Children, sim_yaml: Path, http_port: int, zenoh_port: int) -> str:
-    """`camservo sim serve` on the deployment's simulator settings; its camera URL."""
+def start_sim_serve(
+    children: Children, sim_yaml: Path, http_port: int, zenoh_port: int, *extra: str
+) -> str:
+    """`camservo sim serve` on the deployment's simulator settings; its camera URL.
+    extra: more of its options (the robot's message type and wire)."""
     args = ["sim", "serve", "--config", str(sim_yaml), "--port", str(http_port)]
-    child = children.cli("sim_serve", [*args, "--zenoh-listen", endpoint(zenoh_port)])
+    child = children.cli("sim_serve", [*args, "--zenoh-listen", endpoint(zenoh_port), *extra])
     child.wait_for_line("camera http", 180.0)
     return f"http://127.0.0.1:{http_port}/stream.mjpg"
 

@@ -15,8 +15,8 @@ JSON object:
   camservo: exit code, first line of stdout and last line of stderr (an ImportError from
   an eager import shows there).
 
-    .venv/bin/python -m benchmarks.agent_install            # a venv in a temporary folder
-    .venv/bin/python -m benchmarks.agent_install --dest /tmp/agentvenv --keep
+    .venv/bin/python -m benchmarks.ros2_parts.agent_install   # a venv in a temporary folder
+    .venv/bin/python -m benchmarks.ros2_parts.agent_install --dest /tmp/agentvenv --keep
 
 Needs a package registry (or pip's cache) and takes a minute or two; it is not run by
 the test suite.
@@ -34,7 +34,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 HEAVY_MODULES = (
     "torch",
     "torchvision",

@@ -117,7 +117,8 @@ class RmwPeer:
         conf = zenoh.Config()
         endpoint = json.dumps([f"tcp/127.0.0.1:{port}"])
         conf.insert_json5("connect/endpoints" if connect else "listen/endpoints", endpoint)
-        if connect:
+        if connect:  # a client: through a router it gets what the router routes to it
+            conf.insert_json5("mode", '"client"')
             conf.insert_json5("listen/endpoints", "[]")
         conf.insert_json5("scouting/multicast/enabled", "false")
         self.session = zenoh.open(conf)
@@ -162,3 +163,78 @@ class RmwPeer:
 
     def close(self):
         self.session.close()
+
+
+class RmwCommandPeer(RmwPeer):
+    """The robot side of a benchmark run: RmwPeer connected to `where`, each sample checked
+    (a sample it cannot parse is refused, not lost in Zenoh's callback thread)."""
+
+    def __init__(self, where: str, msg_type: str = "TwistStamped", topic: str = "/cmd_vel"):
+        self.topic, self.refused = topic, []
+        self.publishers: dict[str, Token] = {}
+        port = int(where.rsplit(":", 1)[1])
+        super().__init__(port, 0, topic, msg_type, connect=True)
+
+    def _on_sample(self, sample):
+        try:
+            super()._on_sample(sample)
+        except Exception as err:  # an AssertionError of the parsers, or rosbags' own
+            with self.lock:
+                self.refused.append(f"{type(err).__name__}: {err}")
+
+    def _on_token(self, sample):
+        super()._on_token(sample)
+        try:
+            token = parse_token(str(sample.key_expr))
+        except AssertionError as err:
+            with self.lock:
+                self.refused.append(f"token {sample.key_expr}: {err}")
+            return
+        if token.kind == "MP" and token.topic == self.topic:
+            with self.lock:
+                self.publishers[str(sample.key_expr)] = token
+
+    def summary(self) -> dict:
+        with self.lock:
+            got, refused = list(self.got), list(self.refused)
+            publishers = dict(self.publishers)
+            still_alive = [k for k in publishers if self.alive.get(k)]
+        seqs = [r.sequence_number for r in got]
+        stamps_ok = all(abs(r.t_ns * 1e-9 - _stamp_s(r.msg)) < 1.0 for r in got)
+        driving = sum(1 for r in got if _twist(r.msg) != (0.0, 0.0))
+        ends_stopped = bool(got) and _twist(got[-1].msg) == (0.0, 0.0)
+        wanted_hash = self.key.rsplit("/", 1)[1]
+        typed = [t for t in publishers.values() if t.type_hash == wanted_hash]
+        checks = {
+            "sequence_numbers_count_up_by_1": seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+            if seqs
+            else False,
+            "one_gid": len({r.gid for r in got}) == 1,
+            "attachment_stamp_matches_header": stamps_ok,
+            "publisher_token_seen": bool(typed),
+            "publisher_token_gone_after": bool(typed) and not still_alive,
+            "every_sample_has_an_attachment": self.without_attachment == 0,
+            "none_refused": not refused,
+        }
+        return {
+            "style": "rmw_zenoh subscription",
+            "key": self.key,
+            "received": len(got),
+            "driving": driving,
+            "ends_stopped": ends_stopped,
+            "refused": len(refused),
+            "first_refusal": refused[0] if refused else None,
+            "publisher_tokens": sorted(publishers),
+            "checks": checks,
+            "ok": driving > 0 and ends_stopped and all(checks.values()),
+        }
+
+
+def _twist(msg) -> tuple[float, float]:
+    twist = getattr(msg, "twist", msg)
+    return float(twist.linear.x), float(twist.angular.z)
+
+
+def _stamp_s(msg) -> float:
+    header = getattr(msg, "header", None)
+    return time.time() if header is None else header.stamp.sec + header.stamp.nanosec * 1e-9

@@ -4,6 +4,7 @@ import threading
 import time
 
 import pytest
+from benchmarks.ros2_parts.rmw_peer import RmwPeer
 
 from camservo.agent.agent import AgentConfig, RobotAgent
 from camservo.agent.drivers import Driver, PrintDriver, SerialDriver
@@ -13,7 +14,6 @@ from camservo.io.ros2 import twist_to_cdr
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink, open_session
 from camservo.types import Twist
 from netutil import free_port
-from rmw_peer import RmwPeer
 
 
 class RecordingDriver(Driver):

@@ -20,8 +20,9 @@ REPO = Path(__file__).resolve().parents[2]
 HELPERS = {"__init__", "__main__", "common", "registry", "orientation_rows", "orientation_report"}
 HELPERS |= {
     "orientation_profiles",
-    "tables",
-}  # prints the README's tables from the results; measures nothing
+    "tables",  # prints the README's tables from the results; measures nothing
+    "sim_truth",  # the simulator's truth for tests and benchmarks; measures nothing
+}
 
 
 def python(*args: str, timeout: float) -> subprocess.CompletedProcess:

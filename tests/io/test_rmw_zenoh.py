@@ -5,6 +5,7 @@ import itertools
 import time
 
 import pytest
+from benchmarks.ros2_parts.rmw_peer import RmwPeer, parse_attachment, parse_token, rmw_key
 from zenoh.ext import Int64, z_serialize
 
 from camservo.errors import CamservoError
@@ -19,7 +20,6 @@ from camservo.io.rmw_zenoh import (
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink
 from camservo.types import Twist
 from netutil import free_port
-from rmw_peer import RmwPeer, parse_attachment, parse_token, rmw_key
 
 TWIST_STAMPED_HASH = "RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64"
 TWIST_HASH = "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a"

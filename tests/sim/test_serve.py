@@ -8,6 +8,7 @@ import threading
 import time
 
 import pytest
+from benchmarks.ros2_parts.rmw_peer import RmwPeer
 
 from camservo.io.camera import CameraConfig, OpenCvCamera
 from camservo.io.ros2 import twist_to_cdr
@@ -15,7 +16,6 @@ from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink,
 from camservo.sim.serve import ServeConfig, ServeStats, _Commands, subscribe_commands
 from camservo.types import Twist
 from netutil import free_port
-from rmw_peer import RmwPeer
 
 
 @pytest.fixture
