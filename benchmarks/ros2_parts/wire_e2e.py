@@ -14,7 +14,6 @@ got, saw the robot driven and then stopped, and the simulated robot moved.
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import time
@@ -165,6 +164,3 @@ def _follow(
         "seconds": round(done.seconds, 2),
     }
 
-
-def write_report(path: Path, runs: list[dict]) -> None:
-    path.write_text(json.dumps(runs, indent=2))
