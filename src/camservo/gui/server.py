@@ -31,6 +31,7 @@ import uvicorn
 from camservo.deploy.devices import open_devices, override_devices
 from camservo.deployment import Deployment, open_deployment
 from camservo.errors import CamservoError
+from camservo.events import EventSink, Message, ignore
 from camservo.gui.app import create_app, is_loopback
 from camservo.gui.hub import Hub
 from camservo.gui.steps import PerceptionFactory, StepRunner
@@ -86,10 +87,12 @@ def open_session(
     perception: PerceptionFactory | None = None,
     devices: tuple[FrameSource, RobotLink] | None = None,
     zenoh: dict[str, object] | None = None,
+    events: EventSink = ignore,
 ) -> GuiSession:
     """A session on the deployment's devices (the flags on top), or on devices given.
 
-    The page needs a live camera: the in-process simulator runs as `camservo sim serve`."""
+    The page needs a live camera: the in-process simulator runs as `camservo sim serve`.
+    events: what opening the devices says (a robot link nobody listens to)."""
     deploy = open_deployment(deployment, create=True)
     cfg = deploy.load_config()
     if devices is not None:
@@ -100,7 +103,7 @@ def open_session(
             chosen = chosen.model_copy(update={"kind": "sim_service"})
         deploy.save_config(cfg.model_copy(update={"devices": chosen}))
         cfg = deploy.load_config()
-        opened = open_devices(cfg, operator=AbsentOperator())
+        opened = open_devices(cfg, events, operator=AbsentOperator())
     try:
         hub = Hub(opened.camera, opened.robot, cfg.gui)
         runner = StepRunner(hub, deploy, perception)
@@ -109,6 +112,16 @@ def open_session(
         opened.close()
         raise
     return GuiSession(deploy, hub, runner, app, token, opened)
+
+
+def _said(say: Callable[[str], None]) -> EventSink:
+    """The messages of opening the devices, as lines for the person starting the page."""
+
+    def sink(event: object) -> None:
+        if isinstance(event, Message):
+            say(f"camservo gui: {'warning: ' if event.level == 'warn' else ''}{event.text}")
+
+    return sink
 
 
 def load_perception_factory(spec: str) -> PerceptionFactory:
@@ -243,7 +256,9 @@ def run_gui(
         ):
             say("starting the simulator (camservo sim serve) for the deployment's room ...")
         signals.starting = True
-        session = open_session(deployment, camera, zenoh_connect, key, token, factory, zenoh=zenoh)
+        session = open_session(
+            deployment, camera, zenoh_connect, key, token, factory, zenoh=zenoh, events=_said(say)
+        )
         signals.starting = False
         try:
             signals.on_signal = session.runner.stop_motion
