@@ -8,34 +8,14 @@ import sys
 import threading
 import time
 
+from benchmarks.ros2_parts.agent_run import BLOCKER
+
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink
 from camservo.types import Twist
 from netutil import free_port
 
-BLOCKED = [
-    "torch",
-    "torchvision",
-    "ultralytics",
-    "onnxruntime",
-    "cv2",
-    "pybullet",
-    "matplotlib",
-    "fastapi",
-    "uvicorn",
-]
-# An interpreter without those: each import of one, however deep, fails.
-LIGHT_CLI = f"""
-import sys
-
-class Blocked:
-    def find_spec(self, name, path=None, target=None):
-        if name.partition(".")[0] in {BLOCKED!r}:
-            raise ImportError(f"blocked on the robot's computer: {{name}}")
-        return None
-
-sys.meta_path.insert(0, Blocked())
-from camservo.cli.main import main; main()
-"""
+# An interpreter without the heavy modules: each import of one, however deep, fails.
+LIGHT_CLI = BLOCKER
 
 
 def light_camservo(*args):
