@@ -163,4 +163,3 @@ def _follow(
         "frames": done.frames,
         "seconds": round(done.seconds, 2),
     }
-
