@@ -99,20 +99,20 @@ def ignore(event: Event) -> None:
     """The sink of a caller that wants no events."""
 
 
-def _plain(value: object) -> object:
+def json_safe(value: object) -> object:
     """JSON has no NaN or infinity: they travel as null."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
+        return [json_safe(v) for v in value]
     return value
 
 
 def to_json_line(event: Event) -> str:
     """One line of JSON: {"event": kind, ...fields}."""
-    return json.dumps({"event": _KIND_OF[type(event)], **_plain(asdict(event))})
+    return json.dumps({"event": _KIND_OF[type(event)], **json_safe(asdict(event))})
 
 
 def from_json_line(line: str) -> Event | None:

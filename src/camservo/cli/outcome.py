@@ -135,7 +135,7 @@ def summary(argv: list[str], code: int, error: str | None) -> dict[str, object]:
 
 
 def print_summary(argv: list[str], code: int, error: str | None) -> None:
-    from camservo.events import _plain  # JSON has no NaN: the events' own rule
+    from camservo.events import json_safe  # JSON has no NaN: the events' own rule
 
-    sys.stdout.write(json.dumps(_plain(summary(argv, code, error))) + "\n")
+    sys.stdout.write(json.dumps(json_safe(summary(argv, code, error))) + "\n")
     sys.stdout.flush()
