@@ -47,8 +47,12 @@ KeyOpt = Annotated[
 ]
 EpochsOpt = Annotated[int | None, typer.Option(min=1, help="training epochs")]
 
-label_app = typer.Typer(help="Make training labels from recordings.", no_args_is_help=True)
-train_app = typer.Typer(help="Train the deployment's networks.", no_args_is_help=True)
+label_app = typer.Typer(
+    help="Make training labels from recordings.", no_args_is_help=True, rich_markup_mode=None
+)
+train_app = typer.Typer(
+    help="Train the deployment's networks.", no_args_is_help=True, rich_markup_mode=None
+)
 
 
 def with_devices(

@@ -37,6 +37,7 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     context_settings=HELP,
+    rich_markup_mode=None,  # plain help text: paragraphs reflow to the terminal
 )
 app.add_typer(sim.app, name="sim")
 app.command()(deploy.spin)

@@ -24,7 +24,9 @@ from camservo.sim.drive import DRIVES  # numpy only: its names are in --drive's 
 if TYPE_CHECKING:
     from camservo.sim.config import SimConfig
 
-app = typer.Typer(help="The PyBullet simulator: rooms, robots, snapshots, recordings.")
+app = typer.Typer(
+    help="The PyBullet simulator: rooms, robots, snapshots, recordings.", rich_markup_mode=None
+)
 
 ConfigOpt = Annotated[
     Path | None, typer.Option("--config", help="YAML file with simulator settings (SimConfig)")
