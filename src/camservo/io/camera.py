@@ -1,15 +1,21 @@
-"""Real cameras through OpenCV: a USB index, an RTSP or HTTP (MJPEG) URL, or a video file.
+"""Real cameras through OpenCV: a USB index, a /dev/videoN device, an RTSP or HTTP (MJPEG)
+URL, a GStreamer pipeline (a string with `!` in it, read with CAP_GSTREAMER when this
+OpenCV has it), or a video file.
 
 A reader thread grabs frames as they come and keeps only the newest, stamped with the
 monotonic time it arrived: a control loop that falls behind acts on the latest picture,
 never on a queue of old ones, and the frames it never saw are counted as dropped. A
 stream that stops is reopened with exponential backoff; `read` gives up with a one-line
 error when no frame has come for give_up_s. A video file plays at its own frame rate
-(or as fast as it decodes, with realtime off) and ends the source when it ends.
+(or as fast as it decodes, with realtime off) and ends the source when it ends, with a
+`SourceEndedError`: a StopIteration to whoever iterates the source, and a one-line error to a
+step that did not expect its camera to end. Footage to be read frame by frame, none
+dropped, is `camservo.io.footage`'s.
 """
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 from collections import deque
@@ -27,15 +33,73 @@ RATE_WINDOW_S = 2.0
 
 class CameraConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
-    source: str = Field(description="USB index (0, 1, ...), rtsp:// or http:// URL, or a file")
+    source: str = Field(
+        description="USB index (0, 1, ...), /dev/videoN, rtsp:// or http:// URL, a GStreamer "
+        "pipeline (with '!'), or a video file"
+    )
     give_up_s: float = Field(10.0, gt=0, le=600, description="no frame for this long: read() fails")
     backoff_s: float = Field(0.25, gt=0, le=60, description="first wait before reconnecting")
     backoff_max_s: float = Field(4.0, gt=0, le=60, description="longest wait between tries")
     realtime_file: bool = Field(True, description="play files at their own frame rate")
 
 
-def _is_stream(source: str) -> bool:
-    return source.isdigit() or "://" in source
+V4L2_DEVICE = re.compile(r"/dev/video[0-9]+")
+
+
+class SourceEndedError(CamservoError, StopIteration):
+    """A camera or footage source that has no more frames (a video file that ended).
+
+    A StopIteration, so iterating a source just stops; a CamservoError, so a step that did
+    not expect its camera to end stops in one line (the robot stopped on the way out)."""
+
+
+def is_gstreamer(source: str) -> bool:
+    """A GStreamer pipeline, as gst-launch writes one: elements joined by `!`."""
+    return "!" in source and "://" not in source.split("!")[0]
+
+
+def is_live_source(source: str) -> bool:
+    """A camera that delivers frames as they come, rather than a file read to its end."""
+    return (
+        source.isdigit()
+        or "://" in source
+        or V4L2_DEVICE.fullmatch(source) is not None
+        or is_gstreamer(source)
+    )
+
+
+def has_gstreamer() -> bool:
+    """Whether this OpenCV was built with GStreamer (the opencv-python wheels are not)."""
+    return bool(cv2.videoio_registry.hasBackend(cv2.CAP_GSTREAMER))
+
+
+def check_openable(source: str) -> None:
+    """A one-line CamservoError for a live source that cannot be opened at all, before
+    any try: a device file that is not there, a pipeline without GStreamer."""
+    if V4L2_DEVICE.fullmatch(source) and not Path(source).exists():
+        raise CamservoError(f"camera {source!r}: no such video device")
+    if is_gstreamer(source) and not has_gstreamer():
+        raise CamservoError(
+            f"camera {source!r}: this OpenCV ({cv2.__version__}) was built without GStreamer, "
+            "so it cannot run a pipeline; install an OpenCV built with GStreamer, or give a "
+            "device, a URL or a file"
+        )
+
+
+def open_capture(source: str) -> cv2.VideoCapture:
+    """The OpenCV capture for a source, with the backend its kind needs (not yet checked
+    for being open)."""
+    if source.isdigit():
+        return cv2.VideoCapture(int(source))
+    if V4L2_DEVICE.fullmatch(source):
+        return cv2.VideoCapture(source, cv2.CAP_V4L2)
+    if is_gstreamer(source):
+        return cv2.VideoCapture(source, cv2.CAP_GSTREAMER)
+    if "://" in source:
+        # Without these a dead network stream blocks a read for half a minute.
+        timeouts = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, 5000, cv2.CAP_PROP_READ_TIMEOUT_MSEC, 2000]
+        return cv2.VideoCapture(source, cv2.CAP_FFMPEG, timeouts)
+    return cv2.VideoCapture(source)
 
 
 class OpenCvCamera(FrameSource):
@@ -44,9 +108,10 @@ class OpenCvCamera(FrameSource):
     def __init__(self, cfg: CameraConfig) -> None:
         self.cfg = cfg
         self.source = cfg.source
-        self.is_file = not _is_stream(cfg.source)
+        self.is_file = not is_live_source(cfg.source)
         if self.is_file and not Path(cfg.source).is_file():
             raise CamservoError(f"video file {cfg.source!r} does not exist")
+        check_openable(cfg.source)
         self.cap = self._open()
         if self.cap is None:
             what = (
@@ -70,14 +135,7 @@ class OpenCvCamera(FrameSource):
         self._thread.start()
 
     def _open(self) -> cv2.VideoCapture | None:
-        if self.source.isdigit():
-            cap = cv2.VideoCapture(int(self.source))
-        elif "://" in self.source:
-            # Without these a dead network stream blocks a read for half a minute.
-            timeouts = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, 5000, cv2.CAP_PROP_READ_TIMEOUT_MSEC, 2000]
-            cap = cv2.VideoCapture(self.source, cv2.CAP_FFMPEG, timeouts)
-        else:
-            cap = cv2.VideoCapture(self.source)
+        cap = open_capture(self.source)
         if not cap.isOpened():
             cap.release()
             return None
@@ -144,7 +202,11 @@ class OpenCvCamera(FrameSource):
             if self._unread and self._latest is not None:
                 self._unread = False
                 return self._latest
-            if self._ended or self._stop.is_set():
+            if self._ended:
+                raise SourceEndedError(
+                    f"video file {self.source!r} ended after {self._index} frames"
+                )
+            if self._stop.is_set():
                 raise StopIteration
         return None
 
