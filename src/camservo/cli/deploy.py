@@ -290,6 +290,22 @@ def train_orientation(
     deploy.save_config(cfg.model_copy(update={"orient": orient}))
 
 
+def refuse_footage(deployment: Path, camera: str | None, cfg: DeploymentConfig) -> None:
+    """One line, before anything moves, when follow's camera is footage: a recorded
+    picture does not answer the robot's moves, and a file ends mid-path."""
+    from camservo.errors import CamservoError
+    from camservo.io.footage import is_footage
+
+    if camera is None and cfg.devices.kind == "real" and cfg.devices.camera is not None:
+        camera = cfg.devices.camera.source
+    if camera is not None and is_footage(camera):
+        raise CamservoError(
+            f"follow: camera {camera!r} is footage (a video file, an image folder or a bag), "
+            "not a live camera, so there is no robot in it to follow; to run the detector and "
+            f"heading network on it, use camservo track -d {deployment} {camera}"
+        )
+
+
 @_moves
 @zenoh_flags(listens=False)
 def follow(
@@ -318,6 +334,7 @@ def follow(
 
     deploy = _open(deployment)
     cfg = deploy.load_config()
+    refuse_footage(deployment, camera, cfg)
     cfg = cfg.model_copy(update={"sim": _updated(cfg.sim, seed=seed)})
     message = message_fields(msg_type, wire, ros_domain_id)
     cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings, message)

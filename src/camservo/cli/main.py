@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from camservo.cli import demo, deploy, gui, robot, sim
+from camservo.cli import demo, deploy, gui, robot, sim, track
 from camservo.cli.events import EventsFormat, Settings, close_sinks, use_settings
 from camservo.cli.outcome import (
     INTERNAL_ERROR,
@@ -43,6 +43,7 @@ app.add_typer(sim.app, name="sim")
 app.command()(deploy.spin)
 app.command()(deploy.wander)
 app.command()(deploy.follow)
+app.command()(track.track)
 app.command()(demo.demo)
 app.command("robot-agent")(robot.robot_agent)
 app.command()(gui.gui)
