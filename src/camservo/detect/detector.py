@@ -10,7 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from camservo.onnx import cpu_session
+from camservo.onnx import DetectorModelMeta, check_input, cpu_session, session_metadata
 from camservo.types import Box, Frame
 
 LETTERBOX_FILL = 114  # Ultralytics pads with this grey; the ONNX path must match it
@@ -32,7 +32,7 @@ class Detector(abc.ABC):
 
 
 def letterbox(
-    image: np.ndarray, size_hw: tuple[int, int]
+    image: np.ndarray, size_hw: tuple[int, int], fill: int = LETTERBOX_FILL
 ) -> tuple[np.ndarray, float, tuple[int, int]]:
     """Resize keeping the aspect ratio, pad to size_hw centred: (image, scale, (pad_u, pad_v))."""
     h, w = image.shape[:2]
@@ -50,27 +50,49 @@ def letterbox(
         left,
         tw - nw - left,
         cv2.BORDER_CONSTANT,
-        value=(LETTERBOX_FILL,) * 3,
+        value=(fill,) * 3,
     )
     return out, scale, (left, top)
 
 
-class OnnxDetector(Detector):
-    """The exported YOLO model on ONNX Runtime: same boxes as the PyTorch path, less overhead."""
+def legacy_meta(session) -> DetectorModelMeta:
+    """What an export from before the metadata was, read from its graph and camservo's code."""
+    inp = session.get_inputs()[0]
+    classes = int(session.get_outputs()[0].shape[1]) - 4
+    return DetectorModelMeta(
+        input_name=inp.name,
+        input_hw=(int(inp.shape[2]), int(inp.shape[3])),
+        class_names=tuple(str(i) for i in range(max(1, classes))),
+    )
 
-    def __init__(self, path: Path, conf: float = 0.25, iou: float = 0.5, threads: int = 0):
+
+class OnnxDetector(Detector):
+    """The exported YOLO model on ONNX Runtime: same boxes as the PyTorch path, less overhead.
+
+    The input's size, colour order and scale come from the file's metadata (files exported
+    before there was any: the graph and the defaults of DetectorModelMeta, which they
+    followed); conf and iou None take the thresholds the file was exported with.
+    """
+
+    def __init__(
+        self, path: Path, conf: float | None = None, iou: float | None = None, threads: int = 0
+    ):
         self.session = cpu_session(path, "detector model", threads)
-        inp = self.session.get_inputs()[0]
-        self.input_name = inp.name
-        self.size_hw = (int(inp.shape[2]), int(inp.shape[3]))
-        self.conf, self.iou = conf, iou
+        where = f"detector model {str(path)!r}"
+        meta = session_metadata(self.session, DetectorModelMeta, where)
+        self.meta = legacy_meta(self.session) if meta is None else meta
+        check_input(self.session, self.meta, where)
+        self.input_name = self.meta.input_name
+        self.size_hw = self.meta.input_hw
+        self.conf = self.meta.score_threshold if conf is None else conf
+        self.iou = self.meta.iou_threshold if iou is None else iou
 
     def detect(self, frame: Frame) -> list[Detection]:
-        image, scale, (pad_u, pad_v) = letterbox(frame.image_bgr, self.size_hw)
-        blob = (
-            np.ascontiguousarray(image[:, :, ::-1].transpose(2, 0, 1), dtype=np.float32)[None]
-            / 255.0
-        )
+        meta = self.meta
+        image, scale, (pad_u, pad_v) = letterbox(frame.image_bgr, self.size_hw, meta.letterbox_fill)
+        pixels = image[:, :, ::-1] if meta.colour_order == "RGB" else image
+        blob = np.ascontiguousarray(pixels.transpose(2, 0, 1), dtype=np.float32)[None]
+        blob = (blob * np.float32(meta.pixel_scale) - _column(meta.mean)) / _column(meta.std)
         out = self.session.run(None, {self.input_name: blob})[0][0]  # (4 + classes, anchors)
         scores = out[4:].max(axis=0)
         keep = scores >= self.conf
@@ -95,6 +117,11 @@ class OnnxDetector(Detector):
             if clipped is not None:
                 detections.append(Detection(clipped, float(kept_scores[i])))
         return sorted(detections, key=lambda d: -d.score)
+
+
+def _column(values: tuple[float, float, float]) -> np.ndarray:
+    """Per-channel values shaped to broadcast over an (N, 3, H, W) batch."""
+    return np.asarray(values, np.float32).reshape(1, 3, 1, 1)
 
 
 class RobotTracker:

@@ -62,8 +62,9 @@ def train_detector(
     best, metrics, train_s = train_yolo(data.data_yaml, cfg, out, on_epoch)
     weights = out / WEIGHTS_FILE
     shutil.copyfile(best, weights)
-    onnx = export_onnx(weights, tuple(labels.image_wh), out / ONNX_FILE)
-    export_onnx(weights, (cfg.window_px, cfg.window_px), out / WINDOW_ONNX_FILE)
+    thresholds = {"score_threshold": cfg.conf, "iou_threshold": cfg.iou}
+    onnx = export_onnx(weights, tuple(labels.image_wh), out / ONNX_FILE, **thresholds)
+    export_onnx(weights, (cfg.window_px, cfg.window_px), out / WINDOW_ONNX_FILE, **thresholds)
     summary = TrainSummary(
         weights=weights,
         onnx=onnx,
@@ -102,18 +103,32 @@ def export_window_model(deploy: Deployment) -> Path:
 
     cfg = deploy.section("detector", DetectorTrainConfig)
     weights = deploy.require(deploy.detector_dir / WEIGHTS_FILE, "camservo train detector")
-    return export_onnx(weights, (cfg.window_px,) * 2, deploy.detector_dir / WINDOW_ONNX_FILE)
+    return export_onnx(
+        weights,
+        (cfg.window_px,) * 2,
+        deploy.detector_dir / WINDOW_ONNX_FILE,
+        score_threshold=cfg.conf,
+        iou_threshold=cfg.iou,
+    )
 
 
-def load_detector(path: Path, imgsz: int = 640, conf: float = 0.25, iou: float = 0.5) -> Detector:
-    """ONNX Runtime for .onnx files, Ultralytics (PyTorch) for .pt files."""
+def load_detector(
+    path: Path, imgsz: int = 640, conf: float | None = None, iou: float | None = None
+) -> Detector:
+    """ONNX Runtime for .onnx files, Ultralytics (PyTorch) for .pt files.
+
+    conf and iou None: the thresholds an ONNX file was exported with (its metadata), 0.25
+    and 0.5 for weights.
+    """
     path = Path(path)
     if path.suffix == ".onnx":
         return OnnxDetector(path, conf, iou)
     if path.suffix == ".pt":
         from camservo.detect.yolo import YoloDetector
 
-        return YoloDetector(path, imgsz, conf, iou)
+        return YoloDetector(
+            path, imgsz, 0.25 if conf is None else conf, 0.5 if iou is None else iou
+        )
     raise CamservoError(f"detector model {str(path)!r} must be a .onnx or .pt file")
 
 

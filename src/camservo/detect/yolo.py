@@ -21,6 +21,7 @@ from typing import Any
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.detector import Detection, Detector
 from camservo.errors import CamservoError
+from camservo.onnx import DetectorModelMeta, write_metadata
 from camservo.types import Box, Frame
 
 os.environ.setdefault("YOLO_OFFLINE", "True")
@@ -124,18 +125,37 @@ def train_yolo(
     return best, metrics, elapsed_s
 
 
-def export_onnx(weights: Path, image_wh: tuple[int, int], out: Path) -> Path:
-    """Export for whole frames of image_wh (rounded up to the network's stride of 32)."""
+def export_onnx(
+    weights: Path,
+    image_wh: tuple[int, int],
+    out: Path,
+    score_threshold: float = 0.25,
+    iou_threshold: float = 0.5,
+) -> Path:
+    """Export for whole frames of image_wh (rounded up to the network's stride of 32).
+
+    The file carries camservo's metadata (DetectorModelMeta): what the input is, how to
+    read the output, the class names and the thresholds to use by default.
+    """
     w, h = (-(-x // 32) * 32 for x in image_wh)
     # Ultralytics writes beside the weights under their stem's name: export from a copy in
     # a folder of its own, so that one export never overwrites another's file.
     with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
         copy = Path(shutil.copy(weights, Path(tmp) / "weights.pt"))
+        model = _yolo()(str(copy))
         exported = Path(
-            _yolo()(str(copy)).export(
+            model.export(
                 format="onnx", imgsz=(h, w), dynamic=False, simplify=True, opset=17, device="cpu"
             )
         )
+        names = model.names
+        meta = DetectorModelMeta(
+            input_hw=(h, w),
+            class_names=tuple(str(names[i]) for i in sorted(names)),
+            score_threshold=score_threshold,
+            iou_threshold=iou_threshold,
+        )
+        write_metadata(exported, meta)
         exported.replace(out)
     return out
 
