@@ -260,6 +260,15 @@ BENCHMARKS: dict[str, Benchmark] = {
             reads="the simulator; the package index, for the agent-only venv (full profile)",
         ),
         Benchmark(
+            "footage",
+            "issue 28: camservo track on a 640x480 mp4 of the simulator: frames a second, "
+            "frames in and out, none dropped (full: --deployment DIR, a trained one)",
+            ("footage.json",),
+            ("track_fps_640x480", "track_dropped", "real_images"),
+            lambda ctx: ["--work", str(ctx.work / "bench_footage")],
+            reads="the simulator; on full and quick a trained deployment (--deployment)",
+        ),
+        Benchmark(
             "deploy_time",
             "the demo's deployment on this CPU: wall time per step, the heading and path "
             "figures it deploys, and the default's training minutes and Table I medians",
