@@ -9,6 +9,7 @@ import pytest
 from camservo.deployment import open_deployment
 from camservo.errors import CamservoError
 from camservo.io.recording import Recorder
+from camservo.onnx import HeadingModelMeta, cpu_session, session_metadata
 from camservo.orient.config import OrientLabelConfig, OrientNetConfig, OrientTrainConfig
 from camservo.orient.steps import (
     OrientationLabels,
@@ -105,12 +106,14 @@ def test_train_step_writes_model_onnx_and_metrics(tmp_path):
     out = deploy.orient_dir / "tiny"
     for name in (
         "orientation.pt",
-        "orientation.onnx",
-        "orientation.json",
+        "orientation.onnx",  # its crop and normalisation inside: no sidecar JSON
         "metrics.json",
         "orient_config.yaml",
     ):
         assert (out / name).is_file(), name
+    assert not (out / "orientation.json").exists()
+    session = cpu_session(out / "orientation.onnx", "heading model")
+    assert session_metadata(session, HeadingModelMeta, "heading model") is not None
     assert metrics["test_frames"] > 0 and metrics["train_frames"] > metrics["val_frames"] > 0
     assert set(metrics["test_vs_labels"]) == {"median_deg", "p90_deg", "flip_rate", "n"}
     assert list(deploy.orient_dir.glob("crops_32px_*.npy"))  # cropped once, cached
