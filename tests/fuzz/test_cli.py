@@ -46,6 +46,7 @@ ENDS = {
     "camservo.agent.agent.RobotAgent": "start the robot agent",
     "camservo.agent.drivers.SerialDriver": "open a serial port",
     "camservo.gui.server.run_gui": "serve the page",
+    "camservo.perception.track.track": "track footage",
 }
 
 

@@ -83,3 +83,26 @@ def test_the_mcap_carries_ros2msg_schemas_a_foxglove_reader_decodes(tmp_path):
     assert (first.x, first.y) == (30.0, 20.0)
     det = store.deserialize_cdr(seen[ann.DETECTIONS_TOPIC][3].data, seen[ann.DETECTIONS_TOPIC][0])
     assert det.detections[0].bbox.size_x == 40.0
+
+
+def test_mcap_ros2_support_decodes_the_annotations_from_the_file_alone(tmp_path):
+    from mcap_ros2.decoder import DecoderFactory
+
+    bag = tmp_path / "bag"
+    writer = Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    conns = ann.add_annotation_connections(writer)
+    writer.write(conns[ann.ANNOTATIONS_TOPIC], 5, ann.encode_annotations(pose(), 5))
+    writer.write(conns[ann.DETECTIONS_TOPIC], 5, ann.encode_detections(pose(), 5, "camera"))
+    writer.close()
+    with (bag / "bag.mcap").open("rb") as f:
+        decoded = {
+            channel.topic: msg
+            for _, channel, _, msg in make_reader(
+                f, decoder_factories=[DecoderFactory()]
+            ).iter_decoded_messages()
+        }
+    drawn = decoded[ann.ANNOTATIONS_TOPIC]
+    assert (drawn.points[0].points[0].x, drawn.points[0].points[0].y) == (30.0, 20.0)
+    assert drawn.texts and drawn.texts[0].text
+    assert decoded[ann.DETECTIONS_TOPIC].detections[0].bbox.size_x == 40.0
