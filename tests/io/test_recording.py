@@ -20,6 +20,7 @@ from rosbags.rosbag2 import Reader
 
 from camservo.errors import CamservoError
 from camservo.io import recording
+from camservo.io.annotations import ANNOTATIONS_TOPIC, DETECTIONS_TOPIC
 from camservo.io.recording import (
     CMD_VEL_TOPIC,
     DETECTION_TOPIC,
@@ -33,7 +34,12 @@ from camservo.io.recording import (
     camservo_typestore,
     recover_recording,
 )
-from camservo.io.recording_format import decode_frame, encode_jpeg
+from camservo.io.recording_format import (
+    PUBLISHED_REASON_TOPIC,
+    PUBLISHED_TOPIC,
+    decode_frame,
+    encode_jpeg,
+)
 from camservo.truth import GroundTruth
 from camservo.types import Box, Frame, Twist
 
@@ -150,6 +156,8 @@ def test_frame_at(bag: Path) -> None:
 
 def test_plain_rosbags_reader_opens_it(bag: Path) -> None:
     store = camservo_typestore()
+    with Recording(bag) as rec:
+        offset_ns = rec.clock_offset_ns
     with Reader(bag) as reader:
         topics = {name: (info.msgtype, info.msgcount) for name, info in reader.topics.items()}
         assert topics == {
@@ -157,12 +165,17 @@ def test_plain_rosbags_reader_opens_it(bag: Path) -> None:
             CMD_VEL_TOPIC: ("geometry_msgs/msg/TwistStamped", 30),
             TRUTH_TOPIC: ("camservo_msgs/msg/SimTruth", 30),
             DETECTION_TOPIC: ("camservo_msgs/msg/RobotDetection", 0),
+            PUBLISHED_TOPIC: ("geometry_msgs/msg/TwistStamped", 0),
+            PUBLISHED_REASON_TOPIC: ("std_msgs/msg/String", 0),
+            ANNOTATIONS_TOPIC: ("foxglove_msgs/msg/ImageAnnotations", 0),
+            DETECTIONS_TOPIC: ("vision_msgs/msg/Detection2DArray", 0),
         }
         conn = next(c for c in reader.connections if c.topic == IMAGE_TOPIC)
-        _, t_ns, raw = next(iter(reader.messages(connections=[conn], start=int(0.3e9))))
+        start = offset_ns + 300_000_000
+        _, t_ns, raw = next(iter(reader.messages(connections=[conn], start=start)))
         msg = store.deserialize_cdr(raw, conn.msgtype)
-    assert t_ns == 300_000_000
-    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (0, 300_000_000)
+    assert t_ns == start  # the log time and the header stamp: ROS time, on the wall clock
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == divmod(start, 1_000_000_000)
     assert (msg.header.frame_id, msg.format) == ("camera", "jpeg")
     metadata = (bag / "metadata.yaml").read_text()
     assert "storage_identifier: mcap" in metadata

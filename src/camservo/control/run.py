@@ -67,7 +67,11 @@ def run_follow(
     limiter = CommandLimiter(safety_cfg, cfg.v_mps, max(cfg.max_omega_radps, cfg.turn_omega_radps))
     heading = HeadingFilter(cfg.heading_filter)
     summary = FollowSummary()
-    recorder = Recorder(out) if out is not None else None
+    recorder = None
+    if out is not None:
+        corners_px = list(follower.path.corners_px)
+        recorder = Recorder(out, clock_s=camera.now_s, path_px=corners_px)
+        recorder.listen(robot)  # the link's own repeats and zeros too
     t0 = last_frame_t = faulted_since = clean_since = None
     sent = STOP
     picture = FrozenPictureWatch(safety_cfg.frame_timeout_s) if camera.repeats_pictures else None
@@ -121,7 +125,10 @@ def run_follow(
                     recorder.write_frame(frame)
                     camera.write_extras(recorder)
                     recorder.write_detection(
-                        frame.t_s, pose.box if pose else None, pose.detection_score if pose else 0
+                        frame.t_s,
+                        pose.box if pose else None,
+                        pose.detection_score if pose else 0,
+                        pose=pose,
                     )
                     recorder.write_command(frame.t_s, sent)
                 if on_step is not None:

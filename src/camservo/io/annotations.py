@@ -15,6 +15,12 @@ viewer pairs them with the image:
 A frame where the robot is not seen still gets both messages, empty: one pose per frame,
 and a viewer clears the last frame's drawing.
 
+Session recordings (camservo.io.recording) add, to every frame's ImageAnnotations, the
+wander geofence as a closed LINE_LOOP and the path being followed as an open LINE_STRIP
+(both in image pixels, `geofence_px` / `path_px`), and pass a bare Box where no heading is
+known (wander): the box alone is drawn, and the Detection2D's theta is 0 with no hypothesis
+pose (vision_msgs has no "unknown" heading).
+
 rosbags' typestores lack both packages, so their definitions are registered here from
 the .msg files (`register_annotation_types`), and the definitions travel in every MCAP
 written with them. The definitions are, field for field:
@@ -43,7 +49,7 @@ from rosbags.rosbag2 import Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from camservo.types import RobotPose
+from camservo.types import Box, RobotPose
 
 ANNOTATIONS_TOPIC = "/camservo/annotations"
 DETECTIONS_TOPIC = "/camservo/detections"
@@ -110,9 +116,11 @@ vision_msgs/Detection2D[] detections
 """,
 }
 
-LINE_LOOP, LINE_LIST = 2, 4
+LINE_LOOP, LINE_STRIP, LINE_LIST = 2, 3, 4
 BOX_RGBA = (0.2, 0.9, 0.3, 1.0)
 ARROW_RGBA = (1.0, 0.45, 0.1, 1.0)
+GEOFENCE_RGBA = (1.0, 0.2, 0.2, 0.9)
+PATH_RGBA = (0.2, 0.6, 1.0, 0.9)
 TEXT_RGBA = (1.0, 1.0, 1.0, 1.0)
 TEXT_BACKGROUND_RGBA = (0.0, 0.0, 0.0, 0.6)
 LINE_PX = 2.0
@@ -195,32 +203,57 @@ def heading_text(pose: RobotPose) -> str:
     return f"{math.degrees(pose.phi_rad):.0f} deg, conf {pose.heading_confidence:.2f}"
 
 
-def image_annotations(pose: RobotPose | None, t_ns: int) -> Any:
-    """The ImageAnnotations message of one frame (empty when the robot is not seen)."""
+Points = list[tuple[float, float]]
+
+
+def image_annotations(
+    pose: RobotPose | Box | None,
+    t_ns: int,
+    *,
+    geofence_px: Points | None = None,
+    path_px: Points | None = None,
+) -> Any:
+    """The ImageAnnotations message of one frame: the box, with the heading arrow and its
+    text when pose is a RobotPose (nothing of the robot when None), and the geofence and
+    path when given."""
     types = _types()
-    if pose is None:
-        return types[ANNOTATIONS_MSGTYPE](circles=[], points=[], texts=[])
-    u1, v1, u2, v2 = pose.box.xyxy_px
-    box = _points(t_ns, LINE_LOOP, [(u1, v1), (u2, v1), (u2, v2), (u1, v2)], BOX_RGBA)
-    arrow = _points(t_ns, LINE_LIST, arrow_px(pose), ARROW_RGBA)
-    text = types["foxglove_msgs/msg/TextAnnotation"](
-        timestamp=_time(t_ns),
-        position=types["foxglove_msgs/msg/Point2"](float(u1), float(max(v1 - 4.0, FONT_PX))),
-        text=heading_text(pose),
-        font_size=FONT_PX,
-        text_color=_color(TEXT_RGBA),
-        background_color=_color(TEXT_BACKGROUND_RGBA),
-    )
-    return types[ANNOTATIONS_MSGTYPE](circles=[], points=[box, arrow], texts=[text])
+    points, texts = [], []
+    if geofence_px:
+        points.append(_points(t_ns, LINE_LOOP, list(geofence_px), GEOFENCE_RGBA))
+    if path_px:
+        points.append(_points(t_ns, LINE_STRIP, list(path_px), PATH_RGBA))
+    box = pose.box if isinstance(pose, RobotPose) else pose
+    if box is not None:
+        u1, v1, u2, v2 = box.xyxy_px
+        points.append(_points(t_ns, LINE_LOOP, [(u1, v1), (u2, v1), (u2, v2), (u1, v2)], BOX_RGBA))
+    if isinstance(pose, RobotPose):
+        u1, v1 = pose.box.xyxy_px[:2]
+        points.append(_points(t_ns, LINE_LIST, arrow_px(pose), ARROW_RGBA))
+        text = types["foxglove_msgs/msg/TextAnnotation"](
+            timestamp=_time(t_ns),
+            position=types["foxglove_msgs/msg/Point2"](float(u1), float(max(v1 - 4.0, FONT_PX))),
+            text=heading_text(pose),
+            font_size=FONT_PX,
+            text_color=_color(TEXT_RGBA),
+            background_color=_color(TEXT_BACKGROUND_RGBA),
+        )
+        texts.append(text)
+    return types[ANNOTATIONS_MSGTYPE](circles=[], points=points, texts=texts)
 
 
-def detection_array(pose: RobotPose | None, t_ns: int, frame_id: str) -> Any:
-    """The Detection2DArray message of one frame (no detections when not seen)."""
+def detection_array(
+    pose: RobotPose | Box | None, t_ns: int, frame_id: str, score: float = 1.0
+) -> Any:
+    """The Detection2DArray message of one frame (no detections when not seen); a bare Box
+    has theta 0 and score `score` (a RobotPose carries its own)."""
     types = _types()
     header = types["std_msgs/msg/Header"](stamp=_time(t_ns), frame_id=frame_id)
     if pose is None:
         return types[DETECTIONS_MSGTYPE](header=header, detections=[])
-    (cu, cv), box = pose.box.centre_px, pose.box
+    box = pose.box if isinstance(pose, RobotPose) else pose
+    phi_rad = pose.phi_rad if isinstance(pose, RobotPose) else 0.0
+    score = pose.detection_score if isinstance(pose, RobotPose) else score
+    (cu, cv) = box.centre_px
     geometry = "geometry_msgs/msg/"
     identity = types[geometry + "Pose"](
         position=types[geometry + "Point"](0.0, 0.0, 0.0),
@@ -228,7 +261,7 @@ def detection_array(pose: RobotPose | None, t_ns: int, frame_id: str) -> Any:
     )
     hypothesis = types["vision_msgs/msg/ObjectHypothesisWithPose"](
         hypothesis=types["vision_msgs/msg/ObjectHypothesis"](
-            class_id=ROBOT_CLASS_ID, score=float(pose.detection_score)
+            class_id=ROBOT_CLASS_ID, score=float(score)
         ),
         pose=types[geometry + "PoseWithCovariance"](
             pose=identity, covariance=np.zeros(36, np.float64)
@@ -237,7 +270,7 @@ def detection_array(pose: RobotPose | None, t_ns: int, frame_id: str) -> Any:
     bbox = types["vision_msgs/msg/BoundingBox2D"](
         center=types["vision_msgs/msg/Pose2D"](
             position=types["vision_msgs/msg/Point2D"](float(cu), float(cv)),
-            theta=float(pose.phi_rad),
+            theta=float(phi_rad),
         ),
         size_x=float(box.width_px),
         size_y=float(box.height_px),
@@ -248,15 +281,23 @@ def detection_array(pose: RobotPose | None, t_ns: int, frame_id: str) -> Any:
     return types[DETECTIONS_MSGTYPE](header=header, detections=[detection])
 
 
-def encode_annotations(pose: RobotPose | None, t_ns: int) -> bytes:
-    """A serialized (CDR) ImageAnnotations for one frame."""
-    msg = image_annotations(pose, t_ns)
+def encode_annotations(
+    pose: RobotPose | Box | None,
+    t_ns: int,
+    *,
+    geofence_px: Points | None = None,
+    path_px: Points | None = None,
+) -> bytes:
+    """A serialized (CDR) ImageAnnotations for one frame (see image_annotations)."""
+    msg = image_annotations(pose, t_ns, geofence_px=geofence_px, path_px=path_px)
     return bytes(annotation_typestore().serialize_cdr(msg, ANNOTATIONS_MSGTYPE))
 
 
-def encode_detections(pose: RobotPose | None, t_ns: int, frame_id: str) -> bytes:
-    """A serialized (CDR) Detection2DArray for one frame."""
-    msg = detection_array(pose, t_ns, frame_id)
+def encode_detections(
+    pose: RobotPose | Box | None, t_ns: int, frame_id: str, score: float = 1.0
+) -> bytes:
+    """A serialized (CDR) Detection2DArray for one frame (see detection_array)."""
+    msg = detection_array(pose, t_ns, frame_id, score)
     return bytes(annotation_typestore().serialize_cdr(msg, DETECTIONS_MSGTYPE))
 
 

@@ -8,12 +8,21 @@ and always stops the robot, on an exception and on Ctrl-C too.
 from __future__ import annotations
 
 import abc
+import logging
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from types import TracebackType
 from typing import Self
 
 from camservo.types import STOP, Frame, Twist
+
+PublishListener = Callable[[int, Twist, str], None]
+"""Told of each command a RobotLink publishes: (stamp_ns, twist, why). stamp_ns is the
+ROS time of the publish on the link's clock (see RobotLink.sim_time); why is "send" (the
+loop's command), "repeat" (the link re-sending it), "watchdog" (zero because the loop went
+quiet) or "stop"."""
+
+_log = logging.getLogger(__name__)
 
 
 class ClosedOnExit:
@@ -70,7 +79,27 @@ class FrameSource(ClosedOnExit, abc.ABC):
 
 
 class RobotLink(ClosedOnExit, abc.ABC):
-    """Takes velocity commands for one robot. `send` returns the command really sent."""
+    """Takes velocity commands for one robot. `send` returns the command really sent.
+
+    A link calls `published_listener` (when set, e.g. by a Recorder's owner) with every
+    command it publishes, its own repeats and zeros included (`_report_published`).
+    """
+
+    published_listener: PublishListener | None = None
+    # The clock of the stamps a link reports: the wall clock (ns since 1970), or, for the
+    # simulator's link, the sim clock its camera stamps frames on.
+    sim_time: bool = False
+
+    def _report_published(self, stamp_ns: int, twist: Twist, why: str) -> None:
+        """Tell the listener of one published command. Its failure never stops the link
+        (a full disk must not keep a robot from being told zero): it is logged."""
+        listener = self.published_listener
+        if listener is None:
+            return
+        try:
+            listener(stamp_ns, twist, why)
+        except Exception as exc:
+            _log.warning("the published-command listener failed: %s", exc)
 
     @abc.abstractmethod
     def send(self, twist: Twist) -> Twist:

@@ -6,6 +6,18 @@ it flushes a complete MCAP chunk to disk every flush_interval_s of stamped time,
 `Recording` salvages a killed recording (`recover_recording`) before reading it.
 `Recording` reads frames by index or time without decoding the whole bag, and finds the
 frames whose bytes were damaged (recording_format: each frame carries a checksum).
+
+Times: the bag's stamps are wall-clock ROS time (recording_format's docstring). The
+Recorder takes times on its camera's clock (`clock_s`, the camera's now_s) and maps them
+with one offset taken when it opens; `Recording` subtracts the offset again, so every time
+it gives (Frame.t_s, times_s, frame_at, commands, truths, detections, published_commands)
+is on the camera's clock, as the loops saw it, for old and new recordings alike;
+`clock_offset_ns` turns them back into ROS time.
+
+Every command the robot link publishes (its repeats and watchdog zeros included) goes in
+too when the Recorder listens to the link (`Recorder.listen`), and each frame's detection
+goes out both as camservo's own RobotDetection and as Foxglove's ImageAnnotations (box,
+heading, geofence, path) with a vision_msgs Detection2DArray.
 """
 
 from __future__ import annotations
@@ -13,7 +25,10 @@ from __future__ import annotations
 import contextlib
 import math
 import operator
-from collections.abc import Generator, Iterator
+import threading
+import time
+from collections.abc import Callable, Generator, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,42 +37,61 @@ from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 
 from camservo.errors import CamservoError
-from camservo.io.base import ClosedOnExit
+from camservo.io.annotations import (
+    ANNOTATIONS_TOPIC,
+    DETECTIONS_TOPIC,
+    encode_annotations,
+    encode_detections,
+)
+from camservo.io.base import ClosedOnExit, RobotLink
 from camservo.io.recording_format import (
     CMD_VEL_TOPIC,
     DETECTION_TOPIC,
     FRAME_INDEX_FILENAME,
+    IMAGE_FRAME_ID,
     IMAGE_TOPIC,
     METADATA_FILENAME,
+    PUBLISH_REASONS,
+    PUBLISHED_REASON_TOPIC,
+    PUBLISHED_TOPIC,
     TOPIC_MSGTYPES,
     TRUTH_TOPIC,
     UnreadableFrameError,
     add_standard_connections,
     camservo_typestore,
+    clock_metadata_record,
+    clock_offset_from,
+    custom_data,
     decode_command,
     decode_detection,
     decode_frame,
+    decode_reason,
     decode_truth,
     encode_command,
+    encode_command_ns,
     encode_detection,
     encode_frame,
+    encode_reason,
     encode_truth,
+    mcap_storage,
     new_bag_writer,
-    ns_to_t_s,
     read_frame_index,
+    t_s_to_ns,
     write_frame_index,
 )
 from camservo.io.recording_recover import recover_recording, try_lock_exclusive
 from camservo.truth import GroundTruth
-from camservo.types import Box, Frame, Twist
+from camservo.types import Box, Frame, RobotPose, Twist
 
 __all__ = [
     "CMD_VEL_TOPIC",
     "DETECTION_TOPIC",
     "FRAME_INDEX_FILENAME",
     "IMAGE_TOPIC",
+    "PUBLISHED_TOPIC",
     "TRUTH_TOPIC",
     "FrameIndexError",
+    "PublishedCommand",
     "Recorder",
     "Recording",
     "UnreadableFrameError",
@@ -78,6 +112,16 @@ class FrameIndexError(CamservoError, IndexError):
     """A frame index or time outside the recording."""
 
 
+@dataclass(frozen=True)
+class PublishedCommand:
+    """One command the robot link put on the wire: t_s on the recording's camera clock,
+    why one of recording_format.PUBLISH_REASONS."""
+
+    t_s: float
+    twist: Twist
+    why: str
+
+
 def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
@@ -95,30 +139,17 @@ def _one_line_errors(path: Path, doing: str) -> Iterator[None]:
         raise CamservoError(f"{path}: {doing} ({_one_line(exc)})") from exc
 
 
-def mcap_storage(writer: Writer) -> McapWriter:
-    """The MCAP storage inside a rosbags Writer, checked for the internals we rely on.
-
-    rosbags buffers a chunk in memory and has no public flush, so kill-safety needs its
-    McapWriter's close_chunk() and bio (checked against rosbags 0.11.9). Raise loudly if an
-    upgrade moved them rather than silently losing the kill-safety.
-    """
-    storage = getattr(writer, "storage", None)
-    ok = (
-        isinstance(storage, McapWriter)
-        and callable(getattr(storage, "close_chunk", None))
-        and callable(getattr(getattr(storage, "bio", None), "flush", None))
-    )
-    if not ok:
-        raise AssertionError(
-            "rosbags internals changed: Writer.storage is no longer an McapWriter with "
-            "close_chunk() and bio; camservo.io.recording cannot flush for kill-safety"
-        )
-    assert isinstance(storage, McapWriter)
-    return storage
+Points = list[tuple[float, float]]
 
 
 class Recorder(ClosedOnExit):
     """Writes a session recording to a new bag directory at path.
+
+    Times passed in are on clock_s (the camera's now_s: monotonic on real runs, sim time in
+    the simulator); the bag gets them as wall-clock ROS time, offset by wall now minus
+    clock_s() when the recorder opens. geofence_px and path_px (image pixels), when given,
+    are drawn in every frame's ImageAnnotations. Thread-safe: a link's repeat thread
+    reports its commands while the loop records frames.
 
     Kill-safe: whenever the stamped time has advanced by flush_interval_s since the last
     flush (and on the first message), the pending chunk is closed and written to the
@@ -126,7 +157,14 @@ class Recorder(ClosedOnExit):
     """
 
     def __init__(
-        self, path: Path, *, jpeg_quality: int = 90, flush_interval_s: float = 1.0
+        self,
+        path: Path,
+        *,
+        clock_s: Callable[[], float] = time.monotonic,
+        geofence_px: Points | None = None,
+        path_px: Points | None = None,
+        jpeg_quality: int = 90,
+        flush_interval_s: float = 1.0,
     ) -> None:
         self.path = Path(path)
         if not 0 <= jpeg_quality <= 100:
@@ -139,20 +177,28 @@ class Recorder(ClosedOnExit):
             raise CamservoError(f"{self.path}: already exists, refusing to overwrite it")
         self._jpeg_quality = int(jpeg_quality)
         self._flush_interval_ns = round(float(flush_interval_s) * 1e9)
+        self.clock_offset_ns = time.time_ns() - round(float(clock_s()) * 1e9)
+        """Wall-clock ROS time minus clock_s, in ns: what the bag's stamps add."""
+        self._overlay = {"geofence_px": geofence_px, "path_px": path_px}
+        self._lock = threading.RLock()
         self._writer, self._storage, self._connections = self._open()
         self._frame_stamps_ns: list[int] = []
         self._last_flush_ns: int | None = None
         self._unflushed = 0
         self._closed = False
+        self._links: list[RobotLink] = []
 
     def _open(self) -> tuple[Writer, McapWriter, dict[str, Connection]]:
         with _one_line_errors(self.path, "cannot create recording"):
-            writer = new_bag_writer(self.path)
+            writer = new_bag_writer(self.path, self.clock_offset_ns)
         try:
             storage = mcap_storage(writer)
             if not try_lock_exclusive(storage.bio):
                 raise CamservoError(f"{self.path}: another process is writing this recording")
             connections = add_standard_connections(writer)
+            # The schemas and channels wait in the first chunk; the offset goes first, so
+            # that a recording killed at any time still has it (recording_recover).
+            storage.bio.write(clock_metadata_record(self.clock_offset_ns))
             storage.bio.flush()  # the file header: a recording killed now is still MCAP
         except BaseException:
             writer.abort()
@@ -162,51 +208,91 @@ class Recorder(ClosedOnExit):
     def write_frame(self, frame: Frame) -> None:
         """Record one frame as a JPEG CompressedImage stamped with its capture time."""
         with _one_line_errors(self.path, "cannot record frame"):
-            t_ns, raw = encode_frame(frame, self._jpeg_quality)
-            self._write(IMAGE_TOPIC, t_ns, raw)
-        self._frame_stamps_ns.append(t_ns)
+            t_ns, raw = encode_frame(frame, self._jpeg_quality, self.clock_offset_ns)
+            with self._lock:
+                self._write(IMAGE_TOPIC, t_ns, raw)
+                self._frame_stamps_ns.append(t_ns)
 
     def write_command(self, t_s: float, twist: Twist) -> None:
-        """Record the velocity command sent at t_s."""
+        """Record the velocity command the loop sent at t_s."""
         with _one_line_errors(self.path, "cannot record command"):
-            self._write(CMD_VEL_TOPIC, *encode_command(t_s, twist))
+            self._write(CMD_VEL_TOPIC, *encode_command(t_s, twist, self.clock_offset_ns))
 
     def write_truth(self, truth: GroundTruth) -> None:
         """Record the simulator's ground truth for one frame."""
         with _one_line_errors(self.path, "cannot record truth"):
-            self._write(TRUTH_TOPIC, *encode_truth(truth))
+            self._write(TRUTH_TOPIC, *encode_truth(truth, self.clock_offset_ns))
 
-    def write_detection(self, t_s: float, box: Box | None, score: float = 0.0) -> None:
-        """Record the robot's detected box in the frame stamped t_s (None: not found)."""
+    def write_detection(
+        self, t_s: float, box: Box | None, score: float = 0.0, *, pose: RobotPose | None = None
+    ) -> None:
+        """Record the robot's detected box in the frame stamped t_s (None: not found), and
+        the frame's annotations: the box, pose's heading when given, geofence and path."""
         with _one_line_errors(self.path, "cannot record detection"):
-            self._write(DETECTION_TOPIC, *encode_detection(t_s, box, score))
+            t_ns = t_s_to_ns(t_s, self.clock_offset_ns)
+            seen = pose if pose is not None else box
+            annotations = encode_annotations(seen, t_ns, **self._overlay)
+            detections = encode_detections(seen, t_ns, IMAGE_FRAME_ID, score)
+            with self._lock:
+                self._write(DETECTION_TOPIC, t_ns, encode_detection(t_ns, box, score))
+                self._write(ANNOTATIONS_TOPIC, t_ns, annotations)
+                self._write(DETECTIONS_TOPIC, t_ns, detections)
+
+    def write_published(
+        self, stamp_ns: int, twist: Twist, why: str, *, sim_time: bool = False
+    ) -> None:
+        """Record one command a robot link published (a PublishListener's call): stamp_ns
+        is wall-clock ROS time, or with sim_time on the camera's clock. Once the recording
+        is closed it is dropped: a link outlives the recording and keeps stopping."""
+        if why not in PUBLISH_REASONS:
+            raise CamservoError(f"{self.path}: unknown publish reason {why!r}")
+        t_ns = int(stamp_ns) + (self.clock_offset_ns if sim_time else 0)
+        with _one_line_errors(self.path, "cannot record published command"), self._lock:
+            if self._closed:
+                return
+            self._write(PUBLISHED_TOPIC, *encode_command_ns(t_ns, twist))
+            self._write(PUBLISHED_REASON_TOPIC, t_ns, encode_reason(why))
+
+    def listen(self, robot: RobotLink) -> None:
+        """Record every command robot publishes from now until this recording closes."""
+
+        def listener(stamp_ns: int, twist: Twist, why: str) -> None:
+            self.write_published(stamp_ns, twist, why, sim_time=robot.sim_time)
+
+        robot.published_listener = listener
+        self._links.append(robot)
 
     def _write(self, topic: str, t_ns: int, raw: bytes) -> None:
-        if self._closed:
-            raise CamservoError(f"{self.path}: recording is closed, cannot write to it")
-        self._writer.write(self._connections[topic], t_ns, raw)
-        self._unflushed += 1
-        due = self._last_flush_ns is None or t_ns - self._last_flush_ns >= self._flush_interval_ns
-        if due:
-            self.flush()
-            self._last_flush_ns = t_ns
+        with self._lock:
+            if self._closed:
+                raise CamservoError(f"{self.path}: recording is closed, cannot write to it")
+            self._writer.write(self._connections[topic], t_ns, raw)
+            self._unflushed += 1
+            last = self._last_flush_ns
+            if last is None or abs(t_ns - last) >= self._flush_interval_ns:
+                self.flush()
+                self._last_flush_ns = t_ns
 
     def flush(self) -> None:
         """Write everything recorded so far to the file as complete MCAP records."""
-        if self._closed or not self._unflushed:
-            return
-        self._storage.close_chunk()
-        self._storage.bio.flush()
-        self._unflushed = 0
+        with self._lock:
+            if self._closed or not self._unflushed:
+                return
+            self._storage.close_chunk()
+            self._storage.bio.flush()
+            self._unflushed = 0
 
     def close(self) -> None:
         """Finish the bag (index, metadata.yaml) and write the frame index sidecar."""
-        if self._closed:
-            return
-        self._closed = True
-        with _one_line_errors(self.path, "cannot finish recording"):
-            self._writer.close()
-            write_frame_index(self.path, self._frame_stamps_ns)
+        for robot in self._links:
+            robot.published_listener = None
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            with _one_line_errors(self.path, "cannot finish recording"):
+                self._writer.close()
+                write_frame_index(self.path, self._frame_stamps_ns)
 
 
 class Recording(ClosedOnExit):
@@ -226,12 +312,15 @@ class Recording(ClosedOnExit):
             self.recovered_messages = recover_recording(self.path)
         self._reader = self._open_reader()
         try:
+            with _one_line_errors(self.path, "damaged metadata"):
+                self.clock_offset_ns = clock_offset_from(custom_data(self._reader))
+            """Wall-clock ROS time minus the camera clock in ns (0: a version 1 recording)."""
             self._connections = self._find_connections()
             self._stamps_ns = self._load_frame_stamps()
         except BaseException:
             self._reader.close()
             raise
-        self._times_s = ns_to_t_s(self._stamps_ns.astype(np.float64))
+        self._times_s = (self._stamps_ns - self.clock_offset_ns).astype(np.float64) / 1e9
         self._times_s.flags.writeable = False
         self.unreadable: dict[int, str] = {}
         """Frames found unreadable so far (position: why); `unreadable_note` says it."""
@@ -292,7 +381,8 @@ class Recording(ClosedOnExit):
 
     @property
     def times_s(self) -> np.ndarray:
-        """Capture times of all frames in bag order (read-only), quantized to 1 ns."""
+        """Capture times of all frames in bag order (read-only), quantized to 1 ns, on the
+        camera's clock (the bag's stamps less clock_offset_ns)."""
         return self._times_s
 
     def frame(self, i: int) -> Frame:
@@ -314,7 +404,7 @@ class Recording(ClosedOnExit):
         """Frame i; UnreadableFrameError when it is damaged, a refusal of the whole
         recording when too many of its frames are."""
         try:
-            return decode_frame(raw, t_ns, i)
+            return decode_frame(raw, t_ns, i, self.clock_offset_ns)
         except UnreadableFrameError as exc:
             self.unreadable[i] = str(exc)
             limit = max(UNREADABLE_SKIPPED_ANYWAY, int(MAX_UNREADABLE_SHARE * len(self)))
@@ -383,17 +473,31 @@ class Recording(ClosedOnExit):
     def commands(self) -> list[tuple[float, Twist]]:
         """All velocity commands as (t_s, twist), in time order."""
         with self._reading():
-            return [decode_command(raw) for _, _, raw in self._messages(CMD_VEL_TOPIC)]
+            msgs = self._messages(CMD_VEL_TOPIC)
+            return [decode_command(raw, self.clock_offset_ns) for _, _, raw in msgs]
+
+    def published_commands(self) -> list[PublishedCommand]:
+        """Every command the robot link published, in time order (empty for a recording
+        whose link was not listened to, or made before they were recorded)."""
+        offset = self.clock_offset_ns
+        with self._reading():
+            twists = [decode_command(raw, offset) for _, _, raw in self._messages(PUBLISHED_TOPIC)]
+            whys = [decode_reason(raw) for _, _, raw in self._messages(PUBLISHED_REASON_TOPIC)]
+        if len(whys) != len(twists):  # a kill between the pair: the reason is unknown
+            whys = (whys + ["unknown"] * len(twists))[: len(twists)]
+        return [PublishedCommand(t, tw, why) for (t, tw), why in zip(twists, whys, strict=True)]
 
     def truths(self) -> list[GroundTruth]:
         """All ground-truth records, in time order (empty for real-camera recordings)."""
         with self._reading():
-            return [decode_truth(raw) for _, _, raw in self._messages(TRUTH_TOPIC)]
+            msgs = self._messages(TRUTH_TOPIC)
+            return [decode_truth(raw, self.clock_offset_ns) for _, _, raw in msgs]
 
     def detections(self) -> list[tuple[float, Box | None, float]]:
         """(frame time, box or None, score) as the pipeline detected the robot, in time order."""
         with self._reading():
-            return [decode_detection(raw) for _, _, raw in self._messages(DETECTION_TOPIC)]
+            msgs = self._messages(DETECTION_TOPIC)
+            return [decode_detection(raw, self.clock_offset_ns) for _, _, raw in msgs]
 
     def close(self) -> None:
         if self._reader.is_open:

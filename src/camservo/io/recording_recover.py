@@ -9,7 +9,9 @@ rewrite them as a proper bag with rosbags' Writer.
 The original is never lost: it is renamed `*.mcap.partial` first, the new bag is written
 in a scratch directory inside the bag, moved in with metadata.yaml last (its presence
 marks a finished bag), and only then is the partial file deleted. A recovery that is
-itself interrupted restarts from the `.partial` file.
+itself interrupted restarts from the `.partial` file. The clock offset (recording_format)
+comes from the MCAP metadata record the Recorder writes first; a recording made before it
+had one gets offset 0, as it was stamped.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
 
-from mcap.records import Channel, McapRecord, Message, Schema
+from mcap.records import Channel, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import Writer
@@ -30,6 +32,8 @@ from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_
 
 from camservo.errors import CamservoError
 from camservo.io.recording_format import (
+    CLOCK_METADATA_NAME,
+    CLOCK_OFFSET_KEY,
     FRAME_INDEX_FILENAME,
     IMAGE_TOPIC,
     METADATA_FILENAME,
@@ -158,7 +162,11 @@ def _copy_records(records: Iterator[McapRecord], writer: Writer) -> tuple[int, l
     image_stamps_ns: list[int] = []
     count = 0
     for record in records:
-        if isinstance(record, Schema):
+        if isinstance(record, Metadata) and record.name == CLOCK_METADATA_NAME:
+            offset = record.metadata.get(CLOCK_OFFSET_KEY)
+            if offset is not None:
+                writer.set_custom_data(CLOCK_OFFSET_KEY, offset)
+        elif isinstance(record, Schema):
             schemas[record.id] = record
         elif isinstance(record, Channel) and record.id not in connections:
             # Channels repeat in the summary of a file that was in fact complete.

@@ -10,7 +10,8 @@ liveliness tokens), so its ROS 2 graph sees a node `camservo` publishing /cmd_ve
 The link re-sends the last command at a fixed rate (a dropped packet is replaced
 within a period), and its own watchdog sends zero when the control loop stops calling
 `send` for watchdog_s: a hung loop cannot leave the robot driving. Zero also goes out on
-`stop` and `close`.
+`stop` and `close`. Each command put on the wire is reported to the link's
+`published_listener` (RobotLink) with the stamp in its header and why it went out.
 """
 
 from __future__ import annotations
@@ -314,25 +315,31 @@ class ZenohRobotLink(RobotLink):
         self._last_call_s = time.monotonic()
         self.sent_count = 0
         self.watchdog_stops = 0
+        self._watchdogged = False  # the last command is the watchdog's zero
         self._closed = threading.Event()
         self._thread = threading.Thread(target=self._repeat, name="zenoh-cmd-repeat", daemon=True)
         self._thread.start()
 
-    def _publish(self, twist: Twist) -> None:
+    def _publish(self, twist: Twist, why: str) -> None:
         t_ns = time.time_ns()  # the header's stamp and the attachment's, one instant
         payload = twist_to_cdr(twist, self.cfg.msg_type, t_ns / 1e9)
         attachment = None if self.rmw is None else self.rmw.next_attachment(t_ns)
         self.publisher.put(payload, attachment=attachment)
         self.sent_count += 1
+        self._report_published(t_ns, twist, why)
 
-    def send(self, twist: Twist) -> Twist:
+    def send(self, twist: Twist, why: str = "send") -> Twist:
         sent = twist.clipped(self.cfg.max_v_mps, self.cfg.max_omega_radps)
         with self._lock:
             if self._closed.is_set():
                 raise CamservoError("the Zenoh robot link is closed")
             self._last, self._last_call_s = sent, time.monotonic()
-            self._publish(sent)
+            self._watchdogged = False
+            self._publish(sent, why)
         return sent
+
+    def stop(self) -> Twist:
+        return self.send(STOP, "stop")
 
     @property
     def reachable(self) -> bool:
@@ -349,9 +356,9 @@ class ZenohRobotLink(RobotLink):
             with self._lock:
                 stale = time.monotonic() - self._last_call_s > self.cfg.watchdog_s
                 if stale and not self._last.is_zero:
-                    self._last = STOP
+                    self._last, self._watchdogged = STOP, True
                     self.watchdog_stops += 1
-                self._publish(self._last)
+                self._publish(self._last, "watchdog" if self._watchdogged else "repeat")
 
     def close(self) -> None:
         if self._closed.is_set():
@@ -359,7 +366,7 @@ class ZenohRobotLink(RobotLink):
         with self._lock:
             self._last = STOP
             self._closed.set()
-            self._publish(STOP)
+            self._publish(STOP, "stop")
         self._thread.join(timeout=2.0)
         self.publisher.undeclare()
         if self.rmw is not None:

@@ -45,15 +45,22 @@ class SimCamera(FrameSource):
 
 
 class SimRobot(RobotLink):
-    """Commands go to the simulated robot; `last_sent` is what it was really given."""
+    """Commands go to the simulated robot; `last_sent` is what it was really given. It
+    has no wire to repeat on: it reports each command once, stamped with sim time."""
+
+    sim_time = True
 
     def __init__(self, sim: Simulation) -> None:
         self.sim = sim
         self.last_sent: Twist = STOP
 
-    def send(self, twist: Twist) -> Twist:
+    def send(self, twist: Twist, why: str = "send") -> Twist:
         self.last_sent = self.sim.command(twist)
+        self._report_published(round(self.sim.now_s() * 1e9), self.last_sent, why)
         return self.last_sent
+
+    def stop(self) -> Twist:
+        return self.send(STOP, "stop")
 
 
 class SimDevices(Devices):

@@ -118,11 +118,12 @@ def drive_recorded(
     with (
         sim,
         stop_on_signals() as stop,
-        Recorder(out) as rec,
+        Recorder(out, clock_s=sim.now_s) as rec,
         SimRobot(sim) as robot,
         SimCamera(sim) as cam,
         Progress() as progress,
     ):
+        rec.listen(robot)
         task = progress.add_task(describe(), total=total)
         while not stop.requested:
             frame = cam.read()

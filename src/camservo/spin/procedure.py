@@ -108,7 +108,8 @@ def spin(
     spans: list[SpinSpan] = []
     window: _Window | None = None
     try:
-        with stop_on_signals() as stop, Recorder(out) as rec:
+        with stop_on_signals() as stop, Recorder(out, clock_s=camera.now_s) as rec:
+            rec.listen(robot)  # the link's own repeats and zeros too
             window = _Window(camera, robot, rec)
             try:
                 for place in range(cfg.places):

@@ -61,7 +61,12 @@ def run_wander(
     blind_s = controller.cfg.blind_timeout_s
     picture = FrozenPictureWatch(blind_s) if camera.repeats_pictures else None
     sent, frozen_stops = STOP, 0
-    with stop_on_signals() as signals, Recorder(out) as rec:
+    fence_px = list(controller.fence.polygon_px)
+    with (
+        stop_on_signals() as signals,
+        Recorder(out, clock_s=camera.now_s, geofence_px=fence_px) as rec,
+    ):
+        rec.listen(robot)  # the link's own repeats and zeros too
         requests = [r for r in (signals, stop_request) if r is not None]
         try:
             for frame in camera:
