@@ -351,6 +351,20 @@ class HubRobot(RobotLink):
     def reachable(self) -> bool:
         return self.hub.robot.reachable
 
+    # A step's recorder listens to the hub's own link: what it publishes, its repeats and
+    # watchdog zeros included, is what reached the robot.
+    @property  # type: ignore[override]
+    def published_listener(self):
+        return self.hub.robot.published_listener
+
+    @published_listener.setter
+    def published_listener(self, listener) -> None:
+        self.hub.robot.published_listener = listener
+
+    @property  # type: ignore[override]
+    def sim_time(self) -> bool:
+        return self.hub.robot.sim_time
+
     def close(self) -> None:
         with self.hub.robot_lock:
             self.hub.robot.stop()
