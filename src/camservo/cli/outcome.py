@@ -55,13 +55,26 @@ def follow_exit_code(summary: Any) -> int:
     return SAFETY_STOP if getattr(summary, "fault", None) is not None else OK
 
 
+class _StderrHandler(logging.StreamHandler):
+    """Writes each record to sys.stderr as it is then: --json moves output around, and a
+    handler made once per process must not keep a stream that was swapped since."""
+
+    @property  # type: ignore[override]
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value) -> None:
+        pass
+
+
 def set_log_level(verbose: bool, quiet: bool) -> None:
     """DEBUG with --verbose, WARNING with --quiet, INFO otherwise, for camservo's loggers;
     their records go to stderr."""
     logger = logging.getLogger(LOGGER)
     logger.setLevel(logging.DEBUG if verbose else logging.WARNING if quiet else logging.INFO)
     if not any(getattr(h, "camservo_cli", False) for h in logger.handlers):
-        handler = logging.StreamHandler()  # sys.stderr as it is when a record comes
+        handler = _StderrHandler()
         handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
         handler.camservo_cli = True  # type: ignore[attr-defined]
         logger.addHandler(handler)
