@@ -170,7 +170,8 @@ def test_follow_drives_the_served_simulator_over_loopback(demo, served, tmp_path
     cfg.setdefault("safety", {})["min_heading_confidence"] = 0.0
     (root / "deployment.yaml").write_text(yaml.safe_dump(cfg))
     out = served.run("follow", "-d", str(root), "--max-seconds", "25")
-    assert out.returncode in (0, 1), out.stdout[-3000:] + out.stderr[-3000:]
+    # 3: stopped before the last corner (here --max-seconds passing), the robot stopped.
+    assert out.returncode in (0, 3), out.stdout[-3000:] + out.stderr[-3000:]
     assert "reached the last corner" in out.stdout or "stopped:" in out.stdout, out.stdout
     t_end = time.monotonic()
     poses = served.poses()
