@@ -37,12 +37,7 @@ from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 
 from camservo.errors import CamservoError
-from camservo.io.annotations import (
-    ANNOTATIONS_TOPIC,
-    DETECTIONS_TOPIC,
-    encode_annotations,
-    encode_detections,
-)
+from camservo.io import annotations as ann
 from camservo.io.base import ClosedOnExit, RobotLink
 from camservo.io.recording_format import (
     CMD_VEL_TOPIC,
@@ -231,12 +226,12 @@ class Recorder(ClosedOnExit):
         with _one_line_errors(self.path, "cannot record detection"):
             t_ns = t_s_to_ns(t_s, self.clock_offset_ns)
             seen = pose if pose is not None else box
-            annotations = encode_annotations(seen, t_ns, **self._overlay)
-            detections = encode_detections(seen, t_ns, IMAGE_FRAME_ID, score)
+            annotations = ann.encode_annotations(seen, t_ns, **self._overlay)
+            detections = ann.encode_detections(seen, t_ns, IMAGE_FRAME_ID, score)
             with self._lock:
                 self._write(DETECTION_TOPIC, t_ns, encode_detection(t_ns, box, score))
-                self._write(ANNOTATIONS_TOPIC, t_ns, annotations)
-                self._write(DETECTIONS_TOPIC, t_ns, detections)
+                self._write(ann.ANNOTATIONS_TOPIC, t_ns, annotations)
+                self._write(ann.DETECTIONS_TOPIC, t_ns, detections)
 
     def write_published(
         self, stamp_ns: int, twist: Twist, why: str, *, sim_time: bool = False
