@@ -59,7 +59,8 @@ def test_registering_twice_changes_nothing_and_leaves_other_types_alone():
     assert store.fielddefs == before and "sensor_msgs/msg/Image" in store.types
 
 
-def test_the_mcap_carries_ros2msg_schemas_a_foxglove_reader_decodes(tmp_path):
+def annotated_bag(tmp_path):
+    """A rosbag2/MCAP bag with one frame's annotations and detections; its .mcap file."""
     bag = tmp_path / "bag"
     writer = Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP)
     writer.open()
@@ -67,7 +68,11 @@ def test_the_mcap_carries_ros2msg_schemas_a_foxglove_reader_decodes(tmp_path):
     writer.write(conns[ann.ANNOTATIONS_TOPIC], 5, ann.encode_annotations(pose(), 5))
     writer.write(conns[ann.DETECTIONS_TOPIC], 5, ann.encode_detections(pose(), 5, "camera"))
     writer.close()
-    with (bag / "bag.mcap").open("rb") as f:
+    return bag / "bag.mcap"
+
+
+def test_the_mcap_carries_ros2msg_schemas_a_foxglove_reader_decodes(tmp_path):
+    with annotated_bag(tmp_path).open("rb") as f:
         seen = {}
         for schema, channel, message in make_reader(f).iter_messages():
             seen[channel.topic] = (schema.name, schema.encoding, schema.data.decode(), message)
@@ -88,14 +93,7 @@ def test_the_mcap_carries_ros2msg_schemas_a_foxglove_reader_decodes(tmp_path):
 def test_mcap_ros2_support_decodes_the_annotations_from_the_file_alone(tmp_path):
     from mcap_ros2.decoder import DecoderFactory
 
-    bag = tmp_path / "bag"
-    writer = Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP)
-    writer.open()
-    conns = ann.add_annotation_connections(writer)
-    writer.write(conns[ann.ANNOTATIONS_TOPIC], 5, ann.encode_annotations(pose(), 5))
-    writer.write(conns[ann.DETECTIONS_TOPIC], 5, ann.encode_detections(pose(), 5, "camera"))
-    writer.close()
-    with (bag / "bag.mcap").open("rb") as f:
+    with annotated_bag(tmp_path).open("rb") as f:
         decoded = {
             channel.topic: msg
             for _, channel, _, msg in make_reader(
