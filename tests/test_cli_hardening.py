@@ -55,6 +55,7 @@ def the_line(stderr):
         (["follow", "-d", "{tmp}", "--max-seconds", "nan"], "--max-seconds"),
         (["follow", "-d", "{tmp}", "--seed", "-3"], "--seed"),
         (["train", "detector", "-d", "{tmp}", "--epochs", "0"], "--epochs"),
+        (["train", "detector", "-d", "{tmp}", "--steps", "0"], "--steps"),
         (["train", "orientation", "-d", "{tmp}", "--name", "../../elsewhere"], "--name"),
         (["demo", "--seed", "-1", "--out", "{tmp}/demo"], "--seed"),
         (["spin", "-d", "{tmp}/d", "--tls-ca", "{tmp}/no-such.pem"], "--tls-ca"),
@@ -66,6 +67,22 @@ def test_values_out_of_bounds_are_one_line_before_anything_runs(tmp_path, capsys
     line = the_line(capsys.readouterr().err)
     assert line.startswith("error:") and f"'{option}'" in line
     assert not (tmp_path / "d").exists() and not (tmp_path / "bag").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--video", "{tmp}/v.mp4"], "--video and --boxes go together"),
+        (["--images", "{tmp}", "--video", "{tmp}/v.mp4", "--boxes", "{tmp}/b"], "not both"),
+        (["--images", "{tmp}", "--classes", "robot"], "want class ids like 1 or 1,3"),
+        (["--images", "{tmp}/none"], "no such folder"),
+    ],
+)
+def test_the_detector_s_own_pictures_are_refused_in_one_line(tmp_path, capsys, args, says):
+    (tmp_path / "deployment.yaml").write_text("{}\n")
+    code = run(["train", "detector", "-d", str(tmp_path), *(a.format(tmp=tmp_path) for a in args)])
+    assert code == 2
+    assert says in the_line(capsys.readouterr().err)
 
 
 def test_timeout_zero_for_the_agent_is_one_line_in_its_own_process():

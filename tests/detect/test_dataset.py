@@ -3,13 +3,16 @@ import pytest
 
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.dataset import (
-    background_crop_origin,
     build_dataset,
+    crop_labels,
     robot_crop_origin,
-    split_spins,
+    shuffled_split,
+    split_groups,
     yolo_label,
 )
+from camservo.detect.sources import spin_images
 from camservo.errors import CamservoError
+from camservo.io.recording import Recording
 from camservo.spin.schema import LabelledFrame, SpinLabels
 from camservo.types import Box
 
@@ -19,12 +22,19 @@ from camservo.types import Box
     [(5, 1, ([0, 1, 2, 3], [4])), (3, 2, ([0], [1, 2]))],
 )
 def test_split_by_spin(n, val, expected):
-    assert split_spins(n, val) == expected
+    assert split_groups(list(range(n)), val) == expected
 
 
 def test_split_needs_a_training_spin():
     with pytest.raises(CamservoError, match="none of the 2"):
-        split_spins(2, 2)
+        split_groups([0, 1], 2)
+
+
+def test_a_folder_split_is_seeded_and_holds_one_out_at_least():
+    train, val = shuffled_split(list(range(10)), 0.2, seed=3)
+    assert len(val) == 2 and sorted(train + val) == list(range(10))
+    assert shuffled_split(list(range(10)), 0.2, seed=3) == (train, val)
+    assert len(shuffled_split([0, 1, 2], 0.01, seed=0)[1]) == 1
 
 
 def test_yolo_label_is_normalised_to_the_crop():
@@ -43,21 +53,25 @@ def test_robot_crops_hold_the_whole_box_and_stay_in_the_image(seed):
     assert u <= box.u1 and box.u2 <= u + 160 and v <= box.v1 and box.v2 <= v + 160
 
 
-def test_background_crops_miss_the_robot():
-    rng = np.random.default_rng(1)
-    box = Box(300, 200, 340, 260)
-    for _ in range(20):
-        u, v = background_crop_origin(box, (640, 480), (160, 160), rng)
-        assert u + 160 <= box.u1 or u >= box.u2 or v + 160 <= box.v1 or v >= box.v2
+def test_crop_labels_keep_every_robot_mostly_inside_and_drop_slivers():
+    inside, half_out, sliver = Box(10, 10, 30, 30), Box(70, 10, 90, 30), Box(78, 50, 100, 70)
+    lines = crop_labels((inside, half_out, sliver), (0, 0), (80, 80)).splitlines()
+    assert lines == [
+        yolo_label(inside, (0, 0), (80, 80)),
+        yolo_label(Box(70, 10, 80, 30), (0, 0), (80, 80)),
+    ]
 
 
 def test_dataset_keeps_validation_spins_out_of_training(spin_dataset_inputs, tmp_path):
     recording, labels = spin_dataset_inputs
-    cfg = DetectorTrainConfig(crop_px=64, frame_stride=1, background_crops=0.5, val_spins=1)
-    summary = build_dataset(recording, labels, cfg, tmp_path / "ds")
+    cfg = DetectorTrainConfig(
+        crop_px=64, frame_stride=1, background_crops=0.5, val_spins=1, min_epoch_crops=1
+    )
+    with Recording(recording) as rec:
+        summary = build_dataset(spin_images(rec, labels), cfg, tmp_path / "ds", ([0, 1], [2]))
     val_frames = {f.frame for f in labels.frames if f.spin == 2}
     train_names = list((tmp_path / "ds/images/train").glob("*.jpg"))
-    assert summary.val_spins == [2] and summary.train_spins == [0, 1]
+    assert summary.val_groups == [2] and summary.train_groups == [0, 1]
     assert not any(int(p.stem[1:7]) in val_frames for p in train_names)
     assert summary.train_images == len(train_names) > 0
     for label in (tmp_path / "ds/labels/train").glob("*.txt"):

@@ -47,7 +47,7 @@ sim:
   actors: false
   camera: {width_px: 160, height_px: 120, fps: 10}
 spin: {places: 3, turns: 1, omega_radps: 3.0, settle_s: 0.2}
-detector: {epochs: 1, crop_px: 64, batch: 8, frame_stride: 1, infer_imgsz: 160}
+detector: {epochs: 1, crop_px: 64, batch: 8, frame_stride: 1, infer_imgsz: 160, min_val_map50: 0}
 """
 
 
@@ -87,7 +87,7 @@ def test_spin_label_train_export_offline(tiny_deployment):
     ):
         assert (root / path).exists(), path
     metrics = json.loads((root / "detector/metrics.json").read_text())
-    assert metrics["val_spins"] == [2] and metrics["train_images"] > 0
+    assert metrics["val_groups"] == [2] and metrics["train_images"] > 0
     rotation = json.loads((root / "spin/rotation.json").read_text())
     assert 0.2 < rotation["s_per_rad"] < 0.6  # about 1 / 3.0 rad/s, plus spin-up
 

@@ -19,7 +19,9 @@ from hypothesis import strategies as st
 from camservo.config import load_json
 from camservo.deployment import Deployment
 from camservo.detect.config import DetectorTrainConfig
-from camservo.detect.dataset import build_dataset
+from camservo.detect.dataset import build_dataset, split_groups
+from camservo.detect.sources import spin_images
+from camservo.io.recording import Recording
 from camservo.spin.schema import SPINS_FILE, RotationCalibration, SpinLabels
 from camservo.spin.steps import label_spins
 from camservo.wander.controller import WanderConfig, WanderController
@@ -133,7 +135,14 @@ def test_a_labels_file_is_refused_in_one_line_or_makes_a_dataset(deploy, fuzz_di
     labels = refused_or_done(load_json, deploy.spin_labels, SpinLabels, "labels")
     if labels is None:
         return
-    cfg = DetectorTrainConfig(crops_per_frame=1, crop_px=64, val_spins=1)
+    cfg = DetectorTrainConfig(crops_per_frame=1, crop_px=64, val_spins=1, min_epoch_crops=1)
     out = fuzz_dir / "dataset"
-    refused_or_done(build_dataset, deploy.spin_recording, labels, cfg, out)
+
+    def build() -> None:
+        n_spins = max(f.spin for f in labels.frames) + 1
+        with Recording(deploy.spin_recording) as rec:
+            split = split_groups(list(range(n_spins)), cfg.val_spins)
+            build_dataset(spin_images(rec, labels), cfg, out, split)
+
+    refused_or_done(build)
     shutil.rmtree(out, ignore_errors=True)

@@ -193,30 +193,72 @@ def label_spins(
 @train_app.command("detector")
 def train_detector(
     deployment: DeployOpt,
+    images: Annotated[
+        str | None,
+        typer.Option(help="learn from a folder or glob of pictures with YOLO labels, not spins"),
+    ] = None,
+    classes: Annotated[
+        str | None,
+        typer.Option(help="with --images: the label classes that are the robot, e.g. 1,3"),
+    ] = None,
+    video: Annotated[
+        Path | None, typer.Option(help="learn from a video with boxes drawn on a few frames")
+    ] = None,
+    boxes: Annotated[
+        Path | None, typer.Option(help="with --video: its drawn boxes (camservo.video_boxes JSON)")
+    ] = None,
+    steps: Annotated[int | None, typer.Option(min=1, help="gradient steps at most")] = None,
     epochs: EpochsOpt = None,
     model: Annotated[
         str | None, typer.Option(help="model yaml (from scratch) or .pt weights")
     ] = None,
-    crop_px: Annotated[int | None, typer.Option(min=1, help="training crop size in pixels")] = None,
+    crop_px: Annotated[
+        int | None,
+        typer.Option(min=1, help="training crop size in pixels (default: from the boxes)"),
+    ] = None,
 ) -> None:
-    """Train the YOLO robot detector on the labelled spins; exports ONNX beside it."""
+    """Train the YOLO robot detector (on the labelled spins by default); exports ONNX beside it.
+
+    Training stops at a validation plateau or after --steps; a detector that validates
+    below the deployment's detector.min_val_map50 fails the step."""
+    from camservo.detect.steps import DetectorInput
     from camservo.detect.steps import train_detector as run
+    from camservo.errors import CamservoError
     from camservo.events import Message
 
+    if (images is not None) + (video is not None) > 1:
+        raise CamservoError("train detector: --images or --video, not both")
+    if (video is None) != (boxes is None):
+        raise CamservoError("train detector: --video and --boxes go together")
     deploy = _open(deployment)
     cfg = deploy.load_config()
-    detector = _updated(cfg.detector, epochs=epochs, model=model, crop_px=crop_px)
+    detector = _updated(cfg.detector, steps=steps, epochs=epochs, model=model, crop_px=crop_px)
     cfg = cfg.model_copy(update={"detector": detector})
+    source = DetectorInput(images, _class_ids(classes), video, boxes)
     sink = make_sink(console)
-    if not detector.model.endswith(".pt"):
-        sink(
-            Message(
-                "train_detector",
-                f"training {detector.model} from random weights (offline: nothing to download)",
-            )
-        )
-    run(deploy, detector, sink)
+    if detector.model.endswith(".yaml"):
+        start = f"{detector.model} from random weights (offline: nothing to download)"
+    elif detector.model == "base":
+        start = "from camservo's base detector (the simulator's robots and rooms)"
+    else:
+        start = f"from {detector.model}"
+    sink(Message("train_detector", f"training {start}"))
+    run(deploy, detector, sink, source)
     deploy.save_config(cfg)
+
+
+def _class_ids(text: str | None) -> tuple[int, ...] | None:
+    from camservo.errors import CamservoError
+
+    if text is None:
+        return None
+    try:
+        ids = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise CamservoError(f"--classes {text!r}: want class ids like 1 or 1,3") from None
+    if not ids or min(ids) < 0:
+        raise CamservoError(f"--classes {text!r}: want class ids like 1 or 1,3")
+    return ids
 
 
 @_moves

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from camservo.config import Seed
@@ -10,40 +12,70 @@ from camservo.config import Seed
 class DetectorTrainConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     model: str = Field(
-        "yolov8n.yaml",
-        description="an Ultralytics model yaml (trains from scratch) or a .pt weights file",
+        "base",
+        description="base (the detector camservo ships, trained on the simulator's robots "
+        "and rooms), an Ultralytics model yaml (random weights) or a .pt weights file",
     )
-    crop_px: int = Field(
-        160,
+    crop_px: int | None = Field(
+        None,
         ge=64,
         le=1280,
         description="training crops, at full camera resolution, so the model sees the robot "
-        "at the scale it will detect it",
+        "at the scale it will detect it; None: CROP_ROBOT_SIZES times the drawn boxes' size",
     )
     crops_per_frame: int = Field(1, ge=1, le=8)
     background_crops: float = Field(
         0.15, ge=0, le=1, description="share of extra crops without the robot"
     )
-    frame_stride: int = Field(2, ge=1, le=100, description="use every n-th spin frame")
-    val_spins: int = Field(1, ge=1, description="spins held out for validation")
-    # 20 epochs of 160 px crops from five spins train in about 5 minutes on 2 cores. 7
-    # epochs after a 1-epoch warm-up met the detector's bars in office_1 and the workshop
-    # (mAP50 0.995, centre error 1.5 to 1.7 px), but the workshop's wander on that
-    # detector gave heading labels twice as far from the truth (a median of 2.4 degrees
-    # against 1.3): its boxes sit less tightly (docs/results/detector.md).
-    epochs: int = Field(20, ge=1, le=1000)
+    frame_stride: int = Field(
+        2, ge=1, le=100, description="use every n-th interpolated frame (drawn frames: all)"
+    )
+    val_spins: int = Field(1, ge=1, description="spins (or video stretches) held out")
+    val_share: float = Field(
+        0.2, gt=0, lt=1, description="a folder of pictures: the share held out, one at least"
+    )
+    # Training is counted in gradient steps: on a few dozen pictures an epoch is one or two
+    # steps, on five spins fifty. 20 epochs of five spins' 160 px crops were about 950
+    # steps, which met the detector's bars in office_1 and the workshop (mAP50 0.995,
+    # centre error 1.5 to 1.7 px; docs/results/detector.md).
+    steps: int = Field(1000, ge=1, le=100_000, description="gradient steps at most")
+    patience_steps: int = Field(
+        300, ge=1, description="stop when validation has not improved for this many steps"
+    )
+    epochs: int | None = Field(
+        None, ge=1, le=1000, description="train this many epochs instead of counting steps"
+    )
+    patience: int | None = Field(
+        None, ge=1, description="patience in epochs instead of patience_steps"
+    )
+    min_epoch_crops: int = Field(
+        256, ge=1, le=100_000, description="few pictures: more random crops of each, to this"
+    )
     warmup_epochs: float = Field(3.0, ge=0, le=100, description="Ultralytics' warm-up")
     batch: int = Field(16, ge=1, le=256)
-    patience: int = Field(100, ge=1)
     seed: Seed = 0
     infer_imgsz: int = Field(640, ge=64, le=2048, description="inference on the whole frame")
-    window_px: int = Field(
-        224, ge=64, le=1024, description="while tracking, search this square around the last box"
+    search_max_px: int = Field(
+        640,
+        ge=64,
+        le=4096,
+        description="the whole-frame search shrinks a larger frame to this long side "
+        "(the window stays at full resolution)",
+    )
+    window_px: int | None = Field(
+        None,
+        ge=64,
+        le=1024,
+        description="while tracking, search this square around the last box; None: "
+        "WINDOW_ROBOT_SIZES times the drawn boxes' size",
     )
     # In the 45-minute wanders false boxes scored under 0.6 in 99 % of frames and the robot
     # over 0.6 in 94.5 to 100 % (the workshop the least; benchmarks/detector_scores.py).
     window_sure_score: float = Field(
         0.6, ge=0, lt=1, description="a window whose best box scores less: search the frame"
+    )
+    min_val_map50: float = Field(
+        0.5, ge=0, le=1, description="a detector that validates below this fails the step"
     )
     conf: float = Field(0.25, gt=0, lt=1)
     iou: float = Field(0.5, gt=0, lt=1)
@@ -55,6 +87,8 @@ class DetectorTrainConfig(BaseModel):
 # still gives the steps after it a box where this detector is unsure.
 SMOKE_DETECTOR = {
     "epochs": 40,
+    # One-epoch test runs of it validate near 0: the steps after it are what smoke-tests.
+    "min_val_map50": 0.0,
     "frame_stride": 1,
     "batch": 8,
     "crop_px": 64,
@@ -62,3 +96,15 @@ SMOKE_DETECTOR = {
     "window_px": 128,
     "conf": 0.001,
 }
+
+
+# The built-in robot's boxes are about 79 px on their long side at 640x480 (the demo's
+# spins), where 160 px crops and a 224 px window served (docs/results/detector.md): sizes
+# in proportion to the drawn boxes keep that context for a robot of any size, rounded up
+# to the network's stride of 32.
+CROP_ROBOT_SIZES = 2.0
+WINDOW_ROBOT_SIZES = 2.8
+
+
+def robot_sized_px(robot_px: float, robot_sizes: float, lo: int = 64, hi: int = 1024) -> int:
+    return int(min(hi, max(lo, -(-math.ceil(robot_px * robot_sizes) // 32) * 32)))

@@ -1,14 +1,18 @@
-"""The detector's training set in the YOLO folder layout, from the labelled spin frames.
+"""The detector's training set in the YOLO folder layout, from labelled pictures.
 
 Training uses crops at the camera's full resolution rather than whole frames shrunk to
 the network's input: the detector then runs on whole frames at full resolution (a fully
 convolutional network does not mind the larger input) and sees the robot at the very
-scale it learned it, for the same training cost as a shrunk frame. Train and validation
-are split by spin, never by frame: neighbouring frames are near copies.
+scale it learned it, for the same training cost as a shrunk frame. A frame larger than
+the whole-frame search (`search_max_px`) is searched shrunk, so it also gives crops of
+the shrunk frame: the robot at the search's scale. Train and validation are split by
+group (a spin, a video's stretch, a picture), never by frame: neighbouring frames are
+near copies. Every picture whose boxes a person drew is used, whatever the stride.
 """
 
 from __future__ import annotations
 
+import math
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,30 +21,17 @@ import cv2
 import numpy as np
 import yaml
 
-from camservo.detect.config import DetectorTrainConfig
+from camservo.detect.config import (
+    CROP_ROBOT_SIZES,
+    WINDOW_ROBOT_SIZES,
+    DetectorTrainConfig,
+    robot_sized_px,
+)
+from camservo.detect.sources import LabelledImage, robot_size_px
 from camservo.errors import CamservoError
-from camservo.io.recording import Recording
-from camservo.spin.schema import SpinLabels
 from camservo.types import Box
 
 CLASS_NAMES = {0: "robot"}
-
-
-@dataclass(frozen=True)
-class DatasetSummary:
-    data_yaml: Path
-    train_images: int
-    val_images: int
-    train_spins: list[int]
-    val_spins: list[int]
-
-
-def split_spins(n_spins: int, val_spins: int) -> tuple[list[int], list[int]]:
-    """The last val_spins spins validate, the rest train."""
-    if val_spins >= n_spins:
-        raise CamservoError(f"{val_spins} validation spins leave none of the {n_spins} to train on")
-    spins = list(range(n_spins))
-    return spins[: n_spins - val_spins], spins[n_spins - val_spins :]
 
 
 def yolo_label(box: Box, origin: tuple[int, int], crop_wh: tuple[int, int]) -> str:
@@ -64,73 +55,167 @@ def robot_crop_origin(
         lo_u = hi_u = int(box.centre_px[0] - cw / 2)
     if lo_v > hi_v:
         lo_v = hi_v = int(box.centre_px[1] - ch / 2)
-    u = int(rng.integers(max(0, lo_u), max(0, min(hi_u, iw - cw)) + 1))
-    v = int(rng.integers(max(0, lo_v), max(0, min(hi_v, ih - ch)) + 1))
-    return min(u, iw - cw), min(v, ih - ch)
+    return _between(lo_u, hi_u, iw - cw, rng), _between(lo_v, hi_v, ih - ch, rng)
 
 
-def background_crop_origin(
-    box: Box, image_wh: tuple[int, int], crop_wh: tuple[int, int], rng: np.random.Generator
+def _between(lo: int, hi: int, top: int, rng: np.random.Generator) -> int:
+    """A random integer in [lo, hi] clamped to [0, top]: a box at the edge keeps a range."""
+    lo = min(max(lo, 0), max(top, 0))
+    hi = min(max(hi, lo), max(top, 0))
+    return int(rng.integers(lo, hi + 1))
+
+
+# A robot cut by a crop's edge is labelled if this share of its box is inside; less of
+# it is too little to learn from, and leaving it out costs less than a wrong label.
+MIN_VISIBLE_SHARE = 0.4
+
+
+@dataclass(frozen=True)
+class DatasetSummary:
+    data_yaml: Path
+    train_images: int
+    val_images: int
+    train_groups: list[int]
+    val_groups: list[int]
+    crop_px: int
+    window_px: int
+    robot_px: float
+
+
+def split_groups(groups: list[int], val_groups: int) -> tuple[list[int], list[int]]:
+    """The last val_groups groups validate, the rest train."""
+    if val_groups >= len(groups):
+        raise CamservoError(
+            f"{val_groups} held-out groups leave none of the {len(groups)} to train on"
+        )
+    return groups[: len(groups) - val_groups], groups[len(groups) - val_groups :]
+
+
+def split_spins(n_spins: int, val_spins: int) -> tuple[list[int], list[int]]:
+    """The last val_spins spins validate, the rest train."""
+    if val_spins >= n_spins:
+        raise CamservoError(f"{val_spins} validation spins leave none of the {n_spins} to train on")
+    return split_groups(list(range(n_spins)), val_spins)
+
+
+def shuffled_split(groups: list[int], share: float, seed: int) -> tuple[list[int], list[int]]:
+    """A seeded random share of the groups validates (one at least), the rest train."""
+    if len(groups) < 2:
+        raise CamservoError(f"{len(groups)} picture: one to train on and one to validate at least")
+    order = list(np.random.default_rng(seed).permutation(groups))
+    n_val = min(len(groups) - 1, max(1, round(share * len(groups))))
+    return sorted(int(g) for g in order[n_val:]), sorted(int(g) for g in order[:n_val])
+
+
+def crop_labels(boxes: tuple[Box, ...], origin: tuple[int, int], crop_wh: tuple[int, int]) -> str:
+    """YOLO label lines for the boxes enough of which lies inside the crop."""
+    u, v = origin
+    lines = []
+    for box in boxes:
+        inside = Box(box.u1 - u, box.v1 - v, box.u2 - u, box.v2 - v).clipped(crop_wh)
+        if inside is None or inside.width_px < 1 or inside.height_px < 1:
+            continue
+        share = inside.area_px2 / box.area_px2
+        if share >= MIN_VISIBLE_SHARE:
+            lines.append(yolo_label(inside, (0, 0), crop_wh))
+    return "\n".join(lines)
+
+
+def _scaled(
+    image: np.ndarray, boxes: tuple[Box, ...], s: float
+) -> tuple[np.ndarray, tuple[Box, ...]]:
+    h, w = image.shape[:2]
+    small = cv2.resize(image, (round(w * s), round(h * s)), interpolation=cv2.INTER_AREA)
+    return small, tuple(Box(b.u1 * s, b.v1 * s, b.u2 * s, b.v2 * s) for b in boxes)
+
+
+def _crops(
+    image: np.ndarray,
+    boxes: tuple[Box, ...],
+    crop_px: int,
+    n: int,
+    background: float,
+    rng: np.random.Generator,
+) -> list[tuple[np.ndarray, str]]:
+    """n crops around a robot (each a random one) and maybe one without any robot."""
+    h, w = image.shape[:2]
+    crop_wh = (min(crop_px, w), min(crop_px, h))
+    out = []
+    for _ in range(n if boxes else 0):
+        box = boxes[int(rng.integers(len(boxes)))]
+        u, v = robot_crop_origin(box, (w, h), crop_wh, rng)
+        crop = image[v : v + crop_wh[1], u : u + crop_wh[0]]
+        out.append((crop, crop_labels(boxes, (u, v), crop_wh)))
+    if not boxes or rng.random() < background:
+        origin = _background_origin(boxes, (w, h), crop_wh, rng)
+        if origin is not None:
+            u, v = origin
+            out.append((image[v : v + crop_wh[1], u : u + crop_wh[0]], ""))
+    return out
+
+
+def _background_origin(
+    boxes: tuple[Box, ...],
+    image_wh: tuple[int, int],
+    crop_wh: tuple[int, int],
+    rng: np.random.Generator,
 ) -> tuple[int, int] | None:
-    """A random crop that does not touch the robot's box, if one exists after a few tries."""
     (iw, ih), (cw, ch) = image_wh, crop_wh
     for _ in range(20):
         u, v = int(rng.integers(0, iw - cw + 1)), int(rng.integers(0, ih - ch + 1))
-        if u + cw <= box.u1 or u >= box.u2 or v + ch <= box.v1 or v >= box.v2:
+        if all(u + cw <= b.u1 or u >= b.u2 or v + ch <= b.v1 or v >= b.v2 for b in boxes):
             return u, v
     return None
 
 
 def build_dataset(
-    recording: Path, labels: SpinLabels, cfg: DetectorTrainConfig, out: Path
+    images: list[LabelledImage],
+    cfg: DetectorTrainConfig,
+    out: Path,
+    split: tuple[list[int], list[int]],
 ) -> DatasetSummary:
+    """Crops of the pictures in Ultralytics' layout, split by group (train, val)."""
     out = Path(out)
     if out.exists():
         shutil.rmtree(out)
     rng = np.random.default_rng(cfg.seed)
-    n_spins = max(f.spin for f in labels.frames) + 1
-    train_spins, val_spins = split_spins(n_spins, cfg.val_spins)
-    image_wh = tuple(labels.image_wh)
-    crop_wh = (min(cfg.crop_px, image_wh[0]), min(cfg.crop_px, image_wh[1]))
+    robot_px, largest_px = robot_size_px(images)
+    # The nearest robot must fit a crop whole too, with some floor around it.
+    crop_px = cfg.crop_px or max(
+        robot_sized_px(robot_px, CROP_ROBOT_SIZES), robot_sized_px(largest_px, 1.25)
+    )
+    window_px = cfg.window_px or robot_sized_px(robot_px, WINDOW_ROBOT_SIZES)
+    train_groups, val_groups = split
+    val_set = set(val_groups)
+    used = [im for n, im in enumerate(images) if im.drawn or n % cfg.frame_stride == 0]
+    n_train = sum(1 for im in used if im.group not in val_set and im.boxes)
+    per_frame = max(cfg.crops_per_frame, math.ceil(cfg.min_epoch_crops / max(1, n_train)))
     counts = {"train": 0, "val": 0}
-    for split in counts:
-        (out / "images" / split).mkdir(parents=True)
-        (out / "labels" / split).mkdir(parents=True)
-
-    def write(split: str, name: str, crop: np.ndarray, label: str) -> None:
-        cv2.imwrite(
-            str(out / "images" / split / f"{name}.jpg"), crop, [cv2.IMWRITE_JPEG_QUALITY, 95]
-        )
-        (out / "labels" / split / f"{name}.txt").write_text(label + ("\n" if label else ""))
-        counts[split] += 1
-
-    with Recording(recording) as rec:
-        for n, item in enumerate(labels.frames):
-            if n % cfg.frame_stride:
-                continue
-            split = "val" if item.spin in val_spins else "train"
-            image = rec.frame(item.frame).image_bgr
-            box = Box.from_xyxy(item.box_xyxy_px)
-            for k in range(cfg.crops_per_frame):
-                u, v = robot_crop_origin(box, image_wh, crop_wh, rng)
-                crop = image[v : v + crop_wh[1], u : u + crop_wh[0]]
-                clipped = Box(
-                    max(box.u1, u),
-                    max(box.v1, v),
-                    min(box.u2, u + crop_wh[0]),
-                    min(box.v2, v + crop_wh[1]),
+    for name in counts:
+        (out / "images" / name).mkdir(parents=True)
+        (out / "labels" / name).mkdir(parents=True)
+    for im in used:
+        name = "val" if im.group in val_set else "train"
+        image = im.load()
+        views = [("", image, im.boxes)]
+        s = cfg.search_max_px / max(image.shape[:2])
+        if s < 1:
+            views.append(("s", *_scaled(image, im.boxes, s)))
+        for tag, view, boxes in views:
+            for k, (crop, label) in enumerate(
+                _crops(view, boxes, crop_px, per_frame, cfg.background_crops, rng)
+            ):
+                stem = f"{im.name}{tag}_{k}"
+                cv2.imwrite(
+                    str(out / "images" / name / f"{stem}.jpg"), crop, [cv2.IMWRITE_JPEG_QUALITY, 95]
                 )
-                write(split, f"f{item.frame:06d}_{k}", crop, yolo_label(clipped, (u, v), crop_wh))
-            if rng.random() < cfg.background_crops:
-                origin = background_crop_origin(box, image_wh, crop_wh, rng)
-                if origin is not None:
-                    u, v = origin
-                    write(
-                        split,
-                        f"f{item.frame:06d}_bg",
-                        image[v : v + crop_wh[1], u : u + crop_wh[0]],
-                        "",
-                    )
+                (out / "labels" / name / f"{stem}.txt").write_text(label + ("\n" if label else ""))
+                counts[name] += 1
+    if counts["val"] == 0 or counts["train"] == 0:
+        raise CamservoError(
+            f"the detector's dataset has {counts['train']} training and {counts['val']} "
+            "validation crops: it needs both; label more pictures"
+        )
     data_yaml = out / "data.yaml"
     data_yaml.write_text(
         yaml.safe_dump(
@@ -142,4 +227,13 @@ def build_dataset(
             }
         )
     )
-    return DatasetSummary(data_yaml, counts["train"], counts["val"], train_spins, val_spins)
+    return DatasetSummary(
+        data_yaml,
+        counts["train"],
+        counts["val"],
+        train_groups,
+        val_groups,
+        crop_px,
+        window_px,
+        robot_px,
+    )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import time
@@ -10,11 +11,13 @@ from pathlib import Path
 
 from camservo.config import load_json, write_config
 from camservo.detect.config import DetectorTrainConfig
-from camservo.detect.dataset import build_dataset
+from camservo.detect.dataset import build_dataset, shuffled_split, split_groups
 from camservo.detect.detector import Detector, OnnxDetector
+from camservo.detect.sources import LabelledImage, folder_images, spin_images, video_images
 from camservo.detect.window import WindowedDetector
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Progress, Result, ignore
+from camservo.io.recording import Recording
 from camservo.paths import DeploymentPaths as Deployment
 from camservo.spin.schema import SpinLabels
 
@@ -23,6 +26,31 @@ ONNX_FILE = "detector.onnx"
 WINDOW_ONNX_FILE = "detector_window.onnx"
 METRICS_FILE = "metrics.json"
 STEP = "train_detector"
+
+
+@dataclass(frozen=True)
+class DetectorInput:
+    """What the detector learns from: the deployment's labelled spins unless one is given.
+
+    images: a folder or glob of pictures with YOLO labels, classes the label ids that are
+    the robot (None: all); video with video_boxes: a video and the boxes drawn on a few of
+    its frames (`camservo.detect.sources.VideoBoxes`).
+    """
+
+    images: str | None = None
+    classes: tuple[int, ...] | None = None
+    video: Path | None = None
+    video_boxes: Path | None = None
+
+    def describe(self) -> str:
+        if self.images is not None:
+            return f"images {self.images}"
+        if self.video is not None:
+            return f"video {self.video} with boxes {self.video_boxes}"
+        return "spins"
+
+
+SPINS = DetectorInput()
 
 
 @dataclass(frozen=True)
@@ -37,21 +65,67 @@ class TrainSummary:
     recall: float
     train_s: float
     total_s: float
+    epochs: int
+    crop_px: int
+    window_px: int
 
 
-def train_detector(
-    deploy: Deployment, cfg: DetectorTrainConfig, events: EventSink = ignore
-) -> TrainSummary:
-    from camservo.detect.yolo import export_onnx, train_yolo  # imports torch: only when training
-
-    t0 = time.monotonic()
+def _images(
+    deploy: Deployment, source: DetectorInput, cfg: DetectorTrainConfig, rec: Recording | None
+) -> tuple[list[LabelledImage], tuple[list[int], list[int]], str]:
+    """The pictures, their (train, validation) groups and how their boxes were made."""
+    if source.images is not None:
+        images = folder_images(source.images, source.classes)
+        groups = sorted({im.group for im in images})
+        return images, shuffled_split(groups, cfg.val_share, cfg.seed), "drawn"
+    if source.video is not None:
+        if source.video_boxes is None:
+            raise CamservoError(f"video {str(source.video)!r}: the boxes drawn on it are missing")
+        images = video_images(source.video, source.video_boxes)
+        groups = sorted({im.group for im in images})
+        return images, split_groups(groups, min(cfg.val_spins, max(1, len(groups) - 1))), "linear"
+    assert rec is not None
     labels = load_json(
         deploy.require(deploy.spin_labels, "camservo label spins"), SpinLabels, "labels"
     )
+    n_spins = max(f.spin for f in labels.frames) + 1
+    if cfg.val_spins >= n_spins:
+        raise CamservoError(
+            f"{cfg.val_spins} validation spins leave none of the {n_spins} to train on"
+        )
+    return (
+        spin_images(rec, labels),
+        split_groups(list(range(n_spins)), cfg.val_spins),
+        labels.method,
+    )
+
+
+def _search_wh(images: list[LabelledImage], cfg: DetectorTrainConfig) -> tuple[int, int]:
+    """The whole-frame search's input: the pictures' size, shrunk to search_max_px."""
+    h, w = images[-1].load().shape[:2]
+    s = min(1.0, cfg.search_max_px / max(w, h))
+    return max(32, round(w * s)), max(32, round(h * s))
+
+
+def train_detector(
+    deploy: Deployment,
+    cfg: DetectorTrainConfig,
+    events: EventSink = ignore,
+    source: DetectorInput = SPINS,
+) -> TrainSummary:
+    """Dataset, training to a plateau, ONNX export and metrics; fails when it learned little."""
+    from camservo.detect.yolo import export_onnx, schedule, train_yolo  # imports torch
+
+    t0 = time.monotonic()
     out = deploy.detector_dir
     out.mkdir(parents=True, exist_ok=True)
-    data = build_dataset(deploy.spin_recording, labels, cfg, out / "dataset")
-    events(Progress(STEP, "epochs", 0, cfg.epochs))
+    spins = source == SPINS
+    with Recording(deploy.spin_recording) if spins else contextlib.nullcontext() as rec:
+        images, split, method = _images(deploy, source, cfg, rec)
+        data = build_dataset(images, cfg, out / "dataset", split)
+        search_wh = _search_wh(images, cfg)
+    epochs, _ = schedule(cfg, data.train_images)
+    events(Progress(STEP, "epochs", 0, epochs))
 
     def on_epoch(epoch: int, epochs: int, metrics: dict[str, float]) -> None:
         map50 = metrics.get("metrics/mAP50(B)", 0.0)
@@ -59,12 +133,14 @@ def train_detector(
 
     if (out / "train").exists():
         shutil.rmtree(out / "train")
-    best, metrics, train_s = train_yolo(data.data_yaml, cfg, out, on_epoch)
+    best, metrics, train_s = train_yolo(
+        data.data_yaml, cfg, out, data.crop_px, data.train_images, on_epoch
+    )
     weights = out / WEIGHTS_FILE
     shutil.copyfile(best, weights)
     thresholds = {"score_threshold": cfg.conf, "iou_threshold": cfg.iou}
-    onnx = export_onnx(weights, tuple(labels.image_wh), out / ONNX_FILE, **thresholds)
-    export_onnx(weights, (cfg.window_px, cfg.window_px), out / WINDOW_ONNX_FILE, **thresholds)
+    onnx = export_onnx(weights, search_wh, out / ONNX_FILE, **thresholds)
+    export_onnx(weights, (data.window_px,) * 2, out / WINDOW_ONNX_FILE, **thresholds)
     summary = TrainSummary(
         weights=weights,
         onnx=onnx,
@@ -76,15 +152,28 @@ def train_detector(
         recall=metrics.get("metrics/recall(B)", 0.0),
         train_s=train_s,
         total_s=time.monotonic() - t0,
+        epochs=epochs,
+        crop_px=data.crop_px,
+        window_px=data.window_px,
     )
     record = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(summary).items()}
     record |= {
-        "train_spins": data.train_spins,
-        "val_spins": data.val_spins,
-        "labels_method": labels.method,
+        "source": source.describe(),
+        "train_groups": data.train_groups,
+        "val_groups": data.val_groups,
+        "robot_px": data.robot_px,
+        "search_wh": list(search_wh),
+        "labels_method": method,
     }
     (out / METRICS_FILE).write_text(json.dumps(record, indent=1) + "\n")
     write_config(cfg, out / "detector_config.yaml")
+    if summary.map50 < cfg.min_val_map50:
+        raise CamservoError(
+            f"the detector learned too little: validation mAP50 {summary.map50:.3f}, "
+            f"{cfg.min_val_map50:g} wanted, after {epochs} epochs on {data.train_images} "
+            "crops; check that the boxes sit on the robot, label more pictures, or train "
+            "longer (--steps)"
+        )
     events(
         Result(
             STEP,
@@ -103,9 +192,10 @@ def export_window_model(deploy: Deployment) -> Path:
 
     cfg = deploy.section("detector", DetectorTrainConfig)
     weights = deploy.require(deploy.detector_dir / WEIGHTS_FILE, "camservo train detector")
+    window_px = cfg.window_px or _trained_window_px(deploy)
     return export_onnx(
         weights,
-        (cfg.window_px,) * 2,
+        (window_px,) * 2,
         deploy.detector_dir / WINDOW_ONNX_FILE,
         score_threshold=cfg.conf,
         iou_threshold=cfg.iou,
@@ -143,9 +233,15 @@ def load_deployment_detector(deploy: Deployment) -> Detector:
     window_path = deploy.detector_dir / WINDOW_ONNX_FILE
     if not window_path.is_file():
         return whole
-    return WindowedDetector(
-        whole,
-        load_detector(window_path, conf=cfg.conf, iou=cfg.iou),
-        cfg.window_px,
-        cfg.window_sure_score,
-    )
+    window = load_detector(window_path, conf=cfg.conf, iou=cfg.iou)
+    # The window model's input is the window: the size it was trained and exported for.
+    window_px = window.meta.input_hw[0] if isinstance(window, OnnxDetector) else 224
+    return WindowedDetector(whole, window, window_px, cfg.window_sure_score)
+
+
+def _trained_window_px(deploy: Deployment) -> int:
+    """The window the detector was trained for (metrics.json), 224 px for older ones."""
+    path = deploy.detector_dir / METRICS_FILE
+    if path.is_file():
+        return int(json.loads(path.read_text()).get("window_px", 224))
+    return 224

@@ -1,8 +1,9 @@
 """Detection in a window around the last box, with the whole frame as the fallback.
 
-The detector learns from 160 px crops of full-resolution spin frames, so the robot has
-the same size in a window around its last box as in the whole frame; running YOLO on a
-224 px window instead of the 640x480 frame costs about a sixth. Whenever the window
+The detector learns from crops of full-resolution frames, so the robot has the same size
+in a window around its last box as in the whole frame. The window is 2.8 times the
+robot's size (224 px for the built-in robot at 640x480): YOLO on it instead of the
+640x480 frame costs about a sixth. Whenever the window
 shows no robot, or the robot touches the window's edge (it may be cut off), or its best
 box scores under sure_score, the same frame is searched whole. The last rule keeps the
 window from holding on to something that is not the robot: in office_2 a faint false

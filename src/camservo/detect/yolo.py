@@ -3,13 +3,16 @@
 Ultralytics reaches for the network in several places (fonts for plots, weights for AMP
 checks, pip for missing packages, analytics). Before it is first imported, camservo sets
 YOLO_OFFLINE, YOLO_AUTOINSTALL=False and quiet logging (each can be overridden from the
-environment), trains with plots off, and starts from a model yaml (random weights) unless
-a weights file is given: offline there are no COCO weights to fetch.
+environment) and trains with plots off. Offline there are no COCO weights to fetch: it
+starts from the base detector camservo ships (`model: base`, from
+benchmarks/base_detector.py: the simulator's robots and rooms), a weights file, or a
+model yaml (random weights).
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import os
 import shutil
 import tempfile
@@ -66,24 +69,46 @@ def paper_augmentations() -> list[Any]:
     ]
 
 
+BASE_MODEL = "base"
+BASE_WEIGHTS = Path(__file__).parent / "assets" / "base_detector.pt"
+
+
 def _initial_model(cfg: DetectorTrainConfig) -> tuple[Any, bool]:
     """The model to train, and whether it starts from pretrained weights."""
+    if cfg.model == BASE_MODEL:
+        if not BASE_WEIGHTS.is_file():
+            raise CamservoError(
+                f"the base detector {str(BASE_WEIGHTS)!r} is not in this install; set "
+                "detector.model: yolov8n.yaml to train from random weights"
+            )
+        return _yolo()(str(BASE_WEIGHTS)), True
     if cfg.model.endswith(".pt"):
         if not Path(cfg.model).is_file():
             raise CamservoError(f"detector weights {cfg.model!r} do not exist")
         return _yolo()(cfg.model), True
     if not cfg.model.endswith(".yaml"):
-        raise CamservoError(f"detector model {cfg.model!r} must be a .yaml or a .pt file")
+        raise CamservoError(f"detector model {cfg.model!r} must be 'base', a .yaml or a .pt file")
     return _yolo()(cfg.model), False
+
+
+def schedule(cfg: DetectorTrainConfig, train_images: int) -> tuple[int, int]:
+    """(epochs, patience in epochs) for cfg's gradient steps on train_images pictures."""
+    steps_per_epoch = max(1, math.ceil(train_images / cfg.batch))
+    epochs = cfg.epochs or max(1, math.ceil(cfg.steps / steps_per_epoch))
+    patience = cfg.patience or max(1, math.ceil(cfg.patience_steps / steps_per_epoch))
+    return epochs, patience
 
 
 def train_yolo(
     data_yaml: Path,
     cfg: DetectorTrainConfig,
     out_dir: Path,
+    imgsz: int,
+    train_images: int,
     on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
 ) -> tuple[Path, dict[str, float], float]:
-    """Train; returns the best weights, the final validation metrics and the seconds taken."""
+    """Train to a validation plateau or cfg's steps; the best weights, their validation
+    metrics and the seconds taken."""
     # Ultralytics puts a relative project under its own runs/ folder: make it absolute.
     out_dir = Path(out_dir).resolve()
     model, pretrained = _initial_model(cfg)
@@ -94,14 +119,15 @@ def train_yolo(
             on_epoch(trainer.epoch + 1, trainer.epochs, metrics)
 
         model.add_callback("on_fit_epoch_end", report)
+    epochs, patience = schedule(cfg, train_images)
     t0 = time.monotonic()
     model.train(
         data=str(data_yaml),
-        epochs=cfg.epochs,
-        warmup_epochs=cfg.warmup_epochs,
-        imgsz=cfg.crop_px,
+        epochs=epochs,
+        warmup_epochs=min(cfg.warmup_epochs, epochs / 4),
+        imgsz=imgsz,
         batch=cfg.batch,
-        patience=cfg.patience,
+        patience=patience,
         seed=cfg.seed,
         device="cpu",
         workers=min(2, os.cpu_count() or 1),
@@ -115,7 +141,7 @@ def train_yolo(
         augmentations=paper_augmentations(),
         hsv_h=0.0,
         hsv_v=0.3,
-        close_mosaic=max(1, cfg.epochs // 5),
+        close_mosaic=max(1, epochs // 5),
     )
     elapsed_s = time.monotonic() - t0
     best = out_dir / "train" / "weights" / "best.pt"

@@ -1,0 +1,125 @@
+"""The detector step around the training itself: its length, its inputs, its failure.
+
+Ultralytics is replaced by a stand-in that reports fixed metrics, so these run in
+milliseconds; the real training is tests/detect/test_pipeline.py's.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from camservo.deployment import open_deployment
+from camservo.detect import yolo
+from camservo.detect.config import DetectorTrainConfig
+from camservo.detect.steps import DetectorInput, load_deployment_detector, train_detector
+from camservo.errors import CamservoError
+
+
+@pytest.mark.parametrize(
+    ("images", "batch", "steps", "expected"),
+    [(8, 16, 1000, 1000), (800, 16, 1000, 20), (33, 16, 10, 4)],
+)
+def test_training_length_is_counted_in_gradient_steps(images, batch, steps, expected):
+    cfg = DetectorTrainConfig(steps=steps, batch=batch, patience_steps=300)
+    epochs, patience = yolo.schedule(cfg, images)
+    per_epoch = math.ceil(images / batch)
+    assert epochs == expected
+    assert patience == math.ceil(300 / per_epoch)
+
+
+def test_an_epoch_count_still_wins_where_it_is_set():
+    assert yolo.schedule(DetectorTrainConfig(epochs=7, patience=2), 800) == (7, 2)
+
+
+@pytest.fixture
+def picture_folder(tmp_path):
+    folder = tmp_path / "pictures"
+    folder.mkdir()
+    for i in range(6):
+        image = np.full((120, 160, 3), 80, np.uint8)
+        cv2.rectangle(image, (40 + i, 40), (80 + i, 90), (0, 200, 255), -1)
+        cv2.imwrite(str(folder / f"p{i}.jpg"), image)
+        (folder / f"p{i}.txt").write_text(f"0 {(60 + i) / 160:.4f} 0.5417 0.25 0.4167\n")
+    return folder
+
+
+class FakeTraining:
+    """train_yolo and export_onnx without Ultralytics: fixed metrics, empty files."""
+
+    def __init__(self, monkeypatch, map50: float):
+        self.calls: list[dict] = []
+        self.exports: list[tuple[int, int]] = []
+        monkeypatch.setattr(yolo, "train_yolo", self.train)
+        monkeypatch.setattr(yolo, "export_onnx", self.export)
+        self.map50 = map50
+
+    def train(self, data_yaml, cfg, out_dir, imgsz, train_images, on_epoch=None):
+        self.calls.append({"imgsz": imgsz, "train_images": train_images})
+        best = Path(out_dir) / "train" / "weights" / "best.pt"
+        best.parent.mkdir(parents=True, exist_ok=True)
+        best.write_bytes(b"weights")
+        return best, {"metrics/mAP50(B)": self.map50, "metrics/recall(B)": self.map50}, 1.0
+
+    def export(self, weights, image_wh, out, **thresholds):
+        self.exports.append(tuple(image_wh))
+        Path(out).write_bytes(b"onnx")
+        return Path(out)
+
+
+def test_a_folder_of_pictures_trains_with_crops_sized_by_its_boxes(
+    tmp_path, picture_folder, monkeypatch
+):
+    fake = FakeTraining(monkeypatch, map50=0.9)
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    cfg = DetectorTrainConfig(min_epoch_crops=10, search_max_px=128)
+    summary = train_detector(deploy, cfg, source=DetectorInput(images=str(picture_folder)))
+    assert fake.calls[0]["imgsz"] == summary.crop_px == 128  # 2 x 50 px, up to a multiple of 32
+    assert fake.exports == [(128, 96), (summary.window_px, summary.window_px)]
+    metrics = json.loads((deploy.detector_dir / "metrics.json").read_text())
+    assert metrics["source"] == f"images {picture_folder}" and len(metrics["val_groups"]) == 1
+
+
+def test_a_detector_that_learned_nothing_fails_the_step_in_one_line_and_keeps_its_files(
+    tmp_path, picture_folder, monkeypatch
+):
+    FakeTraining(monkeypatch, map50=0.0)
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    source = DetectorInput(images=str(picture_folder))
+    with pytest.raises(CamservoError, match=r"learned too little: validation mAP50 0\.000") as err:
+        train_detector(deploy, DetectorTrainConfig(min_epoch_crops=4), source=source)
+    assert "\n" not in str(err.value) and "--steps" in str(err.value)
+    assert (deploy.detector_dir / "metrics.json").is_file()
+    assert (deploy.detector_dir / "detector.pt").is_file()
+
+
+def test_a_video_needs_its_boxes(tmp_path, monkeypatch):
+    FakeTraining(monkeypatch, map50=0.9)
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    with pytest.raises(CamservoError, match="boxes drawn on it are missing"):
+        train_detector(deploy, DetectorTrainConfig(), source=DetectorInput(video=tmp_path / "v"))
+
+
+def test_the_base_detector_missing_from_an_install_is_one_line(monkeypatch, tmp_path):
+    monkeypatch.setattr(yolo, "BASE_WEIGHTS", tmp_path / "missing.pt")
+    with pytest.raises(CamservoError, match=r"model: yolov8n\.yaml"):
+        yolo._initial_model(DetectorTrainConfig(model="base"))
+
+
+def test_the_window_comes_from_the_window_model_not_the_config(tmp_path, monkeypatch):
+    class Sized:
+        def __init__(self, px):
+            self.meta = type("Meta", (), {"input_hw": (px, px)})()
+
+    from camservo.detect import steps
+
+    monkeypatch.setattr(steps, "OnnxDetector", Sized)
+    monkeypatch.setattr(steps, "load_detector", lambda path, **kw: Sized(288))
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    deploy.detector_dir.mkdir(parents=True)
+    for name in ("detector.onnx", "detector_window.onnx"):
+        (deploy.detector_dir / name).write_bytes(b"")
+    assert load_deployment_detector(deploy).window_px == 288
