@@ -13,6 +13,8 @@ benchmarks/results/detector.json after every room, so a long run keeps what it m
 
     .venv/bin/python -m benchmarks.detector                   # everything (hours)
     .venv/bin/python -m benchmarks.detector --rooms office_1 --robots turtlebot2
+    .venv/bin/python -m benchmarks.detector --rooms office_1 --robots turtlebot2 \
+        --detector-model yolov8n.yaml --out benchmarks/results/detector_from_scratch.json
     .venv/bin/python -m benchmarks.detector --profile quick   # the rooms orientation quick needs
     .venv/bin/python -m benchmarks.detector --profile tiny    # a smoke run, 320x240
 """
@@ -217,8 +219,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work", type=Path, help="default: runs/bench_detector")
     parser.add_argument("--out", type=Path, help="the results file (default from --results)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--detector-model", help="base (the default), yolov8n.yaml (random weights), or a .pt"
+    )
     args = parser.parse_args(argv)
     prof = PROFILES[args.profile]
+    if args.detector_model is not None:
+        prof = prof | {"detector": prof["detector"] | {"model": args.detector_model}}
     work = args.work or work_root(args.profile) / "bench_detector"
     out = results_file(args, "detector")
     results = json.loads(out.read_text()) if out.exists() else {"rooms": {}}

@@ -260,13 +260,24 @@ BENCHMARKS: dict[str, Benchmark] = {
             reads="the simulator; the package index, for the agent-only venv (full profile)",
         ),
         Benchmark(
+            "base_detector",
+            "issue 28: the base detector camservo ships, trained on the simulator's four "
+            "robot shapes in every room (full: writes src/camservo/detect/assets)",
+            ("base_detector.json",),
+            ("pictures", "val_map50", "train_s"),
+            lambda ctx: ["--work", str(ctx.work / "bench_base_detector")],
+            reads="the simulator",
+        ),
+        Benchmark(
             "footage",
             "issue 28: camservo track on a 640x480 mp4 of the simulator: frames a second, "
-            "frames in and out, none dropped (full: --deployment DIR, a trained one)",
+            "frames in and out, none dropped (full: --deployment DIR, a trained one); a "
+            "detector from 10 real pictures, scored on the rest of the set",
             ("footage.json",),
             ("track_fps_640x480", "track_dropped", "real_images"),
             lambda ctx: ["--work", str(ctx.work / "bench_footage")],
-            reads="the simulator; on full and quick a trained deployment (--deployment)",
+            reads="the simulator; on full and quick a trained deployment (--deployment); "
+            "benchmarks/data/robocup_msl",
         ),
         Benchmark(
             "deploy_time",
