@@ -17,6 +17,23 @@ from camservo.spin.schema import SpinAnnotation, SpinAnnotations
 from camservo.types import Box, Frame
 
 
+@pytest.fixture(scope="session")
+def chromium():
+    """Debian's chromium under Playwright, one for the session (the page tests share it)."""
+    from camservo.gui.browser import CHROMIUM, launch_chromium
+
+    if not CHROMIUM.exists():
+        pytest.fail(f"{CHROMIUM} is missing: `make setup` installs Debian's chromium")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = launch_chromium(p)
+        try:
+            yield browser
+        finally:
+            browser.close()
+
+
 def pytest_runtest_setup(item):
     """One torch thread in the test process, whichever test ran first.
 

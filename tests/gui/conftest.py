@@ -7,7 +7,6 @@ not work here); `make setup` installs it. Screenshots go to test-artifacts/gui/.
 import pytest
 from fastapi.testclient import TestClient
 
-from camservo.gui.browser import CHROMIUM, launch_chromium
 from camservo.gui.server import ServerThread, open_session
 from gui.kit import LOCAL, FakeCamera, FakeRobot, StillPerception, wait_for
 from gui.truth import SimTruth, TruthPerception
@@ -44,20 +43,6 @@ def fake_session(deployment):
 def client(fake_session):
     with TestClient(fake_session[0].app, base_url=LOCAL) as c:
         yield c
-
-
-@pytest.fixture(scope="session")
-def chromium():
-    if not CHROMIUM.exists():
-        pytest.fail(f"{CHROMIUM} is missing: `make setup` installs Debian's chromium")
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        browser = launch_chromium(p)
-        try:
-            yield browser
-        finally:
-            browser.close()
 
 
 @pytest.fixture

@@ -21,7 +21,6 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from camservo.gui.browser import CHROMIUM, launch_chromium
 from camservo.io import annotations as ann
 from camservo.io.recording import Recorder
 from camservo.io.recording_format import IMAGE_TOPIC
@@ -34,20 +33,6 @@ BOX = Box(80.0, 70.0, 240.0, 190.0)
 PATH_PX = [(20.0, 30.0), (60.0, 20.0), (60.0, 50.0)]  # open: nothing from (60, 50) back
 TOL = 40  # per channel, for antialiased line pixels
 ARROW_SLACK_PX = 6  # samples this near the arrow are the arrow's, not the box's or image's
-
-
-@pytest.fixture(scope="module")
-def chromium():
-    if not CHROMIUM.exists():
-        pytest.fail(f"{CHROMIUM} is missing: `make setup` installs Debian's chromium")
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        browser = launch_chromium(p)
-        try:
-            yield browser
-        finally:
-            browser.close()
 
 
 def record_one_frame(path: Path, phi_rad: float) -> None:
