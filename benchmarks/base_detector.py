@@ -151,10 +151,13 @@ def main(argv: list[str] | None = None) -> int:
         "crop_px": summary.crop_px,
         "val_map50": round(summary.map50, 4),
         "val_recall": round(summary.recall, 4),
-        "weights": str(ASSET) if args.profile == "full" else str(summary.weights),
+        "weights": str(ASSET.relative_to(ASSET.parents[4]))
+        if args.profile == "full"
+        else str(summary.weights),
         "settings": json.loads(cfg.model_dump_json()),
         "profile": args.profile,
-        "command": f"python -m benchmarks.base_detector --profile {args.profile}",
+        "command": f"python -m benchmarks.base_detector --profile {args.profile}"
+        + (" --keep-pictures" if render_s is None else ""),
     }
     path = write_json(results_file(args, "base_detector"), results)
     print(f"base detector: {pictures} pictures, val mAP50 {summary.map50:.3f} -> {path}")

@@ -11,8 +11,13 @@ CSV's rows; track_dropped their difference (and the source's own count, 0 for a 
 
 The full profile needs a trained deployment (--deployment: its detector.onnx and
 orient/model); the tiny profile runs a stand-in perception instead (a fixed pose: it
-measures decoding, the CSV and the MCAP, no network). real_images (issue 28, item 4:
-a detector trained on a real picture set) is null here: it is not built yet.
+measures decoding, the CSV and the MCAP, no network).
+
+real_images (issue 28, item 4) trains a detector on 10 labelled real pictures and scores
+it on the rest of the set (benchmarks/footage_parts/real_images.py). `--part` runs one
+half and keeps the other's figures from the results file:
+
+    .venv/bin/python -m benchmarks.footage --profile full --part real_images
 """
 
 from __future__ import annotations
@@ -27,7 +32,8 @@ from pathlib import Path
 
 import cv2
 
-from benchmarks.common import add_profile_args, results_file, work_root, write_json
+from benchmarks.common import add_profile_args, read_json, results_file, work_root, write_json
+from benchmarks.footage_parts import real_images
 from camservo.deployment import open_deployment
 from camservo.io.recording import Recording
 from camservo.perception.track import TrackOptions, track
@@ -40,6 +46,15 @@ PROFILES = {
     "tiny": {"seconds": 1.5, "fps": 20},
     "quick": {"seconds": 10.0, "fps": 30},
     "full": {"seconds": 20.0, "fps": 30},
+}
+# The detector's own defaults (from the base detector) on full, and beside them the same
+# from random weights: the gain of the starting weights. The tiny profile only runs the
+# path (a few steps on small crops, no bar on what it learned).
+TINY_TRAINING = {"steps": 4, "crop_px": 64, "min_epoch_crops": 8, "min_val_map50": 0.0}
+REAL_IMAGES = {
+    "tiny": (TINY_TRAINING, {**TINY_TRAINING, "model": "yolov8n.yaml"}),
+    "quick": ({"steps": 300}, None),
+    "full": ({}, {"model": "yolov8n.yaml"}),
 }
 
 
@@ -94,7 +109,6 @@ def measure(work: Path, profile: str, deployment: Path | None) -> dict[str, obje
     return {
         "track_fps_640x480": round(summary.fps, 2),
         "track_dropped": max(0, frames_in - frames_out) + summary.dropped,
-        "real_images": None,
         "frames_in": frames_in,
         "frames_written_to_mp4": written,
         "frames_out": frames_out,
@@ -115,16 +129,29 @@ def main(argv: list[str] | None = None) -> int:
     add_profile_args(parser)
     parser.add_argument("--work", type=Path, help="default runs/bench_footage")
     parser.add_argument("--deployment", type=Path, help="a trained deployment (full, quick)")
+    parser.add_argument("--part", choices=("all", "track", "real_images"), default="all")
     args = parser.parse_args(argv)
-    if args.profile != "tiny" and args.deployment is None:
+    if args.profile != "tiny" and args.deployment is None and args.part != "real_images":
         parser.error("--deployment DIR (a trained deployment) is needed but on --profile tiny")
     work = args.work or work_root(args.profile) / "bench_footage"
-    results = measure(work, args.profile, args.deployment)
-    path = write_json(results_file(args, "footage"), results)
-    print(
-        f"track: {results['frames_out']}/{results['frames_in']} frames at "
-        f"{results['track_fps_640x480']} frames/s, {results['track_dropped']} dropped -> {path}"
-    )
+    path = results_file(args, "footage")
+    results = read_json(path) if args.part != "all" and path.is_file() else {}
+    if args.part in ("all", "track"):
+        results |= measure(work, args.profile, args.deployment)
+        print(
+            f"track: {results['frames_out']}/{results['frames_in']} frames at "
+            f"{results['track_fps_640x480']} frames/s, {results['track_dropped']} dropped"
+        )
+    if args.part in ("all", "real_images"):
+        real = real_images.measure(work / "real_images", *REAL_IMAGES[args.profile])
+        results["real_images"] = real
+        print(
+            f"real pictures: recall {real['recall50']}, precision {real['precision50']} on "
+            f"{real['test_images']} pictures; 1080p whole frame {real['whole_frame_ms_1080p']} ms"
+        )
+    results.setdefault("real_images", None)
+    write_json(path, results)
+    print(f"-> {path}")
     return 0
 
 
