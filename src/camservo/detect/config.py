@@ -35,12 +35,13 @@ class DetectorTrainConfig(BaseModel):
         0.2, gt=0, lt=1, description="a folder of pictures: the share held out, one at least"
     )
     # Training is counted in gradient steps: on a few dozen pictures an epoch is one or two
-    # steps, on five spins fifty. 20 epochs of five spins' 160 px crops were about 950
-    # steps, which met the detector's bars in office_1 and the workshop (mAP50 0.995,
-    # centre error 1.5 to 1.7 px; docs/results/detector.md).
-    steps: int = Field(1000, ge=1, le=100_000, description="gradient steps at most")
+    # steps, on five spins about thirty. From random weights 20 epochs of five spins' 160 px
+    # crops (about 950 steps then) met the detector's bars (docs/results/detector.md); from
+    # the base detector the spins' validation mAP50 is 0.99 after one epoch, and ten real
+    # pictures' 0.98 after about 260 steps (docs/results/footage.md).
+    steps: int = Field(500, ge=1, le=100_000, description="gradient steps at most")
     patience_steps: int = Field(
-        300, ge=1, description="stop when validation has not improved for this many steps"
+        200, ge=1, description="stop when validation has not improved for this many steps"
     )
     epochs: int | None = Field(
         None, ge=1, le=1000, description="train this many epochs instead of counting steps"

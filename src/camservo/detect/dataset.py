@@ -180,9 +180,9 @@ def build_dataset(
         shutil.rmtree(out)
     rng = np.random.default_rng(cfg.seed)
     robot_px, largest_px = robot_size_px(images)
-    # The nearest robot must fit a crop whole too, with some floor around it.
+    # The nearest robot must fit a crop whole too.
     crop_px = cfg.crop_px or max(
-        robot_sized_px(robot_px, CROP_ROBOT_SIZES), robot_sized_px(largest_px, 1.25)
+        robot_sized_px(robot_px, CROP_ROBOT_SIZES), robot_sized_px(largest_px, 1.0)
     )
     window_px = cfg.window_px or robot_sized_px(robot_px, WINDOW_ROBOT_SIZES)
     train_groups, val_groups = split
