@@ -40,11 +40,13 @@ def test_a_folder_reads_labels_beside_or_under_labels_and_keeps_the_robot_classe
     assert set(images) == {"a", "b", "c"}
     (a,) = images["a"].boxes
     assert a.xyxy_px == pytest.approx((80, 30, 120, 70))
+    (other,) = images["a"].others  # class 0 is labelled, and not the robot
+    assert other.xyxy_px == pytest.approx((15, 7.5, 25, 12.5))
     assert images["b"].boxes[0].xyxy_px == pytest.approx((40, 40, 60, 60))
     assert images["c"].boxes == () and all(im.drawn for im in images.values())
     assert len({im.group for im in images.values()}) == 3
     every_class = {im.name: im for im in folder_images(str(tmp_path))}
-    assert len(every_class["a"].boxes) == 2
+    assert len(every_class["a"].boxes) == 2 and every_class["a"].others == ()
 
 
 def test_a_folder_glob_picks_only_what_matches(tmp_path):
@@ -188,3 +190,32 @@ def test_few_pictures_get_enough_crops_for_an_epoch(tmp_path):
     cfg = DetectorTrainConfig(min_epoch_crops=64, background_crops=0, frame_stride=1)
     summary = build_dataset(_images(20, Box(100, 100, 140, 140)), cfg, tmp_path / "ds", ([0], [1]))
     assert summary.train_images == 70  # 7 crops of each of the 10 training pictures
+
+
+def test_few_pictures_get_background_crops_in_the_same_share_as_robot_crops(tmp_path):
+    # Ten pictures make 26 robot crops each: one background crop a picture would leave
+    # the parts of the picture far from the robots all but unseen.
+    cfg = DetectorTrainConfig(min_epoch_crops=256, background_crops=0.25, frame_stride=1)
+    build_dataset(_images(20, Box(100, 100, 140, 140)), cfg, tmp_path / "ds", ([0], [1]))
+    labels = list((tmp_path / "ds/labels/train").glob("*.txt"))
+    empty = [p for p in labels if not p.read_text().strip()]
+    assert len(labels) - len(empty) == 260
+    assert 0.15 < len(empty) / 260 < 0.35
+
+
+def test_things_labelled_as_not_the_robot_get_crops_of_their_own(tmp_path):
+    # A white square where a person, say, was labelled: by chance a crop without the robot
+    # shows it about once in a hundred; half of them must.
+    image = np.zeros((480, 640, 3), np.uint8)
+    image[400:420, 500:520] = 255
+    robot, person = Box(100, 100, 140, 140), Box(500, 400, 520, 420)
+    images = [
+        LabelledImage(f"f{i}", i, (robot,), True, lambda: image, (person,)) for i in range(10)
+    ]
+    cfg = DetectorTrainConfig(crop_px=64, min_epoch_crops=200, background_crops=0.5)
+    build_dataset(images, cfg, tmp_path / "ds", (list(range(9)), [9]))
+    empty = [p for p in (tmp_path / "ds/labels/train").glob("*.txt") if not p.read_text().strip()]
+    crops = [cv2.imread(str(tmp_path / f"ds/images/train/{p.stem}.jpg")) for p in empty]
+    showing = sum(int((c > 200).all(axis=2).sum() > 300) for c in crops)
+    assert len(empty) > 60
+    assert 0.3 < showing / len(empty) < 0.7

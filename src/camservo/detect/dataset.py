@@ -80,6 +80,7 @@ class DatasetSummary:
     crop_px: int
     window_px: int
     robot_px: float
+    largest_px: float
 
 
 def split_groups(groups: list[int], val_groups: int) -> tuple[list[int], list[int]]:
@@ -121,37 +122,41 @@ def crop_labels(boxes: tuple[Box, ...], origin: tuple[int, int], crop_wh: tuple[
     return "\n".join(lines)
 
 
-def _scaled(
-    image: np.ndarray, boxes: tuple[Box, ...], s: float
-) -> tuple[np.ndarray, tuple[Box, ...]]:
-    h, w = image.shape[:2]
-    small = cv2.resize(image, (round(w * s), round(h * s)), interpolation=cv2.INTER_AREA)
-    return small, tuple(Box(b.u1 * s, b.v1 * s, b.u2 * s, b.v2 * s) for b in boxes)
+def _scaled(boxes: tuple[Box, ...], s: float) -> tuple[Box, ...]:
+    return tuple(Box(b.u1 * s, b.v1 * s, b.u2 * s, b.v2 * s) for b in boxes)
 
 
 def _crops(
     image: np.ndarray,
     boxes: tuple[Box, ...],
+    others: tuple[Box, ...],
     crop_px: int,
     n: int,
     background: float,
     rng: np.random.Generator,
 ) -> list[tuple[np.ndarray, str]]:
-    """n crops around a robot (each a random one) and maybe one without any robot."""
+    """n crops around a robot (each a random one) and, for a share background of them,
+    crops of the rest: half of them around a thing labelled as not the robot, if any, the
+    others without any robot (one at least for a picture without one)."""
     h, w = image.shape[:2]
     crop_wh = (min(crop_px, w), min(crop_px, h))
-    out = []
-    for _ in range(n if boxes else 0):
-        box = boxes[int(rng.integers(len(boxes)))]
-        u, v = robot_crop_origin(box, (w, h), crop_wh, rng)
-        crop = image[v : v + crop_wh[1], u : u + crop_wh[0]]
-        out.append((crop, crop_labels(boxes, (u, v), crop_wh)))
-    if not boxes or rng.random() < background:
-        origin = _background_origin(boxes, (w, h), crop_wh, rng)
-        if origin is not None:
-            u, v = origin
-            out.append((image[v : v + crop_wh[1], u : u + crop_wh[0]], ""))
-    return out
+    origins = [
+        robot_crop_origin(boxes[int(rng.integers(len(boxes)))], (w, h), crop_wh, rng)
+        for _ in range(n if boxes else 0)
+    ]
+    # A share of all crops, not one a picture: crops around robots never show the parts of
+    # the picture far from them (a lens' dark corners, people at the side), which the
+    # whole-frame search then takes for robots.
+    for _ in range(int(rng.binomial(n, background)) if boxes else 1):
+        if others and rng.random() < 0.5:
+            other = others[int(rng.integers(len(others)))]
+            origins.append(robot_crop_origin(other, (w, h), crop_wh, rng))
+        elif (origin := _background_origin(boxes, (w, h), crop_wh, rng)) is not None:
+            origins.append(origin)
+    return [
+        (image[v : v + crop_wh[1], u : u + crop_wh[0]], crop_labels(boxes, (u, v), crop_wh))
+        for u, v in origins
+    ]
 
 
 def _background_origin(
@@ -197,13 +202,15 @@ def build_dataset(
     for im in used:
         name = "val" if im.group in val_set else "train"
         image = im.load()
-        views = [("", image, im.boxes)]
+        views = [("", image, im.boxes, im.others)]
         s = cfg.search_max_px / max(image.shape[:2])
         if s < 1:
-            views.append(("s", *_scaled(image, im.boxes, s)))
-        for tag, view, boxes in views:
+            h, w = image.shape[:2]
+            small = cv2.resize(image, (round(w * s), round(h * s)), interpolation=cv2.INTER_AREA)
+            views.append(("s", small, _scaled(im.boxes, s), _scaled(im.others, s)))
+        for tag, view, boxes, others in views:
             for k, (crop, label) in enumerate(
-                _crops(view, boxes, crop_px, per_frame, cfg.background_crops, rng)
+                _crops(view, boxes, others, crop_px, per_frame, cfg.background_crops, rng)
             ):
                 stem = f"{im.name}{tag}_{k}"
                 cv2.imwrite(
@@ -236,4 +243,5 @@ def build_dataset(
         crop_px,
         window_px,
         robot_px,
+        largest_px,
     )

@@ -1,13 +1,15 @@
 """What the detector learns from: labelled pictures, from a spin, a folder or a video.
 
 Each source gives `LabelledImage`s: a picture (read when needed), the robots' boxes on it,
-the group it belongs to and whether a person drew its boxes. The dataset splits by group,
-never by picture, since neighbouring frames are near copies:
+the group it belongs to, whether a person drew its boxes, and boxes of things labelled as
+not the robot (a folder's other classes). The dataset splits by group, never by picture,
+since neighbouring frames are near copies:
 
 - spins: a group per spin, the operator's boxes on its first and last frame;
 - a folder (or glob) of images with YOLO labels: a group per picture, all drawn; a label
   file sits beside its image or under a `labels/` folder in place of `images/`, as
-  Ultralytics lays datasets out; a picture without one shows no robot;
+  Ultralytics lays datasets out; a picture without one shows no robot; boxes of classes
+  other than the robot's are things the detector must learn to leave alone;
 - a video with boxes drawn on a few frames (`camservo.video_boxes`): the boxes between
   two drawn frames interpolated edge by edge, as a spin's are; a group per stretch.
 """
@@ -44,6 +46,7 @@ class LabelledImage:
     boxes: tuple[Box, ...]
     drawn: bool  # a person drew these boxes: never dropped by the frame stride
     load: Callable[[], np.ndarray]
+    others: tuple[Box, ...] = ()  # labelled, and not the robot (people, say)
 
 
 def spin_images(rec: Recording, labels: SpinLabels) -> list[LabelledImage]:
@@ -86,10 +89,12 @@ def _read_image(path: Path) -> np.ndarray:
 
 def yolo_boxes(
     label_file: Path, image_wh: tuple[int, int], classes: frozenset[int] | None
-) -> tuple[Box, ...]:
-    """The boxes of one YOLO label file, in pixels; classes None: every class is the robot."""
+) -> tuple[tuple[Box, ...], tuple[Box, ...]]:
+    """The boxes of one YOLO label file in pixels: (those of classes, the others'); classes
+    None: every class is the robot."""
     w, h = image_wh
-    boxes = []
+    boxes: list[Box] = []
+    others: list[Box] = []
     for n, line in enumerate(label_file.read_text().splitlines(), 1):
         if not line.strip():
             continue
@@ -104,8 +109,6 @@ def yolo_boxes(
             raise CamservoError(
                 f"labels {str(label_file)!r} line {n}: centre and size must be in [0, 1]"
             )
-        if classes is not None and cls not in classes:
-            continue
         box = Box(
             max(0.0, (cx - bw / 2) * w),
             max(0.0, (cy - bh / 2) * h),
@@ -113,8 +116,8 @@ def yolo_boxes(
             min(float(h), (cy + bh / 2) * h),
         )
         if box.width_px >= 1 and box.height_px >= 1:
-            boxes.append(box)
-    return tuple(boxes)
+            (boxes if classes is None or cls in classes else others).append(box)
+    return tuple(boxes), tuple(others)
 
 
 def _image_paths(source: str) -> list[Path]:
@@ -138,11 +141,14 @@ def folder_images(source: str, classes: Iterable[int] | None = None) -> list[Lab
     for n, path in enumerate(paths):
         label_file = _label_file(path)
         boxes: tuple[Box, ...] = ()
+        others: tuple[Box, ...] = ()
         if label_file is not None:
             # Reading the picture only for its size keeps memory flat on large folders.
             h, w = _read_image(path).shape[:2]
-            boxes = yolo_boxes(label_file, (w, h), wanted)
-        images.append(LabelledImage(path.stem, n, boxes, True, lambda p=path: _read_image(p)))
+            boxes, others = yolo_boxes(label_file, (w, h), wanted)
+        images.append(
+            LabelledImage(path.stem, n, boxes, True, lambda p=path: _read_image(p), others)
+        )
     if not any(im.boxes for im in images):
         which = "" if wanted is None else f" of class {sorted(wanted)}"
         raise CamservoError(
