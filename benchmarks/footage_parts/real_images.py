@@ -5,9 +5,11 @@ README says where from): `camservo train detector --images` on `train/` (10 labe
 pictures, class 1 the robot), then the exported whole-frame model on every picture of
 `test/`. A detection matches a robot's box at IoU 0.5 or more, greedily by score; recall
 is matched robots over robots, precision matched detections over detections, the centre
-error the median distance between matched box centres. whole_frame_ms_1080p times the
-same weights exported for a 1920x1080 camera (searched at search_max_px) on a test
-picture scaled to 1920x1080: resize, network and boxes, the median of 30 runs after 3.
+error the median distance between matched box centres. The detector is the deployment's
+whole-frame search, both passes (`load_whole_frame_detector`); `full_scale_only` scores
+its first pass alone. whole_frame_ms_1080p times the same weights exported for a
+1920x1080 camera (searched at search_max_px, and at half that) on a test picture scaled
+to 1920x1080: resize, networks and boxes, the median of 30 runs after 3.
 """
 
 from __future__ import annotations
@@ -21,9 +23,9 @@ import numpy as np
 
 from camservo.deployment import open_deployment
 from camservo.detect.config import DetectorTrainConfig
-from camservo.detect.detector import OnnxDetector
+from camservo.detect.detector import Detector, OnnxDetector, TwoScaleDetector
 from camservo.detect.sources import folder_images
-from camservo.detect.steps import DetectorInput, train_detector
+from camservo.detect.steps import DetectorInput, load_whole_frame_detector, train_detector
 from camservo.detect.yolo import export_onnx
 from camservo.errors import CamservoError
 from camservo.types import Frame
@@ -35,7 +37,7 @@ ROBOT_CLASS = 1
 IOU = 0.5
 
 
-def score(detector: OnnxDetector, test_dir: Path) -> dict[str, float | int]:
+def score(detector: Detector, test_dir: Path) -> dict[str, float | int]:
     robots = found = detections = 0
     centre_err: list[float] = []
     for n, im in enumerate(folder_images(str(test_dir), [ROBOT_CLASS])):
@@ -60,12 +62,22 @@ def score(detector: OnnxDetector, test_dir: Path) -> dict[str, float | int]:
 
 
 def whole_frame_ms_1080p(
-    weights: Path, cfg: DetectorTrainConfig, picture: Path, work: Path
+    detector_dir: Path, cfg: DetectorTrainConfig, picture: Path, work: Path
 ) -> float:
     s = min(1.0, cfg.search_max_px / 1920)
-    model = export_onnx(weights, (round(1920 * s), round(1080 * s)), work / "detector_1080p.onnx")
-    detector = OnnxDetector(model, conf=cfg.conf, iou=cfg.iou)
-    frame = Frame(image_bgr=cv2.resize(cv2.imread(str(picture)), (1920, 1080)), t_s=0.0, index=0)
+    wh = (round(1920 * s), round(1080 * s))
+    weights = detector_dir / "detector.pt"
+    full = export_onnx(weights, wh, work / "detector_1080p.onnx")
+    half = export_onnx(weights, (wh[0] // 2, wh[1] // 2), work / "detector_1080p_half.onnx")
+    largest_px = json.loads((detector_dir / "metrics.json").read_text())["largest_robot_px"]
+    image = cv2.imread(str(picture))
+    detector = TwoScaleDetector(
+        OnnxDetector(full, conf=cfg.conf, iou=cfg.iou),
+        OnnxDetector(half, conf=cfg.conf, iou=cfg.iou),
+        largest_px * 1920 / max(image.shape[:2]),
+        cfg.iou,
+    )
+    frame = Frame(image_bgr=cv2.resize(image, (1920, 1080)), t_s=0.0, index=0)
     times = []
     for k in range(33):
         t0 = time.perf_counter()
@@ -87,10 +99,12 @@ def trained(work: Path, settings: dict) -> tuple[dict[str, object], Path, Detect
         failure = str(failed)
     onnx = deploy.detector_dir / "detector.onnx"
     metrics = json.loads((deploy.detector_dir / "metrics.json").read_text())
+    full_only = score(OnnxDetector(onnx), DATA / "test")
     return (
         {
             "model": cfg.model,
-            **score(OnnxDetector(onnx), DATA / "test"),
+            **score(load_whole_frame_detector(deploy), DATA / "test"),
+            "full_scale_only": {k: full_only[k] for k in ("recall50", "precision50")},
             "val_map50": round(metrics["map50"], 4),
             "train_s": round(metrics["train_s"], 1),
             "epochs": metrics["epochs"],
@@ -98,7 +112,7 @@ def trained(work: Path, settings: dict) -> tuple[dict[str, object], Path, Detect
             "window_px": metrics["window_px"],
             "step_failed": None if summary is not None else failure,
         },
-        deploy.detector_dir / "detector.pt",
+        deploy.detector_dir,
         cfg,
     )
 
@@ -107,14 +121,14 @@ def measure(work: Path, settings: dict, compare: dict | None) -> dict[str, objec
     """The detector from settings on the real pictures; compare (other settings, say
     from random weights) trained and scored the same way beside it."""
     work.mkdir(parents=True, exist_ok=True)
-    result, weights, cfg = trained(work / "deployment", settings)
+    result, detector_dir, cfg = trained(work / "deployment", settings)
     picture = sorted((DATA / "test").glob("*.jpg"))[0]
     out = {
         "dataset": DATASET,
         "licence": LICENCE,
         "train_images": len(list((DATA / "train").glob("*.jpg"))),
         **result,
-        "whole_frame_ms_1080p": whole_frame_ms_1080p(weights, cfg, picture, work),
+        "whole_frame_ms_1080p": whole_frame_ms_1080p(detector_dir, cfg, picture, work),
         "settings": settings,
     }
     if compare is not None:

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from camservo.detect.detector import Detection, RobotTracker, letterbox
-from camservo.types import Box
+from camservo.detect.detector import Detection, Detector, RobotTracker, TwoScaleDetector, letterbox
+from camservo.types import Box, Frame
 
 
 def test_letterbox_pads_centred_with_ultralytics_grey():
@@ -45,3 +45,22 @@ def test_track_is_released_after_max_lost_frames():
     for _ in range(3):
         assert tracker.choose([det(400, 300, 0.9)]) is None
     assert tracker.choose([det(400, 300, 0.9)]).box.u1 == 400
+
+
+class Fixed(Detector):
+    def __init__(self, detections):
+        self.detections = detections
+
+    def detect(self, frame):
+        return list(self.detections)
+
+
+def test_the_half_scale_pass_adds_only_robots_larger_than_any_drawn():
+    near = det(300, 200, 0.7, size=150)  # larger than the 100 px the operator drew at most
+    full = Fixed([det(10, 10, 0.9), det(305, 205, 0.4, size=140)])
+    half = Fixed([near, det(400, 40, 0.8, size=60), det(12, 10, 0.6)])
+    frame = Frame(image_bgr=np.zeros((480, 640, 3), np.uint8), t_s=0.0, index=0)
+    found = TwoScaleDetector(full, half, min_half_px=100, iou=0.5).detect(frame)
+    # The small box only the half pass saw is dropped; the near robot's two boxes are one.
+    assert [(d.box.u1, d.score) for d in found] == [(10, 0.9), (300, 0.7)]
+    assert TwoScaleDetector(full, Fixed([]), 100, 0.5).detect(frame) == full.detections

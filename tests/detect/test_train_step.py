@@ -78,8 +78,9 @@ def test_a_folder_of_pictures_trains_with_crops_sized_by_its_boxes(
     cfg = DetectorTrainConfig(min_epoch_crops=10, search_max_px=128)
     summary = train_detector(deploy, cfg, source=DetectorInput(images=str(picture_folder)))
     assert fake.calls[0]["imgsz"] == summary.crop_px == 128  # 2 x 50 px, up to a multiple of 32
-    assert fake.exports == [(128, 96), (summary.window_px, summary.window_px)]
+    assert fake.exports == [(128, 96), (64, 48), (summary.window_px, summary.window_px)]
     metrics = json.loads((deploy.detector_dir / "metrics.json").read_text())
+    assert metrics["largest_robot_px"] == pytest.approx(50, abs=0.1)  # the half pass' floor
     assert metrics["source"] == f"images {picture_folder}" and len(metrics["val_groups"]) == 1
 
 
@@ -123,3 +124,21 @@ def test_the_window_comes_from_the_window_model_not_the_config(tmp_path, monkeyp
     for name in ("detector.onnx", "detector_window.onnx"):
         (deploy.detector_dir / name).write_bytes(b"")
     assert load_deployment_detector(deploy).window_px == 288
+
+
+def test_a_deployment_with_a_half_scale_model_searches_whole_frames_at_both_scales(
+    tmp_path, monkeypatch
+):
+    from camservo.detect import steps
+    from camservo.detect.detector import TwoScaleDetector
+
+    monkeypatch.setattr(steps, "load_detector", lambda path, **kw: path.name)
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    deploy.detector_dir.mkdir(parents=True)
+    (deploy.detector_dir / "detector.onnx").write_bytes(b"")
+    assert steps.load_whole_frame_detector(deploy) == "detector.onnx"  # trained before it
+    (deploy.detector_dir / "detector_half.onnx").write_bytes(b"")
+    (deploy.detector_dir / "metrics.json").write_text('{"largest_robot_px": 84.0}')
+    whole = steps.load_whole_frame_detector(deploy)
+    assert isinstance(whole, TwoScaleDetector) and whole.min_half_px == 84.0
+    assert (whole.full, whole.half) == ("detector.onnx", "detector_half.onnx")

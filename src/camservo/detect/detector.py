@@ -101,11 +101,10 @@ class OnnxDetector(Detector):
         cx, cy, w, h = out[:4, keep]
         xyxy = np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1)
         kept_scores = scores[keep]
-        xywh = np.stack([xyxy[:, 0], xyxy[:, 1], w, h], axis=1)
-        picks = cv2.dnn.NMSBoxes(xywh.tolist(), kept_scores.tolist(), self.conf, self.iou)
+        picks = _nms_picks(xyxy, kept_scores, self.conf, self.iou)
         fw, fh = frame.size_wh
         detections = []
-        for i in np.array(picks).ravel():
+        for i in picks:
             u1, v1, u2, v2 = xyxy[i]
             box = Box(
                 (u1 - pad_u) / scale,
@@ -117,6 +116,42 @@ class OnnxDetector(Detector):
             if clipped is not None:
                 detections.append(Detection(clipped, float(kept_scores[i])))
         return sorted(detections, key=lambda d: -d.score)
+
+
+def _nms_picks(xyxy: np.ndarray, scores: np.ndarray, conf: float, iou: float) -> np.ndarray:
+    """The indexes non-maximum suppression keeps, best first."""
+    xywh = np.stack([xyxy[:, 0], xyxy[:, 1], xyxy[:, 2] - xyxy[:, 0], xyxy[:, 3] - xyxy[:, 1]], 1)
+    return np.array(cv2.dnn.NMSBoxes(xywh.tolist(), scores.tolist(), conf, iou), int).ravel()
+
+
+class TwoScaleDetector(Detector):
+    """The whole-frame search at its scale and at half of it, for robots nearer the camera
+    than any the detector learned from.
+
+    The detector learned the robot at the sizes the operator drew (give or take half, the
+    scale augmentation): a robot twice as near as the nearest drawn one is twice as large
+    and goes unseen. The half-scale pass shows it at a learned size. Only its boxes larger
+    than the largest drawn robot are kept: the first pass sees smaller robots at a better
+    scale. On ten real pictures this pass found 4 of 7 robots right in front of the camera
+    and added 3 false boxes (docs/results/footage.md).
+    """
+
+    def __init__(self, full: Detector, half: Detector, min_half_px: float, iou: float) -> None:
+        self.full, self.half, self.min_half_px, self.iou = full, half, min_half_px, iou
+
+    def detect(self, frame: Frame) -> list[Detection]:
+        large = [
+            d
+            for d in self.half.detect(frame)
+            if max(d.box.width_px, d.box.height_px) > self.min_half_px
+        ]
+        found = self.full.detect(frame)
+        if not large:
+            return found
+        both = found + large
+        xyxy = np.array([d.box.xyxy_px for d in both], np.float64)
+        scores = np.array([d.score for d in both], np.float64)
+        return [both[i] for i in _nms_picks(xyxy, scores, 0.0, self.iou)]
 
 
 def _column(values: tuple[float, float, float]) -> np.ndarray:

@@ -12,7 +12,7 @@ from pathlib import Path
 from camservo.config import load_json, write_config
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.dataset import build_dataset, shuffled_split, split_groups
-from camservo.detect.detector import Detector, OnnxDetector
+from camservo.detect.detector import Detector, OnnxDetector, TwoScaleDetector
 from camservo.detect.sources import LabelledImage, folder_images, spin_images, video_images
 from camservo.detect.window import WindowedDetector
 from camservo.errors import CamservoError
@@ -24,6 +24,7 @@ from camservo.spin.schema import SpinLabels
 WEIGHTS_FILE = "detector.pt"
 ONNX_FILE = "detector.onnx"
 WINDOW_ONNX_FILE = "detector_window.onnx"
+HALF_ONNX_FILE = "detector_half.onnx"  # the whole frame at half the search's scale
 METRICS_FILE = "metrics.json"
 STEP = "train_detector"
 
@@ -140,6 +141,8 @@ def train_detector(
     shutil.copyfile(best, weights)
     thresholds = {"score_threshold": cfg.conf, "iou_threshold": cfg.iou}
     onnx = export_onnx(weights, search_wh, out / ONNX_FILE, **thresholds)
+    half_wh = (max(32, search_wh[0] // 2), max(32, search_wh[1] // 2))
+    export_onnx(weights, half_wh, out / HALF_ONNX_FILE, **thresholds)
     export_onnx(weights, (data.window_px,) * 2, out / WINDOW_ONNX_FILE, **thresholds)
     summary = TrainSummary(
         weights=weights,
@@ -162,6 +165,7 @@ def train_detector(
         "train_groups": data.train_groups,
         "val_groups": data.val_groups,
         "robot_px": data.robot_px,
+        "largest_robot_px": data.largest_px,
         "search_wh": list(search_wh),
         "labels_method": method,
     }
@@ -222,14 +226,28 @@ def load_detector(
     raise CamservoError(f"detector model {str(path)!r} must be a .onnx or .pt file")
 
 
-def load_deployment_detector(deploy: Deployment) -> Detector:
-    """The trained ONNX detector, searching near the last box when the window model exists."""
+def load_whole_frame_detector(deploy: Deployment) -> Detector:
+    """The trained ONNX detector on whole frames, at half scale too where it was exported."""
     cfg = deploy.section("detector", DetectorTrainConfig)
     whole = load_detector(
         deploy.require(deploy.detector_dir / ONNX_FILE, "camservo train detector"),
         conf=cfg.conf,
         iou=cfg.iou,
     )
+    folder = deploy.detector_dir
+    if not ((folder / HALF_ONNX_FILE).is_file() and (folder / METRICS_FILE).is_file()):
+        return whole  # trained before there was a half-scale pass
+    largest_px = json.loads((folder / METRICS_FILE).read_text()).get("largest_robot_px")
+    if largest_px is None:
+        return whole
+    half = load_detector(folder / HALF_ONNX_FILE, conf=cfg.conf, iou=cfg.iou)
+    return TwoScaleDetector(whole, half, float(largest_px), cfg.iou)
+
+
+def load_deployment_detector(deploy: Deployment) -> Detector:
+    """The trained ONNX detector, searching near the last box when the window model exists."""
+    cfg = deploy.section("detector", DetectorTrainConfig)
+    whole = load_whole_frame_detector(deploy)
     window_path = deploy.detector_dir / WINDOW_ONNX_FILE
     if not window_path.is_file():
         return whole
