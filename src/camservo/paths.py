@@ -9,7 +9,7 @@ DEPLOY/
   spin/annotations.json      the operator's boxes: first and last frame of each spin
   spin/labels.json           a box for every spin frame (interpolated)
   spin/rotation.json         the open-loop turn model from the spins
-  detector/                  dataset/, train/, detector.pt, detector.onnx, metrics.json
+  detector/                  dataset/, train/, detector.pt, its ONNX exports, metrics.json
   wander/                    geofence.json, recording/, orientation_labels.npz
   orient/<model>/            the orientation network, its ONNX export and metrics.json
   follow/                    path.json, recording/ of each run
