@@ -56,12 +56,8 @@ class DetectorTrainConfig(BaseModel):
     batch: int = Field(16, ge=1, le=256)
     seed: Seed = 0
     infer_imgsz: int = Field(640, ge=64, le=2048, description="inference on the whole frame")
-    # The detector learns from full-resolution crops: a frame searched at full resolution
-    # shows a far robot at the size it learned it. On ten real 608x800 pictures full
-    # resolution found more far robots than 640 px did (docs/results/footage.md); 1024 px
-    # keeps a 1920x1080 whole-frame search within 100 ms on two cores.
     search_max_px: int = Field(
-        1024,
+        640,
         ge=64,
         le=4096,
         description="the whole-frame search shrinks a larger frame to this long side "
