@@ -142,3 +142,6 @@ def test_a_deployment_with_a_half_scale_model_searches_whole_frames_at_both_scal
     whole = steps.load_whole_frame_detector(deploy)
     assert isinstance(whole, TwoScaleDetector) and whole.min_half_px == 84.0
     assert (whole.full, whole.half) == ("detector.onnx", "detector_half.onnx")
+    (deploy.detector_dir / "metrics.json").write_text('{"largest_robot_px": 8')
+    with pytest.raises(CamservoError, match=r"detector metrics .*metrics\.json' cannot be read"):
+        steps.load_whole_frame_detector(deploy)

@@ -132,8 +132,9 @@ class TwoScaleDetector(Detector):
     scale augmentation): a robot twice as near as the nearest drawn one is twice as large
     and goes unseen. The half-scale pass shows it at a learned size. Only its boxes larger
     than the largest drawn robot are kept: the first pass sees smaller robots at a better
-    scale. On ten real pictures this pass found 4 of 7 robots right in front of the camera
-    and added 3 false boxes (docs/results/footage.md).
+    scale. On ten real pictures, of the robots right in front of the camera that the first
+    pass missed, it found 5 of 8 and 4 of 7 in two models, adding 0 and 3 false boxes
+    (docs/results/footage.md).
     """
 
     def __init__(self, full: Detector, half: Detector, min_half_px: float, iou: float) -> None:

@@ -237,7 +237,7 @@ def load_whole_frame_detector(deploy: Deployment) -> Detector:
     folder = deploy.detector_dir
     if not ((folder / HALF_ONNX_FILE).is_file() and (folder / METRICS_FILE).is_file()):
         return whole  # trained before there was a half-scale pass
-    largest_px = json.loads((folder / METRICS_FILE).read_text()).get("largest_robot_px")
+    largest_px = _trained_metrics(deploy).get("largest_robot_px")
     if largest_px is None:
         return whole
     half = load_detector(folder / HALF_ONNX_FILE, conf=cfg.conf, iou=cfg.iou)
@@ -259,7 +259,18 @@ def load_deployment_detector(deploy: Deployment) -> Detector:
 
 def _trained_window_px(deploy: Deployment) -> int:
     """The window the detector was trained for (metrics.json), 224 px for older ones."""
+    return int(_trained_metrics(deploy).get("window_px", 224))
+
+
+def _trained_metrics(deploy: Deployment) -> dict:
+    """The detector step's metrics.json ({} where there is none)."""
     path = deploy.detector_dir / METRICS_FILE
-    if path.is_file():
-        return int(json.loads(path.read_text()).get("window_px", 224))
-    return 224
+    if not path.is_file():
+        return {}
+    try:
+        metrics = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise CamservoError(f"detector metrics {str(path)!r} cannot be read: {err}") from None
+    if not isinstance(metrics, dict):
+        raise CamservoError(f"detector metrics {str(path)!r} is not a JSON object")
+    return metrics
