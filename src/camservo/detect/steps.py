@@ -118,9 +118,12 @@ def train_detector(
     from camservo.detect.yolo import export_onnx, schedule, train_yolo  # imports torch
 
     t0 = time.monotonic()
+    spins = source == SPINS
+    if spins:  # the steps before this one, named before anything is opened or written
+        deploy.require(deploy.spin_labels, "camservo label spins")
+        deploy.require(deploy.spin_recording, "camservo spin")
     out = deploy.detector_dir
     out.mkdir(parents=True, exist_ok=True)
-    spins = source == SPINS
     with Recording(deploy.spin_recording) if spins else contextlib.nullcontext() as rec:
         images, split, method = _images(deploy, source, cfg, rec)
         data = build_dataset(images, cfg, out / "dataset", split)
