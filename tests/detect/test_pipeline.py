@@ -114,7 +114,8 @@ def test_onnx_and_pytorch_give_the_same_boxes(tiny_deployment):
         a = sorted(torch_det.detect(frame), key=lambda d: -d.score)[:5]
         b = onnx_det.detect(frame)
         for da in a:
-            match = min(b, key=lambda d: _max_edge_px(d, da))
+            # Boxes past the frame's edge can clip to the same box: then the nearest score.
+            match = min(b, key=lambda d: (round(_max_edge_px(d, da), 1), abs(d.score - da.score)))
             assert _max_edge_px(match, da) < 1.0
             assert match.score == pytest.approx(da.score, abs=0.01)
             compared += 1
