@@ -25,7 +25,12 @@ from camservo.deployment import open_deployment
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.detector import Detector, OnnxDetector, TwoScaleDetector
 from camservo.detect.sources import folder_images
-from camservo.detect.steps import DetectorInput, load_whole_frame_detector, train_detector
+from camservo.detect.steps import (
+    DetectorInput,
+    half_scale_wh,
+    load_whole_frame_detector,
+    train_detector,
+)
 from camservo.detect.yolo import export_onnx
 from camservo.errors import CamservoError
 from camservo.types import Frame
@@ -68,7 +73,7 @@ def whole_frame_ms_1080p(
     wh = (round(1920 * s), round(1080 * s))
     weights = detector_dir / "detector.pt"
     full = export_onnx(weights, wh, work / "detector_1080p.onnx")
-    half = export_onnx(weights, (wh[0] // 2, wh[1] // 2), work / "detector_1080p_half.onnx")
+    half = export_onnx(weights, half_scale_wh(wh), work / "detector_1080p_half.onnx")
     largest_px = json.loads((detector_dir / "metrics.json").read_text())["largest_robot_px"]
     image = cv2.imread(str(picture))
     detector = TwoScaleDetector(

@@ -101,6 +101,11 @@ def _images(
     )
 
 
+def half_scale_wh(search_wh: tuple[int, int]) -> tuple[int, int]:
+    """The half-scale pass' input for a whole-frame search of search_wh."""
+    return max(32, search_wh[0] // 2), max(32, search_wh[1] // 2)
+
+
 def _search_wh(images: list[LabelledImage], cfg: DetectorTrainConfig) -> tuple[int, int]:
     """The whole-frame search's input: the pictures' size, shrunk to search_max_px."""
     h, w = images[-1].load().shape[:2]
@@ -144,8 +149,7 @@ def train_detector(
     shutil.copyfile(best, weights)
     thresholds = {"score_threshold": cfg.conf, "iou_threshold": cfg.iou}
     onnx = export_onnx(weights, search_wh, out / ONNX_FILE, **thresholds)
-    half_wh = (max(32, search_wh[0] // 2), max(32, search_wh[1] // 2))
-    export_onnx(weights, half_wh, out / HALF_ONNX_FILE, **thresholds)
+    export_onnx(weights, half_scale_wh(search_wh), out / HALF_ONNX_FILE, **thresholds)
     export_onnx(weights, (data.window_px,) * 2, out / WINDOW_ONNX_FILE, **thresholds)
     summary = TrainSummary(
         weights=weights,
