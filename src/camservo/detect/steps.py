@@ -242,7 +242,7 @@ def load_whole_frame_detector(deploy: Deployment) -> Detector:
         iou=cfg.iou,
     )
     folder = deploy.detector_dir
-    if not ((folder / HALF_ONNX_FILE).is_file() and (folder / METRICS_FILE).is_file()):
+    if not (folder / HALF_ONNX_FILE).is_file():
         return whole  # trained before there was a half-scale pass
     largest_px = _trained_metrics(deploy).get("largest_robot_px")
     if largest_px is None:
