@@ -10,7 +10,7 @@ from camservo.sim.rooms import ROOMS
 from camservo.types import Twist
 
 
-@pytest.mark.parametrize("robot", ["turtlebot2", "husky"])
+@pytest.mark.parametrize("robot", ["turtlebot2", "husky", "longbot", "minibot"])
 @pytest.mark.parametrize("room", list(ROOMS))
 def test_every_room_renders_with_the_robot_visible(make_sim, room, robot):
     sim = make_sim(room=room, robot=robot, seed=1)

@@ -33,7 +33,7 @@ ConfigOpt = Annotated[
 ]
 RoomOpt = Annotated[str | None, typer.Option("--room", help="room name (see `sim rooms`)")]
 RobotOpt = Annotated[
-    str | None, typer.Option("--robot", help="turtlebot2, husky, or a path to a .urdf")
+    str | None, typer.Option("--robot", help="turtlebot2, husky, longbot, minibot, or a .urdf")
 ]
 SeedOpt = Annotated[int | None, typer.Option("--seed", min=0, help="random seed (0 or more)")]
 

@@ -47,11 +47,20 @@ class MotionConfig(_Strict):
     latency_s: float = Field(0.08, ge=0, le=2.0)
     slip_std: float = Field(0.03, ge=0, le=0.5)
     substep_s: float = Field(1.0 / 120.0, gt=0, le=0.1)
+    pivot_x_m: float | None = Field(
+        None,
+        ge=-2.0,
+        le=2.0,
+        description="the point the robot turns about, metres ahead of its URDF origin "
+        "(negative: behind); None: the robot's own (longbot: its rear axle)",
+    )
 
 
 class SimConfig(_Strict):
     room: str = "office_1"
-    robot: str = Field("turtlebot2", description="turtlebot2, husky, or a path to a URDF")
+    robot: str = Field(
+        "turtlebot2", description="turtlebot2, husky, longbot, minibot, or a path to a URDF"
+    )
     seed: Seed = 0
     clock: Literal["lockstep", "realtime"] = "lockstep"
     camera: CameraConfig = CameraConfig()

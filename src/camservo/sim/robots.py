@@ -19,6 +19,9 @@ class RobotSpec:
     urdf_path: Path
     description: str
     scale: float = 1.0
+    # The point the robot turns about on the spot, metres ahead of the URDF's origin (its
+    # drive axle; negative: behind). The simulator's state is this point.
+    pivot_x_m: float = 0.0
 
 
 BUILTIN_ROBOTS: dict[str, RobotSpec] = {
@@ -31,6 +34,17 @@ BUILTIN_ROBOTS: dict[str, RobotSpec] = {
         "husky",
         Path(pybullet_data.getDataPath()) / "husky" / "husky.urdf",
         "Clearpath Husky from pybullet_data: 1.0 x 0.7 m, four wheels, yellow and black",
+    ),
+    "longbot": RobotSpec(
+        "longbot",
+        Path(str(ASSETS / "longbot.urdf")),
+        "car-like body 0.5 x 0.25 m, blue with an orange bumper; turns about its rear axle",
+        pivot_x_m=-0.17,
+    ),
+    "minibot": RobotSpec(
+        "minibot",
+        Path(str(ASSETS / "minibot.urdf")),
+        "small round robot 0.18 m across (half the turtlebot2), light grey, red sensor",
     ),
 }
 

@@ -114,6 +114,8 @@ class Simulation(ClosedOnExit):
 
     def _build_world(self) -> None:
         spec = get_robot(self.config.robot)
+        pivot = self.config.motion.pivot_x_m
+        self.pivot_x_m = spec.pivot_x_m if pivot is None else pivot
         self.client = new_client()
         build_shell(self.client, self.room)
         for prop in self.room.props:
@@ -182,12 +184,15 @@ class Simulation(ClosedOnExit):
 
     def _place_bodies(self) -> None:
         s = self.state
+        # The state is the point the robot turns about; the URDF's origin is behind it.
+        x_m = s.x_m - self.pivot_x_m * math.cos(s.yaw_rad)
+        y_m = s.y_m - self.pivot_x_m * math.sin(s.yaw_rad)
         for cid, robot in (
             (self.client, self.robot),
             (self.silhouette_client, self.silhouette_robot),
         ):
             pb.resetBasePositionAndOrientation(
-                robot.body, (s.x_m, s.y_m, robot.lift_m), yaw_quat(s.yaw_rad), physicsClientId=cid
+                robot.body, (x_m, y_m, robot.lift_m), yaw_quat(s.yaw_rad), physicsClientId=cid
             )
         for body, path in zip(self.actor_bodies, self.actor_paths, strict=True):
             x, y, yaw = actor_pose(path, self.t_s)
