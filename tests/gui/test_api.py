@@ -173,12 +173,26 @@ def test_spin_annotations_api(client, deployment):
     good = {**spin, "first_box_xyxy_px": [10, 10, 30, 30], "last_box_xyxy_px": [40, 20, 60, 40]}
     assert client.put("/api/spins/annotations", json={"spins": [good]}).status_code == 200
     saved = json.loads((deployment / "spin" / "annotations.json").read_text())
-    assert saved["schema"] == "camservo.spin_annotations" and saved["spins"] == [good]
+    assert saved["schema"] == "camservo.spin_annotations"
+    assert saved["spins"] == [{**good, "more_boxes": []}]
     boxes = client.post("/api/spins/boxes", json=good).json()
     assert boxes["linear"][str(SPIN[0])] == [10, 10, 30, 30]
     middle = (SPIN[0] + SPIN[1]) / 2
     assert boxes["linear"][str(int(middle))] == pytest.approx([24, 14.67, 44, 34.67], abs=0.01)
     assert client.get("/api/spins").json()["spins"][0]["last_box_xyxy_px"] == [40, 20, 60, 40]
+
+
+def test_a_save_from_the_page_keeps_the_boxes_drawn_inside_a_spin(client, deployment):
+    write_spin_recording(deployment)
+    more = [{"frame": SPIN[0] + 3, "box_xyxy_px": [12, 12, 32, 32]}]
+    spin = {"first_frame": SPIN[0], "last_frame": SPIN[1], "first_box_xyxy_px": [10, 10, 30, 30]}
+    drawn = {**spin, "last_box_xyxy_px": [40, 20, 60, 40], "more_boxes": more}
+    assert client.put("/api/spins/annotations", json={"spins": [drawn]}).status_code == 200
+    # The page sends only the first and last boxes: the one inside the spin stays.
+    moved = {**spin, "last_box_xyxy_px": [41, 20, 61, 40]}
+    assert client.put("/api/spins/annotations", json={"spins": [moved]}).status_code == 200
+    saved = json.loads((deployment / "spin" / "annotations.json").read_text())
+    assert saved["spins"] == [{**moved, "more_boxes": more}]
 
 
 @pytest.mark.slow

@@ -1,17 +1,26 @@
+import math
 import re
 import shutil
 
+import cv2
 import numpy as np
 import pytest
 
 from camservo.config import write_json
 from camservo.events import Message
-from camservo.io.recording import Recording
+from camservo.io.recording import Recorder, Recording
 from camservo.paths import DeploymentPaths
 from camservo.spin.interpolate import interpolate_spins, linear_boxes
-from camservo.spin.schema import SPINS_FILE, SpinAnnotation, SpinSession, SpinSpan
-from camservo.spin.steps import label_spins
-from camservo.types import Box
+from camservo.spin.schema import (
+    SPINS_FILE,
+    DrawnBox,
+    SpinAnnotation,
+    SpinAnnotations,
+    SpinSession,
+    SpinSpan,
+)
+from camservo.spin.steps import label_spins, load_annotations
+from camservo.types import Box, Frame
 
 
 def test_linear_boxes_run_edge_by_edge_from_first_to_last():
@@ -36,7 +45,8 @@ def test_motion_method_follows_the_changing_silhouette(spin_recording):
     path, annotations, truth = spin_recording
     with Recording(path) as rec:
         linear, _ = interpolate_spins(rec, annotations, "linear")
-        motion, fallbacks = interpolate_spins(rec, annotations, "motion")
+        motion, counts = interpolate_spins(rec, annotations, "motion")
+    fallbacks = sum(c.fallbacks for c in counts)
     assert set(linear) == set(motion) == set(truth)
     assert _median_iou(linear, truth) < 0.8
     assert _median_iou(motion, truth) > 0.95
@@ -53,9 +63,78 @@ def test_motion_method_keeps_the_linear_box_when_nothing_changed(spin_recording)
     )
     ann = annotations.model_copy(update={"spins": [empty]})
     with Recording(path) as rec:
-        boxes, fallbacks = interpolate_spins(rec, ann, "motion")
-    assert fallbacks == len(boxes)
+        boxes, counts = interpolate_spins(rec, ann, "motion")
+    assert counts[0].refined == 0 and counts[0].frames == len(boxes)
     assert all(b == Box(100, 10, 120, 30) for _, b in boxes.values())
+
+
+def _long_robot(place, k, n, pivot_px):
+    """A 36 x 14 px body turning about a point pivot_px behind its middle, its ground
+    squashed to 0.6 in height as a tilted camera sees it: polygon and true box."""
+    a = 2 * math.pi * k / n
+    fwd, side = np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])
+    middle = np.array(place, float) + pivot_px * fwd * [1, 0.6]
+    corners = [
+        middle + (sl * 18 * fwd + ss * 7 * side) * [1, 0.6]
+        for sl, ss in ((1, 1), (1, -1), (-1, -1), (-1, 1))
+    ]
+    poly = np.round(corners).astype(np.int32)
+    return poly, Box(poly[:, 0].min(), poly[:, 1].min(), poly[:, 0].max() + 1, poly[:, 1].max() + 1)
+
+
+W, H, GAP = 160, 120, 8
+_YY, _XX = np.mgrid[0:H, 0:W]
+FLOOR = np.repeat(
+    (120 + 30 * np.sin(_XX / 7.0) * np.cos(_YY / 5.0)).astype(np.uint8)[..., None], 3, 2
+)
+
+
+def render(poly, rng):
+    image = FLOOR.copy()
+    if poly is not None:
+        cv2.fillPoly(image, [poly], (25, 25, 30))
+    return np.clip(image + rng.normal(0, 2, image.shape), 0, 255).astype(np.uint8)
+
+
+@pytest.fixture
+def pivot_spins(tmp_path):
+    """Three one-turn spins of a long robot turning about its rear (recording, annotations,
+    true boxes)."""
+    rng = np.random.default_rng(1)
+    path, truth, spins, index, n = tmp_path / "pivot", {}, [], 0, 36
+    with Recorder(path) as rec:
+        for place in [(40, 40), (115, 75), (45, 90)]:
+            for _ in range(GAP):
+                rec.write_frame(Frame(render(None, rng), index * 0.1, index))
+                index += 1
+            first = index
+            for k in range(n + 1):
+                poly, truth[index] = _long_robot(place, k, n, pivot_px=11)
+                rec.write_frame(Frame(render(poly, rng), index * 0.1, index))
+                index += 1
+            ann = (first, index - 1, truth[first].xyxy_px, truth[index - 1].xyxy_px)
+            spins.append(
+                SpinAnnotation(
+                    first_frame=ann[0],
+                    last_frame=ann[1],
+                    first_box_xyxy_px=ann[2],
+                    last_box_xyxy_px=ann[3],
+                )
+            )
+    return path, SpinAnnotations(image_wh=(W, H), spins=spins), truth
+
+
+def test_motion_method_finds_a_robot_that_turns_about_its_rear(pivot_spins):
+    path, annotations, truth = pivot_spins
+    with Recording(path) as rec:
+        linear, _ = interpolate_spins(rec, annotations, "linear")
+        motion, counts = interpolate_spins(rec, annotations, "motion")
+    ious = np.array([motion[i][1].iou(truth[i]) for i in truth])
+    # The box swings around the turning point: the straight line between the drawn boxes
+    # misses it for much of the turn; the boxes refined about the turning point do not.
+    assert np.mean([linear[i][1].iou(truth[i]) < 0.5 for i in truth]) > 0.2
+    assert np.median(ious) > 0.9 and np.mean(ious < 0.5) == 0
+    assert sum(c.refined for c in counts) > 0.9 * len(truth)
 
 
 @pytest.mark.parametrize("method", ["linear", "motion"])
@@ -114,3 +193,56 @@ def test_a_damaged_frame_gets_no_label_and_the_step_says_so(tmp_path, spin_recor
         f"1 of the {frames} frames of recording {str(deploy.spin_recording)!r} "
         f"were unreadable and skipped (frames {bad}: its bytes fail their checksum)"
     ]
+
+
+class _Drawer:
+    """An operator that draws the asked-for boxes: a fixed box on each frame asked for."""
+
+    def __init__(self, box):
+        self.box, self.asked = box, []
+
+    def draw_more_spin_boxes(self, deploy, requests, events):
+        self.asked.extend(requests)
+        ann = load_annotations(deploy)
+        spins = list(ann.spins)
+        for k, frame in requests:
+            more = [*spins[k].more_boxes, DrawnBox(frame=frame, box_xyxy_px=self.box)]
+            spins[k] = spins[k].model_copy(update={"more_boxes": more})
+        write_json(ann.model_copy(update={"spins": spins}), deploy.spin_annotations)
+        return len(requests)
+
+
+def test_an_unreliable_spin_asks_for_one_more_box_and_labels_through_it(tmp_path, spin_recording):
+    path, annotations, _ = spin_recording
+    # A spin annotated where no robot is: no frame finds it, so the step asks for a box
+    # in the middle of the spin, and labels through it once drawn.
+    empty = annotations.spins[0].model_copy(
+        update={"first_box_xyxy_px": (100, 10, 120, 30), "last_box_xyxy_px": (100, 10, 120, 30)}
+    )
+    ann = annotations.model_copy(update={"spins": [empty, *annotations.spins[1:]]})
+    deploy = _deployment(tmp_path, path, ann)
+    drawer = _Drawer((104, 12, 124, 32))
+    summary = label_spins(deploy, "motion", operator=drawer)
+    middle = (empty.first_frame + empty.last_frame) // 2
+    assert drawer.asked == [(0, middle)]  # the reliable spins ask for nothing
+    boxes = {f.frame: Box.from_xyxy(f.box_xyxy_px) for f in summary.labels.frames}
+    assert boxes[middle] == Box(104, 12, 124, 32)
+    assert boxes[empty.first_frame] == Box(100, 10, 120, 30)
+    # Without an operator to draw it, the step says which frame wants a box.
+    events = []
+    deploy2 = _deployment(tmp_path / "again", path, ann)
+    label_spins(deploy2, "motion", events.append)
+    warned = [e.text for e in events if isinstance(e, Message) and e.level == "warn"]
+    assert len(warned) == 1 and f"draw one more box on frame {middle}" in warned[0]
+
+
+def test_a_box_drawn_outside_its_spin_is_refused(spin_recording):
+    _, annotations, _ = spin_recording
+    spin = annotations.spins[0]
+    bad = spin.model_copy(
+        update={"more_boxes": [DrawnBox(frame=spin.last_frame + 1, box_xyxy_px=(1, 1, 9, 9))]}
+    )
+    with pytest.raises(ValueError, match="lies outside the spin"):
+        SpinAnnotations.model_validate(
+            annotations.model_copy(update={"spins": [bad]}).model_dump(by_alias=True)
+        )

@@ -136,7 +136,7 @@ def run_demo(
         return out
 
     spins = step("spin", lambda: _moving(spin, deploy, cfg, cfg.spin, events))
-    labels = step("label spins", lambda: label_spins(deploy, cfg.spin.interpolation, events))
+    labels = step("label spins", lambda: _labelling(deploy, cfg, events))
     detector = step("train detector", lambda: train_detector(deploy, cfg.detector, events))
     wander_cfg = _with_fps(cfg, prof["wander_fps"])
     learning = functools.partial(wander, heading=cfg.heading_training())
@@ -176,6 +176,12 @@ def _moving(step_fn, deploy: Deployment, cfg: DeploymentConfig, options, events:
     """A step that moves the robot, on the simulator's devices opened for it alone."""
     with open_devices(cfg, events) as devices:
         return step_fn(deploy, devices, options, events)
+
+
+def _labelling(deploy: Deployment, cfg: DeploymentConfig, events: EventSink):
+    """The label step, with the simulated operator to draw a box where it asks for one."""
+    with open_devices(cfg, events) as devices:
+        return label_spins(deploy, cfg.spin.interpolation, events, devices.operator)
 
 
 def _follow_run(

@@ -114,16 +114,21 @@ class SpinFrames:
                 raise DrawnError(f"frame {index} is not in the spin recording ({len(rec)} frames)")
             return encode_jpeg(rec.frame(index).image_bgr, quality).tobytes()
 
+    def _saved(self) -> dict[tuple[int, int], SpinAnnotation]:
+        """The saved annotations by (first, last) frame; {} where there are none yet."""
+        if not self.deploy.spin_annotations.exists():
+            return {}
+        saved = load_json(self.deploy.spin_annotations, SpinAnnotations, "annotations")
+        return {(a.first_frame, a.last_frame): a for a in saved.spins}
+
     def listing(self) -> dict:
         session = self.session()
         drawn: dict[tuple[int, int], SpinAnnotation] = {}
         note = None
-        if self.deploy.spin_annotations.exists():
-            try:
-                saved = load_json(self.deploy.spin_annotations, SpinAnnotations, "annotations")
-                drawn = {(a.first_frame, a.last_frame): a for a in saved.spins}
-            except CamservoError as err:
-                note = str(err)
+        try:
+            drawn = self._saved()
+        except CamservoError as err:
+            note = str(err)
         spins = []
         for k, s in enumerate(session.spins):
             a = drawn.get((s.first_frame, s.last_frame))
@@ -154,6 +159,12 @@ class SpinFrames:
                 f"{len(session.spins)}"
             )
         recorded = {(s.first_frame, s.last_frame) for s in session.spins}
+        # Boxes drawn inside a spin (asked for by the label step) are kept across a save
+        # of the panel's first and last boxes.
+        try:
+            more = {k: a.more_boxes for k, a in self._saved().items()}
+        except CamservoError:
+            more = {}  # a damaged file is what this save replaces
         spins, left_out = [], []
         for k, spin in enumerate(body["spins"]):
             if not isinstance(spin, dict):
@@ -165,6 +176,8 @@ class SpinFrames:
             whole = all(isinstance(f, int) and not isinstance(f, bool) for f in frames)
             if not whole or frames not in recorded:
                 raise DrawnError(f"annotations: spin {k}'s frames are not a recorded spin")
+            if "more_boxes" not in spin and frames in more:
+                spin = {**spin, "more_boxes": [b.model_dump() for b in more[frames]]}
             spins.append(spin)
         if not spins:
             raise DrawnError("annotations: no spin has both boxes drawn yet")

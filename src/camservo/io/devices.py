@@ -77,6 +77,14 @@ class Operator(abc.ABC):
             )
         )
 
+    def draw_more_spin_boxes(
+        self, deploy: DeploymentPaths, requests: list[tuple[int, int]], events: EventSink = ignore
+    ) -> int:
+        """One more box for each (spin, frame) of requests into the spin's more_boxes in
+        deploy.spin_annotations; how many were drawn (none by default: the label step then
+        says which frames want one)."""
+        return 0
+
     def draw_geofence(self, deploy: DeploymentPaths) -> None:
         """The geofence into deploy.geofence, on the camera's picture."""
         deploy.require(deploy.geofence, "drawing the geofence (camservo gui)")

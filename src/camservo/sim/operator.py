@@ -33,7 +33,13 @@ from camservo.sim.tape import (
     yaw_towards,
 )
 from camservo.sim.world import Simulation
-from camservo.spin.schema import SPINS_FILE, SpinAnnotation, SpinAnnotations, SpinSession
+from camservo.spin.schema import (
+    SPINS_FILE,
+    DrawnBox,
+    SpinAnnotation,
+    SpinAnnotations,
+    SpinSession,
+)
 from camservo.types import Box
 from camservo.wander.geofence import Geofence
 
@@ -83,10 +89,33 @@ def drive_area_geofence(room: RoomSpec, camera: PinholeCamera, inset: float = 0.
     return Geofence(image_wh=(w, h), polygon_px=[(float(u), float(v)) for u, v in uv])
 
 
+# A person draws the robot where it stands; when someone hides it in the frame asked
+# for, they draw it as it shows in the nearest frame where it stood in the same pose
+# (within these): the still moments either side of a spin, or a full turn before.
+SAME_POSE_M, SAME_POSE_RAD = 0.02, math.radians(5.0)
+WHOLE_ENOUGH = 0.9
+
+
+def _drawable_box(truths: list, frame: int) -> Box | None:
+    """The box a person draws for the robot at frame: its true box, or if someone hides
+    part of it there, its box in the nearest frame in time where it stood the same."""
+    here = truths[frame]
+    if here.box is not None and here.visible_fraction >= WHOLE_ENOUGH:
+        return here.box
+    for k in sorted(range(len(truths)), key=lambda k: abs(k - frame)):
+        t = truths[k]
+        seen = t.box is not None and t.visible_fraction >= WHOLE_ENOUGH
+        same = math.hypot(t.x_m - here.x_m, t.y_m - here.y_m) <= SAME_POSE_M
+        if seen and same and abs(wrap_pi(t.yaw_rad - here.yaw_rad)) <= SAME_POSE_RAD:
+            return t.box
+    return here.box
+
+
 def simulated_operator_boxes(
     recording, session: SpinSession, noise_px: float, seed: int = 0
 ) -> SpinAnnotations:
-    """The two boxes a person would draw per spin: the true box plus human-like noise."""
+    """The two boxes a person would draw per spin: the true box plus human-like noise
+    (from a still frame next to it where a passer-by hides the robot)."""
     rng = np.random.default_rng(seed)
     w, h = session.image_wh
     with Recording(recording) as rec:
@@ -95,7 +124,7 @@ def simulated_operator_boxes(
     for i, span in enumerate(session.spins):
         boxes = []
         for frame in (span.first_frame, span.last_frame):
-            box = truths[frame].box
+            box = _drawable_box(truths, frame)
             if box is None:
                 raise CamservoError(f"spin {i}: the robot is not visible in frame {frame}")
             noisy = np.array(box.xyxy_px) + rng.normal(0.0, noise_px, 4)
@@ -171,6 +200,32 @@ class SimOperator(Operator):
                 f"simulated operator drew {2 * len(boxes.spins)} boxes: {deploy.spin_annotations}",
             )
         )
+
+    def draw_more_spin_boxes(
+        self, deploy: DeploymentPaths, requests: list[tuple[int, int]], events: EventSink = ignore
+    ) -> int:
+        if not self.draw_boxes:
+            return super().draw_more_spin_boxes(deploy, requests, events)
+        annotations = load_json(deploy.spin_annotations, SpinAnnotations, "annotations")
+        with Recording(deploy.spin_recording) as rec:
+            truths = rec.truths()
+        rng = np.random.default_rng([self.seed, len(requests)])
+        spins, drawn = list(annotations.spins), 0
+        w, h = annotations.image_wh
+        for k, frame in requests:
+            box = truths[frame].box
+            if box is None or truths[frame].visible_fraction < WHOLE_ENOUGH:
+                continue  # hidden there (the robot turns): a person cannot draw it either
+            noisy = np.clip(
+                np.array(box.xyxy_px) + rng.normal(0.0, self.noise_px, 4), 0, [w, h, w, h]
+            )
+            more = [*spins[k].more_boxes, DrawnBox(frame=frame, box_xyxy_px=tuple(noisy))]
+            spins[k] = spins[k].model_copy(update={"more_boxes": more})
+            drawn += 1
+        if drawn:
+            write_json(annotations.model_copy(update={"spins": spins}), deploy.spin_annotations)
+        events(Message("label_spins", f"simulated operator drew {drawn} more spin boxes"))
+        return drawn
 
     # --- wander and follow ------------------------------------------------------------
 

@@ -1,7 +1,9 @@
 """The files of the spin step, as versioned, validated schemas.
 
 annotations.json is what a person writes (or the GUI, or the simulated operator): for
-every spin, its first and last frame index in the spin recording and a box on each.
+every spin, its first and last frame index in the spin recording and a box on each, and
+any boxes drawn on frames in between (`more_boxes`, asked for where the labels of a spin
+looked unreliable).
 
     {"schema": "camservo.spin_annotations", "version": 1, "image_wh": [640, 480],
      "spins": [{"first_frame": 120, "last_frame": 498,
@@ -91,11 +93,30 @@ class SpinSession(_Schema):
         return self
 
 
+class DrawnBox(_Schema):
+    """A box drawn on one frame inside a spin."""
+
+    frame: int = Field(ge=0)
+    box_xyxy_px: BoxXyxy
+
+
 class SpinAnnotation(_Schema):
     first_frame: int = Field(ge=0)
     last_frame: int = Field(ge=0)
     first_box_xyxy_px: BoxXyxy
     last_box_xyxy_px: BoxXyxy
+    # Drawn when the spin's labels looked unreliable (camservo label spins asks for one
+    # in the middle of the spin): the labels pass through them too.
+    more_boxes: list[DrawnBox] = Field(default_factory=list, max_length=64)
+
+    def drawn(self) -> list[tuple[int, BoxXyxy]]:
+        """Every drawn box as (frame, box), in frame order."""
+        inner = sorted((b.frame, b.box_xyxy_px) for b in self.more_boxes)
+        return [
+            (self.first_frame, self.first_box_xyxy_px),
+            *inner,
+            (self.last_frame, self.last_box_xyxy_px),
+        ]
 
 
 class SpinAnnotations(_Schema):
@@ -120,6 +141,16 @@ class SpinAnnotations(_Schema):
             previous_last = spin.last_frame
             check_box(f"spin {i} first_box_xyxy_px", spin.first_box_xyxy_px, self.image_wh)
             check_box(f"spin {i} last_box_xyxy_px", spin.last_box_xyxy_px, self.image_wh)
+            frames = [b.frame for b in spin.more_boxes]
+            for b in spin.more_boxes:
+                if not spin.first_frame < b.frame < spin.last_frame:
+                    raise ValueError(
+                        f"spin {i}: a box drawn on frame {b.frame} lies outside the spin "
+                        f"(frames {spin.first_frame} to {spin.last_frame})"
+                    )
+                check_box(f"spin {i} box on frame {b.frame}", b.box_xyxy_px, self.image_wh)
+            if len(set(frames)) != len(frames):
+                raise ValueError(f"spin {i} has two boxes drawn on one frame")
         return self
 
 

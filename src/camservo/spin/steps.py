@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 from camservo.config import load_json, write_json
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, Result, ignore
+from camservo.io.devices import Operator
 from camservo.io.recording import Recording
 from camservo.paths import DeploymentPaths as Deployment
 from camservo.spin.calibrate import calibrate_rotation
-from camservo.spin.interpolate import interpolate_spins
+from camservo.spin.interpolate import SpinLabelCounts, interpolate_spins
 from camservo.spin.schema import (
     SPINS_FILE,
     LabelledFrame,
@@ -19,6 +20,9 @@ from camservo.spin.schema import (
     SpinLabels,
     SpinSession,
 )
+
+# A spin whose robot was found in fewer of its frames than this asks for one more box.
+RELIABLE_SHARE = 0.9
 
 
 def load_session(deploy: Deployment) -> SpinSession:
@@ -34,11 +38,58 @@ def load_annotations(deploy: Deployment) -> SpinAnnotations:
 class LabelSummary:
     labels: SpinLabels
     rotation: RotationCalibration
-    fallbacks: int
+    spins: list[SpinLabelCounts]
+
+    @property
+    def fallbacks(self) -> int:
+        """Frames without a refined box of their own."""
+        return sum(c.fallbacks for c in self.spins)
 
 
-def label_spins(deploy: Deployment, method: str, events: EventSink = ignore) -> LabelSummary:
-    """Interpolate a box for every spin frame and calibrate the rotation model."""
+def label_spins(
+    deploy: Deployment, method: str, events: EventSink = ignore, operator: Operator | None = None
+) -> LabelSummary:
+    """Interpolate a box for every spin frame and calibrate the rotation model.
+
+    A spin where the robot was found in fewer than RELIABLE_SHARE of its frames asks the
+    operator for one more box, in the middle of its longest stretch without one; with
+    boxes drawn, the spins are labelled again through them."""
+    summary = _label_spins(deploy, method, events)
+    requests = more_box_requests(summary.spins, load_annotations(deploy))
+    if not requests:
+        return summary
+    drawn = operator.draw_more_spin_boxes(deploy, requests, events) if operator else 0
+    if drawn:
+        return _label_spins(deploy, method, events)
+    for spin, frame in requests:
+        c = summary.spins[spin]
+        events(
+            Message(
+                "label_spins",
+                f"spin {spin + 1}: the robot was found in {c.refined} of its {c.frames} "
+                f"frames; draw one more box on frame {frame} (annotations.json, the spin's "
+                "more_boxes) and label the spins again",
+                "warn",
+            )
+        )
+    return summary
+
+
+def more_box_requests(
+    counts: list[SpinLabelCounts], annotations: SpinAnnotations
+) -> list[tuple[int, int]]:
+    """(spin, frame) for each spin whose labels look unreliable, and that has no box
+    drawn on that frame yet."""
+    requests = []
+    for k, (c, spin) in enumerate(zip(counts, annotations.spins, strict=True)):
+        drawn = {f for f, _ in spin.drawn()}
+        frame = c.widest_gap_frame
+        if c.refined < RELIABLE_SHARE * c.frames and frame is not None and frame not in drawn:
+            requests.append((k, frame))
+    return requests
+
+
+def _label_spins(deploy: Deployment, method: str, events: EventSink) -> LabelSummary:
     deploy.require(deploy.spin_recording, "camservo spin")
     session = load_session(deploy)
     annotations = load_annotations(deploy)
@@ -57,7 +108,7 @@ def label_spins(deploy: Deployment, method: str, events: EventSink = ignore) -> 
         rotation = calibrate_rotation(
             annotations, rec.times_s, session.commanded_omega_radps, session.turns
         )
-        boxes, fallbacks = interpolate_spins(rec, annotations, method)
+        boxes, counts = interpolate_spins(rec, annotations, method, session.turns)
         unreadable = rec.unreadable_note()
     if unreadable is not None:
         events(Message("label_spins", unreadable, "warn"))
@@ -71,16 +122,19 @@ def label_spins(deploy: Deployment, method: str, events: EventSink = ignore) -> 
     )
     write_json(labels, deploy.spin_labels)
     write_json(rotation, deploy.rotation_calibration)
+    summary = LabelSummary(labels, rotation, counts)
+    own = ", ".join(f"{c.refined}/{c.frames}" for c in counts)
     message = (
-        f"labelled {len(labels.frames)} frames ({labels.method}, {fallbacks} kept the linear "
-        f"box); turn model {rotation.s_per_rad:.3f} s/rad +- {rotation.s_per_rad_std:.3f} at "
+        f"labelled {len(labels.frames)} frames ({labels.method}; boxes of their own per spin "
+        f"{own}); turn model {rotation.s_per_rad:.3f} s/rad +- {rotation.s_per_rad_std:.3f} at "
         f"{rotation.commanded_omega_radps:g} rad/s commanded"
     )
     figures = {
         "frames": len(labels.frames),
-        "fallbacks": fallbacks,
+        "fallbacks": summary.fallbacks,
+        "spins": [asdict(c) for c in counts],
         "unreadable_frames": len(rec.unreadable),
         **rotation.model_dump(mode="json", by_alias=True),
     }
     events(Result("label_spins", figures, message))
-    return LabelSummary(labels, rotation, fallbacks)
+    return summary
