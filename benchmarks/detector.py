@@ -170,6 +170,36 @@ def runtime_path_scores(onnx: Path, recording: Path, conf: float) -> tuple[float
     return hits / max(positives, 1), float(np.median(errs)) if errs else float("nan")
 
 
+def scores_on_test_recording(
+    root: Path, cfg: DeploymentConfig, trained, prof: dict, seed: int
+) -> dict:
+    """A trained detector on another recording of the room (random drive elsewhere,
+    actors, drifting light) in root/test: mAP50, and recall and centre error of the box
+    the run-time path picks."""
+    test_camera = CameraConfig(**prof["test_camera"])
+    test_cfg = cfg.sim.model_copy(update={"camera": test_camera, "seed": seed + 1000})
+    shutil.rmtree(root / "test", ignore_errors=True)
+    test_bag = root / "test" / "recording"
+    test_bag.parent.mkdir(parents=True)
+    record(test_cfg, prof["test_seconds"], "random", test_bag)
+    data_yaml, _ = yolo_test_set(test_bag, root / "test" / "yolo")
+    recall50, centre_err = runtime_path_scores(trained.onnx, test_bag, cfg.detector.conf)
+    return {
+        "map50": round(map50(trained.weights, data_yaml, cfg.detector.infer_imgsz), 4),
+        "recall50": round(recall50, 4),
+        "centre_err_px": round(centre_err, 2),
+    }
+
+
+def room_robot_args(parser: argparse.ArgumentParser, work: str) -> None:
+    """--rooms, --robots, --work, --out and --seed, as the per-room-and-robot scripts take them."""
+    parser.add_argument("--rooms", nargs="+", help="default: the profile's")
+    parser.add_argument("--robots", nargs="+", help="default: the profile's")
+    parser.add_argument("--work", type=Path, help=f"default: runs/{work}")
+    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
+    parser.add_argument("--seed", type=int, default=0)
+
+
 def run_one(room: str, robot: str, work: Path, seed: int, prof: dict) -> dict[str, float | str]:
     root = work / f"{room}_{robot}"
     shutil.rmtree(root, ignore_errors=True)
@@ -187,23 +217,13 @@ def run_one(room: str, robot: str, work: Path, seed: int, prof: dict) -> dict[st
     label_spins(deploy, best)
     trained = train_detector(deploy, cfg.detector)
     wall_s = time.monotonic() - t0
-
-    test_camera = CameraConfig(**prof["test_camera"])
-    test_cfg = cfg.sim.model_copy(update={"camera": test_camera, "seed": seed + 1000})
-    test_bag = root / "test" / "recording"
-    test_bag.parent.mkdir(parents=True)
-    record(test_cfg, prof["test_seconds"], "random", test_bag)
-    data_yaml, _ = yolo_test_set(test_bag, root / "test" / "yolo")
-    recall50, centre_err = runtime_path_scores(trained.onnx, test_bag, cfg.detector.conf)
     return {
         "interp_linear_iou": round(scores["linear"][0], 4),
         "interp_linear_centre_err_px": round(scores["linear"][1], 2),
         "interp_best_iou": round(scores[best][0], 4),
         "interp_best_centre_err_px": round(scores[best][1], 2),
         "interp_best_method": best,
-        "map50": round(map50(trained.weights, data_yaml, cfg.detector.infer_imgsz), 4),
-        "recall50": round(recall50, 4),
-        "centre_err_px": round(centre_err, 2),
+        **scores_on_test_recording(root, cfg, trained, prof, seed),
         "val_map50_on_spin_crops": round(trained.map50, 4),
         "train_s": round(trained.train_s, 1),
         "step_s": round(trained.total_s, 1),
@@ -214,11 +234,7 @@ def run_one(room: str, robot: str, work: Path, seed: int, prof: dict) -> dict[st
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_profile_args(parser)
-    parser.add_argument("--rooms", nargs="+", help="default: the profile's")
-    parser.add_argument("--robots", nargs="+", help="default: the profile's")
-    parser.add_argument("--work", type=Path, help="default: runs/bench_detector")
-    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
-    parser.add_argument("--seed", type=int, default=0)
+    room_robot_args(parser, "bench_detector")
     parser.add_argument(
         "--detector-model", help="base (the default), yolov8n.yaml (random weights), or a .pt"
     )

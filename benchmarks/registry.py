@@ -280,6 +280,15 @@ BENCHMARKS: dict[str, Benchmark] = {
             "benchmarks/data/robocup_msl",
         ),
         Benchmark(
+            "any_robot",
+            "issue 27: robots of other shapes and sizes (longbot, turning about its rear "
+            "axle; minibot), beside the turtlebot2 and the husky: spin labels against the truth",
+            ("any_robot.json",),
+            ("robots", "command"),
+            lambda ctx: ["--work", str(ctx.work / "bench_any_robot")],
+            reads="the simulator",
+        ),
+        Benchmark(
             "deploy_time",
             "the demo's deployment on this CPU: wall time per step, the heading and path "
             "figures it deploys, and the default's training minutes and Table I medians",

@@ -246,3 +246,38 @@ def test_a_box_drawn_outside_its_spin_is_refused(spin_recording):
         SpinAnnotations.model_validate(
             annotations.model_copy(update={"spins": [bad]}).model_dump(by_alias=True)
         )
+
+
+def test_a_passer_by_next_to_a_robot_turning_about_its_middle_is_left_out(tmp_path):
+    """A round robot's boxes all overlap the straight line between the drawn ones, so a
+    box that a passer-by joined (and that the line does not overlap) is dropped."""
+    rng = np.random.default_rng(2)
+    path, truth, index, n = tmp_path / "passer", {}, 0, 80
+    spins = []
+    with Recorder(path) as rec:
+        for place in [(40, 40), (115, 75), (45, 90)]:
+            for _ in range(GAP):
+                rec.write_frame(Frame(render(None, rng), index * 0.1, index))
+                index += 1
+            first = index
+            for k in range(n + 1):
+                image = render(None, rng)
+                cv2.circle(image, place, 9, (25, 25, 30), -1)
+                truth[index] = Box(place[0] - 9, place[1] - 9, place[0] + 10, place[1] + 10)
+                if place == (115, 75) and 30 <= k < 33:  # someone walks past, touching it
+                    u, v = place
+                    cv2.rectangle(image, (u - 9, v - 34), (u + 13, v - 8), (40, 30, 20), -1)
+                rec.write_frame(Frame(image, index * 0.1, index))
+                index += 1
+            box = truth[first].xyxy_px
+            spins.append(
+                SpinAnnotation(
+                    first_frame=first,
+                    last_frame=index - 1,
+                    first_box_xyxy_px=box,
+                    last_box_xyxy_px=box,
+                )
+            )
+    with Recording(path) as rec:
+        motion, _ = interpolate_spins(rec, SpinAnnotations(image_wh=(W, H), spins=spins), "motion")
+    assert min(motion[i][1].iou(truth[i]) for i in truth) > 0.7

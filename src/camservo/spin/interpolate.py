@@ -37,6 +37,9 @@ CORE_SHARE = 0.5  # changed in this share of a spin's frames: where the robot al
 MIN_CORE_SHARE = 0.02  # of the drawn box's area: a smaller core is too little to go by
 MIN_PART_SHARE = 0.02  # of the drawn box's area: smaller changed parts are noise
 MIN_NEIGHBOUR_IOU = 0.6  # a refined box agrees this well with a frame next to it
+# A spin whose refined boxes overlap the linear ones (IoU MIN_LINE_IOU) in this share of
+# its frames is of a robot turning about the middle of its box.
+ABOUT_ITS_MIDDLE, MIN_LINE_IOU = 0.95, 0.5
 
 
 def linear_boxes(spin: SpinAnnotation) -> dict[int, Box]:
@@ -142,6 +145,21 @@ def _refined(
         box = _box_touching(mask, core, MIN_PART_SHARE * area_px2)
         out.append(box if box is not None and _plausible(box, area_px2, centre) else None)
     return out
+
+
+def _near_the_line_if_it_turns_about_its_middle(
+    boxes: list[Box | None], linear: list[Box]
+) -> list[Box | None]:
+    """Where nearly every refined box overlaps the linear one, the robot turns about the
+    middle of its box and the straight line is a good guess: a refined box far off it
+    is a passer-by or a change in the background, not the robot, and is dropped."""
+    overlaps = [b.iou(line) >= MIN_LINE_IOU for b, line in zip(boxes, linear, strict=True) if b]
+    if not overlaps or np.mean(overlaps) < ABOUT_ITS_MIDDLE:
+        return boxes
+    return [
+        b if b is None or b.iou(line) >= MIN_LINE_IOU else None
+        for b, line in zip(boxes, linear, strict=True)
+    ]
 
 
 def _steady(boxes: list[Box | None]) -> list[Box | None]:
@@ -263,6 +281,7 @@ def motion_boxes(
     core, centre = _spin_core(masks, region)
     kept = _steady(_refined(masks, core, area_px2, centre))
     kept = [None if b is None else Box(b.u1 + x1, b.v1 + y1, b.u2 + x1, b.v2 + y1) for b in kept]
+    kept = _near_the_line_if_it_turns_about_its_middle(kept, [linear[i] for i in indexes])
     own = sum(b is not None for b in kept)
     gap_frame = _widest_gap_middle(indexes, [b is not None for b in kept])
     # Where no box of its own was found, a drawn box stands for its frame.
