@@ -7,10 +7,12 @@ the picture that differs from the same place seen while the robot was elsewhere 
 median of frames from the other spins). It assumes nothing about where in its body the
 robot turns: the turning point is where the picture changed in most of the spin's frames
 (`_spin_core`), and a refined box is the changed part touching it. A refined box must be
-of the drawn box's size, hold the turning point and agree with its neighbours in time;
-a frame without one takes the box bridged from the refined ones either side, over up to
-an eighth of a turn, and else the linear box. So an actor walking past, or a robot that
-looks like the floor, degrades to the paper's method rather than to a wrong label.
+of the drawn box's size, hold the turning point and agree with its neighbours in time,
+and, for a robot whose refined boxes nearly all overlap the linear ones (it turns about
+its box's middle), overlap the linear box too. A frame without one takes the box bridged
+from the refined ones either side, over up to an eighth of a turn, and else the linear
+box. So an actor walking past, or a robot that looks like the floor, degrades to the
+paper's method rather than to a wrong label.
 
 Only frames that can be read get a box: a damaged frame (`Recording.unreadable`) is left
 out of the labels, so the detector never trains on it.

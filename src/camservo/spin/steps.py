@@ -54,24 +54,24 @@ def label_spins(
     A spin where the robot was found in fewer than RELIABLE_SHARE of its frames asks the
     operator for one more box, in the middle of its longest stretch without one; with
     boxes drawn, the spins are labelled again through them."""
-    summary = _label_spins(deploy, method, events)
+    summary, result = _label_spins(deploy, method, events)
     requests = more_box_requests(summary.spins, load_annotations(deploy))
-    if not requests:
-        return summary
-    drawn = operator.draw_more_spin_boxes(deploy, requests, events) if operator else 0
+    drawn = operator.draw_more_spin_boxes(deploy, requests, events) if requests and operator else 0
     if drawn:
-        return _label_spins(deploy, method, events)
-    for spin, frame in requests:
-        c = summary.spins[spin]
-        events(
-            Message(
-                "label_spins",
-                f"spin {spin + 1}: the robot was found in {c.refined} of its {c.frames} "
-                f"frames; draw one more box on frame {frame} (annotations.json, the spin's "
-                "more_boxes) and label the spins again",
-                "warn",
+        summary, result = _label_spins(deploy, method, events)
+    else:
+        for spin, frame in requests:
+            c = summary.spins[spin]
+            events(
+                Message(
+                    "label_spins",
+                    f"spin {spin + 1}: the robot was found in {c.refined} of its {c.frames} "
+                    f"frames; draw one more box on frame {frame} (annotations.json, the "
+                    "spin's more_boxes) and label the spins again",
+                    "warn",
+                )
             )
-        )
+    events(result)  # last: the step's closing line
     return summary
 
 
@@ -89,7 +89,7 @@ def more_box_requests(
     return requests
 
 
-def _label_spins(deploy: Deployment, method: str, events: EventSink) -> LabelSummary:
+def _label_spins(deploy: Deployment, method: str, events: EventSink) -> tuple[LabelSummary, Result]:
     deploy.require(deploy.spin_recording, "camservo spin")
     session = load_session(deploy)
     annotations = load_annotations(deploy)
@@ -136,5 +136,4 @@ def _label_spins(deploy: Deployment, method: str, events: EventSink) -> LabelSum
         "unreadable_frames": len(rec.unreadable),
         **rotation.model_dump(mode="json", by_alias=True),
     }
-    events(Result("label_spins", figures, message))
-    return summary
+    return summary, Result("label_spins", figures, message)
