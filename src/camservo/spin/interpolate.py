@@ -189,13 +189,11 @@ def _widest_gap_middle(indexes: list[int], found: list[bool]) -> int | None:
     return best[1]
 
 
-def _bridged(
-    boxes: list[Box | None], linear: list[Box], max_gap: int
-) -> tuple[list[Box], int, int]:
-    """Each missing box from the refined ones either side, edge by edge, across a gap of
-    up to max_gap frames; else the linear box. (boxes, bridged, linear) counts."""
+def _bridged(boxes: list[Box | None], linear: list[Box], max_gap: int) -> tuple[list[Box], int]:
+    """Each missing box from the boxes either side, edge by edge, across a gap of up to
+    max_gap frames; else the linear box. The boxes, and how many are linear."""
     known = [k for k, b in enumerate(boxes) if b is not None]
-    out, bridged, kept_linear = [], 0, 0
+    out, kept_linear = [], 0
     for k, box in enumerate(boxes):
         if box is not None:
             out.append(box)
@@ -205,11 +203,10 @@ def _bridged(
         if before is not None and after is not None and after - before <= max_gap:
             a, b = np.array(boxes[before].xyxy_px), np.array(boxes[after].xyxy_px)
             out.append(Box.from_xyxy(a + (b - a) * (k - before) / (after - before)))
-            bridged += 1
         else:
             out.append(linear[k])
             kept_linear += 1
-    return out, bridged, kept_linear
+    return out, kept_linear
 
 
 def _background(
@@ -272,14 +269,9 @@ def motion_boxes(
     if background is None or not indexes:
         gap_frame = _widest_gap_middle(indexes, [False] * len(indexes))
         return {i: linear[i] for i in indexes}, SpinLabelCounts(0, 0, len(indexes), gap_frame)
-    drawn = [Box.from_xyxy(b) for _, b in spin.drawn()]
-    region = Box(
-        min(b.u1 for b in drawn) - x1,
-        min(b.v1 for b in drawn) - y1,
-        max(b.u2 for b in drawn) - x1,
-        max(b.v2 for b in drawn) - y1,
-    )
-    area_px2 = float(np.median([b.area_px2 for b in drawn]))
+    # The linear boxes run between the drawn ones: their union is the drawn boxes' too.
+    region = Box(union.u1 - x1, union.v1 - y1, union.u2 - x1, union.v2 - y1)
+    area_px2 = float(np.median([Box.from_xyxy(b).area_px2 for _, b in spin.drawn()]))
     core, centre = _spin_core(masks, region)
     kept = _steady(_refined(masks, core, area_px2, centre))
     kept = [None if b is None else Box(b.u1 + x1, b.v1 + y1, b.u2 + x1, b.v2 + y1) for b in kept]
@@ -291,7 +283,7 @@ def motion_boxes(
     kept = [drawn_at.get(i) if b is None else b for i, b in zip(indexes, kept, strict=True)]
     # A gap of up to an eighth of a turn is bridged between the boxes either side.
     max_gap = max(1, round((spin.last_frame - spin.first_frame) / (8 * turns)))
-    boxes, _, kept_linear = _bridged(kept, [linear[i] for i in indexes], max_gap)
+    boxes, kept_linear = _bridged(kept, [linear[i] for i in indexes], max_gap)
     bridged = len(boxes) - own - kept_linear
     counts = SpinLabelCounts(own, bridged, kept_linear, gap_frame)
     return dict(zip(indexes, boxes, strict=True)), counts
