@@ -89,39 +89,50 @@ FLOOR = np.repeat(
 )
 
 
-def render(poly, rng):
-    image = FLOOR.copy()
-    if poly is not None:
-        cv2.fillPoly(image, [poly], (25, 25, 30))
-    return np.clip(image + rng.normal(0, 2, image.shape), 0, 255).astype(np.uint8)
+def render(rng):
+    return np.clip(FLOOR + rng.normal(0, 2, FLOOR.shape), 0, 255).astype(np.uint8)
+
+
+def _record_spins(path, seed, n, draw):
+    """Three one-turn spins of n frames at three places, the robot elsewhere between
+    them; draw(image, place, k) draws the robot on frame k of a spin and gives its true
+    box. (annotations with the true first and last boxes, {frame: true box})."""
+    rng = np.random.default_rng(seed)
+    truth, spins, index = {}, [], 0
+    with Recorder(path) as rec:
+        for place in [(40, 40), (115, 75), (45, 90)]:
+            for _ in range(GAP):
+                rec.write_frame(Frame(render(rng), index * 0.1, index))
+                index += 1
+            first = index
+            for k in range(n + 1):
+                image = render(rng)
+                truth[index] = draw(image, place, k)
+                rec.write_frame(Frame(image, index * 0.1, index))
+                index += 1
+            spins.append(
+                SpinAnnotation(
+                    first_frame=first,
+                    last_frame=index - 1,
+                    first_box_xyxy_px=truth[first].xyxy_px,
+                    last_box_xyxy_px=truth[index - 1].xyxy_px,
+                )
+            )
+    return SpinAnnotations(image_wh=(W, H), spins=spins), truth
 
 
 @pytest.fixture
 def pivot_spins(tmp_path):
     """Three one-turn spins of a long robot turning about its rear (recording, annotations,
     true boxes)."""
-    rng = np.random.default_rng(1)
-    path, truth, spins, index, n = tmp_path / "pivot", {}, [], 0, 36
-    with Recorder(path) as rec:
-        for place in [(40, 40), (115, 75), (45, 90)]:
-            for _ in range(GAP):
-                rec.write_frame(Frame(render(None, rng), index * 0.1, index))
-                index += 1
-            first = index
-            for k in range(n + 1):
-                poly, truth[index] = _long_robot(place, k, n, pivot_px=11)
-                rec.write_frame(Frame(render(poly, rng), index * 0.1, index))
-                index += 1
-            ann = (first, index - 1, truth[first].xyxy_px, truth[index - 1].xyxy_px)
-            spins.append(
-                SpinAnnotation(
-                    first_frame=ann[0],
-                    last_frame=ann[1],
-                    first_box_xyxy_px=ann[2],
-                    last_box_xyxy_px=ann[3],
-                )
-            )
-    return path, SpinAnnotations(image_wh=(W, H), spins=spins), truth
+
+    def draw(image, place, k):
+        poly, box = _long_robot(place, k, 36, pivot_px=11)
+        cv2.fillPoly(image, [poly], (25, 25, 30))
+        return box
+
+    annotations, truth = _record_spins(tmp_path / "pivot", 1, 36, draw)
+    return tmp_path / "pivot", annotations, truth
 
 
 def test_motion_method_finds_a_robot_that_turns_about_its_rear(pivot_spins):
@@ -251,33 +262,16 @@ def test_a_box_drawn_outside_its_spin_is_refused(spin_recording):
 def test_a_passer_by_next_to_a_robot_turning_about_its_middle_is_left_out(tmp_path):
     """A round robot's boxes all overlap the straight line between the drawn ones, so a
     box that a passer-by joined (and that the line does not overlap) is dropped."""
-    rng = np.random.default_rng(2)
-    path, truth, index, n = tmp_path / "passer", {}, 0, 80
-    spins = []
-    with Recorder(path) as rec:
-        for place in [(40, 40), (115, 75), (45, 90)]:
-            for _ in range(GAP):
-                rec.write_frame(Frame(render(None, rng), index * 0.1, index))
-                index += 1
-            first = index
-            for k in range(n + 1):
-                image = render(None, rng)
-                cv2.circle(image, place, 9, (25, 25, 30), -1)
-                truth[index] = Box(place[0] - 9, place[1] - 9, place[0] + 10, place[1] + 10)
-                if place == (115, 75) and 30 <= k < 33:  # someone walks past, touching it
-                    u, v = place
-                    cv2.rectangle(image, (u - 9, v - 34), (u + 13, v - 8), (40, 30, 20), -1)
-                rec.write_frame(Frame(image, index * 0.1, index))
-                index += 1
-            box = truth[first].xyxy_px
-            spins.append(
-                SpinAnnotation(
-                    first_frame=first,
-                    last_frame=index - 1,
-                    first_box_xyxy_px=box,
-                    last_box_xyxy_px=box,
-                )
-            )
+
+    def draw(image, place, k):
+        cv2.circle(image, place, 9, (25, 25, 30), -1)
+        u, v = place
+        if place == (115, 75) and 30 <= k < 33:  # someone walks past, touching it
+            cv2.rectangle(image, (u - 9, v - 34), (u + 13, v - 8), (40, 30, 20), -1)
+        return Box(u - 9, v - 9, u + 10, v + 10)
+
+    path = tmp_path / "passer"
+    annotations, truth = _record_spins(path, 2, 80, draw)
     with Recording(path) as rec:
-        motion, _ = interpolate_spins(rec, SpinAnnotations(image_wh=(W, H), spins=spins), "motion")
+        motion, _ = interpolate_spins(rec, annotations, "motion")
     assert min(motion[i][1].iou(truth[i]) for i in truth) > 0.7
