@@ -9,12 +9,10 @@ of every frame is known exactly.
 import math
 import sys
 
-import numpy as np
 import pytest
 
-from camservo.io.recording import Recorder
-from camservo.spin.schema import SpinAnnotation, SpinAnnotations
-from camservo.types import Box, Frame
+from camservo.types import Box
+from spinkit import ROBOT_BGR, record_spins
 
 
 @pytest.fixture(scope="session")
@@ -47,10 +45,8 @@ def pytest_runtest_setup(item):
         torch.set_num_threads(1)
 
 
-W, H = 160, 120
 PLACES = [(40, 40), (120, 80), (40, 90)]
 FRAMES_PER_SPIN = 24
-GAP = 8
 
 
 def true_box(place, k):
@@ -59,46 +55,14 @@ def true_box(place, k):
     return Box(cu - half_w, cv - 8, cu + half_w, cv + 8)
 
 
-def _floor():
-    yy, xx = np.mgrid[0:H, 0:W]
-    grey = (120 + 30 * np.sin(xx / 7.0) * np.cos(yy / 5.0)).astype(np.uint8)
-    return np.repeat(grey[:, :, None], 3, axis=2)
-
-
-FLOOR = _floor()  # the same in every frame: made once
-
-
-def render(box, rng):
-    image = FLOOR.copy()
-    if box is not None:
-        image[int(box.v1) : int(box.v2), int(box.u1) : int(box.u2)] = (25, 25, 30)
-    noise = rng.normal(0, 2, image.shape)
-    return np.clip(image + noise, 0, 255).astype(np.uint8)
-
-
 @pytest.fixture
 def spin_recording(tmp_path):
     """(recording path, annotations, {frame: true box})."""
-    rng = np.random.default_rng(0)
-    path = tmp_path / "spins"
-    truth, spins, index = {}, [], 0
-    with Recorder(path) as rec:
-        for place in PLACES:
-            for _ in range(GAP):  # driving there: the robot is elsewhere
-                rec.write_frame(Frame(render(None, rng), index * 0.1, index))
-                index += 1
-            first = index
-            for k in range(FRAMES_PER_SPIN + 1):
-                box = true_box(place, k)
-                truth[index] = box
-                rec.write_frame(Frame(render(box, rng), index * 0.1, index))
-                index += 1
-            spins.append(
-                SpinAnnotation(
-                    first_frame=first,
-                    last_frame=index - 1,
-                    first_box_xyxy_px=truth[first].xyxy_px,
-                    last_box_xyxy_px=truth[index - 1].xyxy_px,
-                )
-            )
-    return path, SpinAnnotations(image_wh=(W, H), spins=spins), truth
+
+    def draw(image, place, k):
+        box = true_box(place, k)
+        image[int(box.v1) : int(box.v2), int(box.u1) : int(box.u2)] = ROBOT_BGR
+        return box
+
+    annotations, truth = record_spins(tmp_path / "spins", PLACES, FRAMES_PER_SPIN, draw, seed=0)
+    return tmp_path / "spins", annotations, truth

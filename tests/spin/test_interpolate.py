@@ -8,7 +8,7 @@ import pytest
 
 from camservo.config import write_json
 from camservo.events import Message
-from camservo.io.recording import Recorder, Recording
+from camservo.io.recording import Recording
 from camservo.paths import DeploymentPaths
 from camservo.spin.interpolate import interpolate_spins, linear_boxes
 from camservo.spin.schema import (
@@ -20,7 +20,8 @@ from camservo.spin.schema import (
     SpinSpan,
 )
 from camservo.spin.steps import label_spins, load_annotations
-from camservo.types import Box, Frame
+from camservo.types import Box
+from spinkit import ROBOT_BGR, record_spins
 
 
 def test_linear_boxes_run_edge_by_edge_from_first_to_last():
@@ -82,43 +83,7 @@ def _long_robot(place, k, n, pivot_px):
     return poly, Box(poly[:, 0].min(), poly[:, 1].min(), poly[:, 0].max() + 1, poly[:, 1].max() + 1)
 
 
-W, H, GAP = 160, 120, 8
-_YY, _XX = np.mgrid[0:H, 0:W]
-FLOOR = np.repeat(
-    (120 + 30 * np.sin(_XX / 7.0) * np.cos(_YY / 5.0)).astype(np.uint8)[..., None], 3, 2
-)
-
-
-def render(rng):
-    return np.clip(FLOOR + rng.normal(0, 2, FLOOR.shape), 0, 255).astype(np.uint8)
-
-
-def _record_spins(path, seed, n, draw):
-    """Three one-turn spins of n frames at three places, the robot elsewhere between
-    them; draw(image, place, k) draws the robot on frame k of a spin and gives its true
-    box. (annotations with the true first and last boxes, {frame: true box})."""
-    rng = np.random.default_rng(seed)
-    truth, spins, index = {}, [], 0
-    with Recorder(path) as rec:
-        for place in [(40, 40), (115, 75), (45, 90)]:
-            for _ in range(GAP):
-                rec.write_frame(Frame(render(rng), index * 0.1, index))
-                index += 1
-            first = index
-            for k in range(n + 1):
-                image = render(rng)
-                truth[index] = draw(image, place, k)
-                rec.write_frame(Frame(image, index * 0.1, index))
-                index += 1
-            spins.append(
-                SpinAnnotation(
-                    first_frame=first,
-                    last_frame=index - 1,
-                    first_box_xyxy_px=truth[first].xyxy_px,
-                    last_box_xyxy_px=truth[index - 1].xyxy_px,
-                )
-            )
-    return SpinAnnotations(image_wh=(W, H), spins=spins), truth
+PLACES = [(40, 40), (115, 75), (45, 90)]
 
 
 @pytest.fixture
@@ -128,10 +93,10 @@ def pivot_spins(tmp_path):
 
     def draw(image, place, k):
         poly, box = _long_robot(place, k, 36, pivot_px=11)
-        cv2.fillPoly(image, [poly], (25, 25, 30))
+        cv2.fillPoly(image, [poly], ROBOT_BGR)
         return box
 
-    annotations, truth = _record_spins(tmp_path / "pivot", 1, 36, draw)
+    annotations, truth = record_spins(tmp_path / "pivot", PLACES, 36, draw, seed=1)
     return tmp_path / "pivot", annotations, truth
 
 
@@ -264,14 +229,14 @@ def test_a_passer_by_next_to_a_robot_turning_about_its_middle_is_left_out(tmp_pa
     box that a passer-by joined (and that the line does not overlap) is dropped."""
 
     def draw(image, place, k):
-        cv2.circle(image, place, 9, (25, 25, 30), -1)
+        cv2.circle(image, place, 9, ROBOT_BGR, -1)
         u, v = place
         if place == (115, 75) and 30 <= k < 33:  # someone walks past, touching it
             cv2.rectangle(image, (u - 9, v - 34), (u + 13, v - 8), (40, 30, 20), -1)
         return Box(u - 9, v - 9, u + 10, v + 10)
 
     path = tmp_path / "passer"
-    annotations, truth = _record_spins(path, 2, 80, draw)
+    annotations, truth = record_spins(path, PLACES, 80, draw, seed=2)
     with Recording(path) as rec:
         motion, _ = interpolate_spins(rec, annotations, "motion")
     assert min(motion[i][1].iou(truth[i]) for i in truth) > 0.7
