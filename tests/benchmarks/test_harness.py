@@ -22,6 +22,7 @@ HELPERS |= {
     "orientation_profiles",
     "tables",  # prints the README's tables from the results; measures nothing
     "sim_truth",  # the simulator's truth for tests and benchmarks; measures nothing
+    "any_robot_heading",  # parts of any_robot
 }
 
 

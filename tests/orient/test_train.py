@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from torch.utils.data import DataLoader
 
+import camservo.orient.train as train_mod
 from camservo.orient.config import OrientNetConfig, OrientTrainConfig
 from camservo.orient.dataset import CropDataset, plain_transform
 from camservo.orient.estimator import (
@@ -124,3 +125,34 @@ def test_training_without_validation_frames_keeps_the_last_epoch(tmp_path):
     result = train_orientation(crops, phi, np.arange(16), np.arange(0), cfg, tmp_path)
     assert result.best_epoch == 2 and result.val == {}
     assert result.checkpoint.is_file()
+
+
+@pytest.mark.parametrize("frozen_blocks", [None, 15])
+def test_balanced_training_draws_rare_sectors_as_often_as_common_ones(
+    tmp_path, monkeypatch, frozen_blocks
+):
+    # 90 % of the labels point right, 10 % up: balanced, each epoch sees about as many of each.
+    phi = np.radians(np.r_[np.full(54, 5.0), np.full(6, 95.0)]).astype(np.float32)
+    crops = np.stack([arrow(p) for p in phi])
+    seen: list[np.ndarray] = []
+    real_step = train_mod._step
+
+    def counting_step(cfg, net, optimiser, schedule, output, target):
+        seen.append(target.numpy().copy())
+        real_step(cfg, net, optimiser, schedule, output, target)
+
+    monkeypatch.setattr(train_mod, "_step", counting_step)
+    pretrained = frozen_blocks is not None
+    cfg = two_epochs(8).model_copy(
+        update={
+            "frozen_blocks": frozen_blocks,
+            "mirror": False,
+            "feature_copies": 1,
+            "net": OrientNetConfig(pretrained=pretrained, crop_px=SIZE, margin=0.0),
+        }
+    )
+    idx = np.arange(len(phi))
+    train_orientation(crops, phi, idx, idx[:4], cfg, tmp_path)
+    drawn = np.degrees(np.concatenate(seen))
+    up_share = float(np.mean((drawn > 90) & (drawn < 100)))
+    assert 0.3 < up_share < 0.7  # unbalanced it would be 0.1

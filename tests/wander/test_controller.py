@@ -1,10 +1,12 @@
 import math
 
+import numpy as np
 import pytest
 
 from camservo.spin.schema import RotationCalibration
 from camservo.types import Box, Twist
 from camservo.wander.controller import WanderConfig, WanderController
+from camservo.wander.coverage import SECTORS
 from camservo.wander.geofence import Geofence
 
 FENCE = Geofence(image_wh=(640, 480), polygon_px=[(100, 100), (540, 100), (540, 400), (100, 400)])
@@ -23,7 +25,8 @@ def box_at(u, v, size=20):
 
 
 def test_drives_straight_inside_then_turns_open_loop_at_the_fence():
-    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=0.0, seed=3))
+    cfg = WanderConfig(grace_s=0.0, seed=3, steer_to_coverage=False)
+    ctl = WanderController(FENCE, ROTATION, cfg)
     t, u = 0.0, 300.0
     while True:
         cmd = ctl.step(t, box_at(u, 250))
@@ -95,3 +98,39 @@ def test_a_slowly_moving_box_is_no_stall():
     for k in range(60):  # 6 s at 0.15 px a frame: 3 px in 2 s against a limit of 1 px
         assert ctl.step(0.1 * k, box_at(300 + 0.15 * k, 250)) == Twist(0.25, 0.0)
     assert ctl.stall_stops == 0
+
+
+def drive_right_to_the_fence(ctl: WanderController) -> tuple[float, float, Twist]:
+    t, u = 0.0, 300.0
+    while (cmd := ctl.step(t, box_at(u, 250))).omega_radps == 0.0:
+        t, u = t + 0.1, u + 10.0
+    return t, u, cmd
+
+
+@pytest.mark.parametrize("empty_sector", [3, 5, 7])
+def test_the_turn_at_the_fence_aims_at_the_heading_driven_least(empty_sector):
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=0.0, seed=1))
+    ctl.coverage.per_sector[:] = 1000.0
+    ctl.coverage.per_sector[empty_sector] = 0.0
+    t, _, cmd = drive_right_to_the_fence(ctl)
+    angle = math.copysign((ctl.turn.until_s - t) / ROTATION.s_per_rad, cmd.omega_radps)
+    heading_after = math.degrees(angle) % 360.0  # it drove right: heading 0 before the turn
+    assert heading_after // (360 / SECTORS) == empty_sector
+
+
+def test_the_turn_aims_at_the_place_driven_least():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=0.0, seed=2))
+    memory = ctl.coverage
+    memory.per_cell[:] = 1000.0
+    memory.per_cell[0, 3] = 0.0  # left, bottom: u in 100..210, v in 325..400
+    for seed in range(5):
+        u, v = memory.target(500.0, 150.0, 10.0, np.random.default_rng(seed))
+        assert 100 <= u < 210 and 325 <= v <= 400
+
+
+def test_straight_driving_is_counted_per_sector_and_turns_are_not():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=0.0, seed=1))
+    drive_right_to_the_fence(ctl)
+    counts = ctl.coverage.per_sector
+    assert counts[0] > 0 and counts.sum() == counts[0]  # all of it heading right
+    assert ctl.coverage.per_cell.sum() == counts.sum()

@@ -75,6 +75,11 @@ class OrientTrainConfig(BaseModel):
     erase_p: float = Field(
         0.0, ge=0, le=1, description="chance that a rectangle of a crop is hidden under noise"
     )
+    # Straight driving favours the room's long axis, so the depth direction of a far
+    # camera has few labels; weighting evens what each epoch sees.
+    balance_sectors: bool = Field(
+        True, description="draw training labels so that each 30-degree sector weighs the same"
+    )
     frozen_blocks: int | None = Field(
         None,
         ge=0,
@@ -124,7 +129,18 @@ class OrientLabelConfig(BaseModel):
     # 1.5 s labels are better still, but the workshop's network trained on them erred more
     # against the truth (benchmarks/orient_label_check.py).
     interval_s: float = Field(1.0, gt=0, le=10, description="time between the two boxes")
-    min_move_px: float = Field(8.0, ge=0, description="less motion than this: no label")
+    # 0.15 box sizes is the 8 px that labelled the turtlebot2 in Table I (its box is about
+    # 55 px at 640x480); the minibot's 13 px box in the workshop needs 2 px.
+    min_move_box: float = Field(
+        0.15, ge=0, le=10, description="less motion than this many box sizes: no label"
+    )
+    min_move_px: float = Field(2.0, ge=0, description="less motion than this: no label")
+    max_interval_s: float | None = Field(
+        None,
+        gt=0,
+        le=30,
+        description="a box that moved too little waits this long at most (null: 3 intervals)",
+    )
     turn_pad_s: float = Field(
         0.4, ge=0, le=5, description="after a turn command ends the robot still spins down"
     )
@@ -133,6 +149,19 @@ class OrientLabelConfig(BaseModel):
     max_size_ratio: float | None = Field(
         None, gt=1, le=10, description="a box that changes size more than this: no label"
     )
+
+    @model_validator(mode="after")
+    def _interval_within_max(self) -> OrientLabelConfig:
+        if self.max_interval_s is not None and self.max_interval_s < self.interval_s:
+            raise ValueError(
+                f"max_interval_s ({self.max_interval_s:g}) must be at least interval_s "
+                f"({self.interval_s:g})"
+            )
+        return self
+
+    @property
+    def longest_interval_s(self) -> float:
+        return 3.0 * self.interval_s if self.max_interval_s is None else self.max_interval_s
 
 
 def epochs_for(cfg: OrientTrainConfig, batches_per_epoch: int) -> int:

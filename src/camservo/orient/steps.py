@@ -17,7 +17,7 @@ from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
 from camservo.orient.crops import square_crop
 from camservo.orient.dataset import CropDataset, plain_transform
 from camservo.orient.estimator import export_onnx
-from camservo.orient.labels import box_track_labels
+from camservo.orient.labels import box_track_labels, label_coverage
 from camservo.orient.metrics import error_summary
 from camservo.orient.splits import time_splits
 from camservo.orient.train import predict, train_orientation
@@ -71,20 +71,9 @@ class WanderTrack:
     commands: list
 
     def labels(self, cfg: OrientLabelConfig) -> OrientationLabels:
-        boxes = self.boxes_xyxy_px
-        centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], 1)
-        sizes = np.stack([boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]], axis=1)
         turning = _turning_frames(self.times_s, self.commands, cfg.turn_pad_s)
-        phi = box_track_labels(
-            self.times_s,
-            centres,
-            turning,
-            cfg.interval_s,
-            cfg.min_move_px,
-            sizes,
-            cfg.max_size_ratio,
-        )
-        return OrientationLabels(self.times_s, boxes, phi)
+        phi = box_track_labels(self.times_s, self.boxes_xyxy_px, turning, cfg)
+        return OrientationLabels(self.times_s, self.boxes_xyxy_px, phi)
 
 
 def read_wander_track(deploy: Deployment) -> WanderTrack:
@@ -116,12 +105,17 @@ def label_orientation(
     if labels.labelled.size == 0:
         raise CamservoError(f"wander recording {str(track.path)!r} gave no labelled frames")
     labels.save(deploy.orientation_labels)
+    coverage = label_coverage(labels.phi_rad, labels.boxes_xyxy_px)
     message = (
         f"labelled {labels.labelled.size} of {len(labels.times_s)} frames (interval "
-        f"{cfg.interval_s:g} s, at least {cfg.min_move_px:g} px of motion): "
-        f"{deploy.orientation_labels}"
+        f"{cfg.interval_s:g} s, at least {cfg.min_move_box:g} box sizes of motion); "
+        f"{coverage.summary()}: {deploy.orientation_labels}"
     )
-    figures = {"labelled_frames": int(labels.labelled.size), "frames": len(labels.times_s)}
+    figures = {
+        "labelled_frames": int(labels.labelled.size),
+        "frames": len(labels.times_s),
+        **coverage.figures(),
+    }
     events(Result("label_orientation", figures, message))
     return labels
 

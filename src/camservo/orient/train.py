@@ -17,12 +17,13 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch.utils.data import DataLoader
+from torch.utils.data import DataLoader, WeightedRandomSampler
 
 from camservo.events import EventSink, ignore
 from camservo.orient.config import OrientTrainConfig, epochs_for
 from camservo.orient.dataset import CropDataset, plain_transform, train_augmentations
 from camservo.orient.features import CachedFeatures, cached_features
+from camservo.orient.labels import sector_weights
 from camservo.orient.losses import orientation_loss
 from camservo.orient.metrics import error_summary
 from camservo.orient.model import OrientationNet
@@ -151,7 +152,8 @@ def _train_on_crops(net, crops_bgr, phi_rad, train_idx, val_idx, cfg, best: _Bes
     loader = DataLoader(
         train_set,
         batch_size=cfg.batch,
-        shuffle=True,
+        shuffle=not cfg.balance_sectors,
+        sampler=_balanced_sampler(phi_rad[train_idx], cfg) if cfg.balance_sectors else None,
         num_workers=cfg.workers,
         persistent_workers=cfg.workers > 0,
         drop_last=len(train_set) > cfg.batch,
@@ -166,6 +168,12 @@ def _train_on_crops(net, crops_bgr, phi_rad, train_idx, val_idx, cfg, best: _Bes
         val = error_summary(predict(net, val_loader), phi_rad[val_idx]) if len(val_set) else {}
         if best.update(net, epoch, epochs, val):
             return
+
+
+def _balanced_sampler(phi_rad: np.ndarray, cfg: OrientTrainConfig) -> WeightedRandomSampler:
+    weights = torch.from_numpy(sector_weights(phi_rad))
+    generator = torch.Generator().manual_seed(cfg.seed)
+    return WeightedRandomSampler(weights, len(phi_rad), replacement=True, generator=generator)
 
 
 def _finetune_whole(net, crops_bgr, phi_rad, train_idx, val_idx, cfg, best: _Best) -> None:
@@ -232,7 +240,11 @@ def features_epoch(
     """One pass over the training crops (K, N, C, H, W), each as one of its K copies at random."""
     net.train()
     n = copies.shape[1]
-    order, which = rng.permutation(n), rng.integers(0, len(copies), n)
+    if cfg.balance_sectors:
+        order = rng.choice(n, n, p=sector_weights(copies_phi[0]) / n)
+    else:
+        order = rng.permutation(n)
+    which = rng.integers(0, len(copies), n)
     for b in range(max(1, n // cfg.batch)):
         i = order[b * cfg.batch : (b + 1) * cfg.batch] if n > cfg.batch else order
         x = _channels_last(copies[which[i], i])

@@ -4,9 +4,10 @@ It sees only the detector's box and the clock, and turns with the rotation model
 the spins (seconds per radian at the commanded rate). It reads its heading only from its
 own recent straight motion (the box-to-box vector, as the labels do): at the fence the
 random turn aims at a random heading toward the inside when that motion is known, and is
-uniform otherwise. When the box is outside and still moving out, it turns toward the
-polygon's centre and drives back in. With no detection for blind_timeout_s it stops until
-the robot is seen again.
+uniform otherwise; with steer_to_coverage the aim is the point inside whose direction and
+place it has driven least (camservo.wander.coverage). When the box is outside and still
+moving out, it turns toward the polygon's centre and drives back in. With no detection
+for blind_timeout_s it stops until the robot is seen again.
 
 A box that does not move while the robot drives is not a trustworthy robot
 (camservo.stall): after stall_s of driving with the box moved less than stall_box_widths,
@@ -28,6 +29,7 @@ from camservo.config import Seed
 from camservo.spin.schema import RotationCalibration
 from camservo.stall import StillBoxWatch
 from camservo.types import STOP, Box, Twist
+from camservo.wander.coverage import CoverageMemory
 from camservo.wander.geofence import Geofence
 
 
@@ -44,6 +46,11 @@ class WanderConfig(BaseModel):
     v_mps: float = Field(0.25, gt=0, le=1.5)
     min_turn_deg: float = Field(90.0, ge=0, le=360)
     max_turn_deg: float = Field(270.0, ge=0, le=360)
+    steer_to_coverage: bool = Field(
+        True,
+        description="at the fence, turn toward the headings and places driven least so far "
+        "(else a random heading toward the inside)",
+    )
     blind_timeout_s: float = Field(0.5, gt=0, le=5)
     boundary_margin: float = Field(
         0.5,
@@ -88,6 +95,7 @@ class WanderController:
         self.blind_stops = self.stall_stops = 0
         self.stalled_at_px: tuple[float, float] | None = None
         self.still = StillBoxWatch(cfg.stall_s, cfg.stall_box_widths)
+        self.coverage = CoverageMemory(fence)
 
     # A turn by angle_rad at the commanded rate lasts angle * seconds-per-radian.
     def _start_turn(self, t_s: float, angle_rad: float, then: str) -> Twist:
@@ -144,13 +152,15 @@ class WanderController:
         while self.track and self.track[0][0] < t_s - self.cfg.motion_window_s:
             self.track.popleft()
         heading, moving_out = self._motion()
+        if heading is not None:
+            self.coverage.add(u, v, heading)
         driven_s = t_s - self.straight_since_s
         if distance < 0 and moving_out and driven_s >= self.cfg.motion_window_s:
             return self._come_back(t_s, u, v, heading)
         if self.mode == "returning":
             return self._go_straight(t_s) if distance > margin else Twist(self.cfg.v_mps, 0.0)
         if distance < margin and driven_s >= self.cfg.grace_s:
-            return self._start_turn(t_s, self._random_turn(u, v, heading), "straight")
+            return self._start_turn(t_s, self._random_turn(u, v, heading, margin), "straight")
         return Twist(self.cfg.v_mps, 0.0)
 
     def _stalled(self, t_s: float, u: float, v: float, box: Box) -> Twist:
@@ -162,13 +172,20 @@ class WanderController:
         self.track.clear()
         return self._go_straight(t_s)
 
-    def _random_turn(self, u: float, v: float, heading: float | None) -> float:
-        """A random turn; with the heading known from motion, one that points back inside."""
+    def _random_turn(self, u: float, v: float, heading: float | None, margin_px: float) -> float:
+        """A random turn; with the heading known from motion, one that points back inside,
+        toward what the wander has driven least where steer_to_coverage is on."""
         if heading is None:
             lo, hi = math.radians(self.cfg.min_turn_deg), math.radians(self.cfg.max_turn_deg)
             return float(self.rng.uniform(lo, hi)) * (1 if self.rng.random() < 0.5 else -1)
-        cu, cv = self.fence.centroid_px
-        target = image_heading(u, v, cu, cv) + float(self.rng.uniform(-1.0, 1.0))
+        point = None
+        if self.cfg.steer_to_coverage:
+            point = self.coverage.target(u, v, margin_px, self.rng)
+        if point is not None:
+            target = image_heading(u, v, *point)
+        else:
+            cu, cv = self.fence.centroid_px
+            target = image_heading(u, v, cu, cv) + float(self.rng.uniform(-1.0, 1.0))
         return float(angle_diff(target, heading))
 
     def _turning(self, t_s: float) -> Twist:
