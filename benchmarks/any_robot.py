@@ -1,4 +1,4 @@
-"""Robots of other shapes and sizes (issue 27): spin labels and detector against the truth.
+"""Robots of other shapes and sizes (issue 27): spin labels, detector and headings.
 
 For each robot and room, in a fresh deployment folder: the spin procedure (lockstep,
 640x480 at 15 fps, the deployment's spin settings) with the simulated operator's boxes
@@ -8,7 +8,9 @@ where at least half of the robot is visible: the median IoU, the share under IoU
 and per spin how many frames kept a box of their own (the rest fell back). The detector
 part then trains the detector step on those labels and scores it on another recording
 of the room as benchmarks/detector.py does (mAP50, recall and centre error of the
-run-time path).
+run-time path). The heading parts (benchmarks/any_robot_heading.py) wander 10 minutes on
+that detector, count the labels per 30-degree sector and train and score the heading
+network per sector of the true heading.
 
 The robots: longbot (0.5 x 0.25 m, turns about its rear axle) and minibot (0.18 m
 across), the two the issue added, and the turtlebot2 and the husky, whose labels must
@@ -28,6 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.any_robot_heading import (
+    heading,
+    heading_labels,
+    robot_trials,
+    steering_comparison,
+)
 from benchmarks.common import (
     TINY_CAMERA,
     TINY_DETECTOR,
@@ -45,7 +53,7 @@ from camservo.spin.steps import label_spins, load_annotations
 from camservo.types import Box
 
 NEW_ROBOTS = ["longbot", "minibot"]
-PARTS = ("spin_labels", "detector")
+PARTS = ("spin_labels", "detector", "heading_labels", "heading", "trials")
 PROFILES = {
     "full": {
         "robots": [*NEW_ROBOTS, "turtlebot2", "husky"],
@@ -53,6 +61,14 @@ PROFILES = {
         "camera": {"width_px": 640, "height_px": 480, "fps": 15},
         "spin": {},
         **{k: DETECTOR_MEASURED[k] for k in ("test_camera", "test_seconds", "detector")},
+        # The issue's 10-minute wander at the wanders' 5 frames a second; its last 3
+        # minutes are the heading network's test.
+        "wander_minutes": 10.0,
+        "wander_fps": 5,
+        "orient": {"test_minutes": 3.0},
+        "trial_runs": 8,
+        "trial_fps": 10.0,
+        "trial_max_run_s": 300.0,
     },
     "tiny": {
         "robots": ["longbot"],
@@ -64,6 +80,19 @@ PROFILES = {
         # One epoch: a smoke run of the part's code, not a detector (detector.py's tiny
         # profile trains the one the benchmarks after it use).
         "detector": TINY_DETECTOR | {"epochs": 1},
+        "wander_minutes": 0.5,
+        "wander_fps": 5,
+        "orient": {
+            "test_minutes": 0.1,
+            "epochs": 1,
+            "min_steps": 0,
+            "batch": 16,
+            "workers": 0,
+            "net": {"crop_px": 48},
+        },
+        "trial_runs": 1,
+        "trial_fps": 5.0,
+        "trial_max_run_s": 8.0,
     },
 }
 PROFILES["quick"] = PROFILES["full"] | {"robots": NEW_ROBOTS, "rooms": ["office_1"]}
@@ -152,6 +181,16 @@ def main(argv: list[str] | None = None) -> int:
         default=list(PARTS),
         help="detector reads the deployment the spin_labels part made",
     )
+    parser.add_argument(
+        "--compare-steering",
+        action="store_true",
+        help="heading_labels: also a wander with wander.steer_to_coverage off",
+    )
+    parser.add_argument(
+        "--compare-balance",
+        action="store_true",
+        help="heading: also a network trained without orient.balance_sectors",
+    )
     args = parser.parse_args(argv)
     prof = PROFILES[args.profile]
     work = args.work or work_root(args.profile) / "bench_any_robot"
@@ -168,6 +207,16 @@ def main(argv: list[str] | None = None) -> int:
                 row.update(spin_labels(root, cfg, args.seed))
             if "detector" in args.parts:
                 row.update(detector(root, cfg, args.seed, prof))
+            if "heading_labels" in args.parts:
+                row.update(heading_labels(root, cfg, prof))
+                if args.compare_steering:
+                    row.update(steering_comparison(root, cfg, prof))
+            if "heading" in args.parts:
+                row.update(heading(root, cfg, prof))
+                if args.compare_balance:
+                    row.update(heading(root, cfg, prof, balance=False))
+            if "trials" in args.parts:
+                row.update(robot_trials(root, room, prof))
             out.parent.mkdir(parents=True, exist_ok=True)
             out.write_text(json.dumps(results, indent=2) + "\n")
             print(f"{robot} {room}: {row} ({time.monotonic() - t0:.0f} s)", flush=True)

@@ -282,7 +282,8 @@ BENCHMARKS: dict[str, Benchmark] = {
         Benchmark(
             "any_robot",
             "issue 27: robots of other shapes and sizes (longbot, turning about its rear "
-            "axle; minibot), beside the turtlebot2 and the husky: spin labels against the truth",
+            "axle; minibot), beside the turtlebot2 and the husky: spin labels against the "
+            "truth, detector, heading labels per sector, heading error per sector, trials",
             ("any_robot.json",),
             ("robots", "command"),
             lambda ctx: ["--work", str(ctx.work / "bench_any_robot")],

@@ -52,17 +52,23 @@ PROFILES = {
 
 
 def trial_deployment(room: str, work: Path, orient_work: Path, fps: float):
+    source = orient_work / room
+    return assemble_trial_deployment(source, source / "orient" / MODEL_RUN, work / room, fps)
+
+
+def assemble_trial_deployment(source: Path, model: Path, target: Path, fps: float):
+    """A deployment at target from source's spins, detector and room, and the heading
+    model in model, with the controller and safety as shipped now."""
     from camservo.control.config import FollowerConfig, SafetyConfig
     from camservo.deployment import open_deployment
 
-    source = orient_work / room
-    model = source / "orient" / MODEL_RUN
     if not (model / "orientation.onnx").exists():
-        raise SystemExit(f"no trained orientation model in {model}: run benchmarks.orientation")
-    deploy = open_deployment(work / room, create=True)
+        raise SystemExit(f"no trained orientation model in {model}: run its benchmark first")
+    deploy = open_deployment(target, create=True)
     if not (deploy.orient_dir / "model" / "orientation.onnx").exists():
         shutil.copytree(source / "spin", deploy.root / "spin", dirs_exist_ok=True)
-        shutil.copytree(source / "detector", deploy.detector_dir, dirs_exist_ok=True)
+        ignore = shutil.ignore_patterns("dataset", "train")
+        shutil.copytree(source / "detector", deploy.detector_dir, dirs_exist_ok=True, ignore=ignore)
         shutil.copytree(model, deploy.orient_dir / "model", dirs_exist_ok=True)
     cfg = open_deployment(source).load_config()
     sim = cfg.sim.model_copy(update={"camera": cfg.sim.camera.model_copy(update={"fps": fps})})
@@ -87,24 +93,27 @@ def one_trial(deploy, cfg, perception, follow_cfg, offset_rad: float, seed: int,
 def run_room(room: str, args: argparse.Namespace) -> None:
     import torch
 
-    from camservo.perception.load import load_perception
-
     torch.set_num_threads(1)
     deploy = trial_deployment(room, args.work, args.orient_work, args.fps)
+    run_trials(deploy, room, args.modes, args.runs, args.max_run_s)
+
+
+def run_trials(deploy, room: str, modes, runs: int, max_run_s: float) -> None:
+    """runs runs per mode along the room's U, each cached in the deployment's follow/."""
+    from camservo.perception.load import load_perception
+
     cfg = deploy.load_config()
     perception = load_perception(deploy, cfg.follow.point)
-    for mode in args.modes:
+    for mode in modes:
         follow_cfg = type(cfg.follow).model_validate(cfg.follow.model_dump() | MODES[mode])
-        for i in range(args.runs):
+        for i in range(runs):
             out = deploy.follow_dir / f"{mode}_{i}.npz"
             if out.exists():
                 continue
             rng = np.random.default_rng(i)
             offset = math.radians(rng.choice([-1, 1]) * rng.uniform(20, 40))
             t0 = time.monotonic()
-            run = one_trial(
-                deploy, cfg, perception, follow_cfg, offset, 100 + i, args.max_run_s, room
-            )
+            run = one_trial(deploy, cfg, perception, follow_cfg, offset, 100 + i, max_run_s, room)
             if run.summary.interrupted:
                 raise SystemExit(f"{room} {mode} run {i} interrupted; not cached")
             np.savez(
@@ -118,7 +127,7 @@ def run_room(room: str, args: argparse.Namespace) -> None:
                 wall_s=time.monotonic() - t0,
             )
             print(
-                room,
+                deploy.root.name,
                 mode,
                 i,
                 f"completed={run.summary.completed} max_xte={run.xte_m.max():.3f} m "
@@ -128,6 +137,7 @@ def run_room(room: str, args: argparse.Namespace) -> None:
 
 
 def load_runs(work: Path, room: str, mode: str, runs: int) -> list[dict]:
+    """The cached runs of work/room (a deployment's folder name)."""
     out = []
     for i in range(runs):
         f = work / room / "follow" / f"{mode}_{i}.npz"

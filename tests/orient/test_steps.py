@@ -8,6 +8,7 @@ import pytest
 
 from camservo.deployment import open_deployment
 from camservo.errors import CamservoError
+from camservo.events import Result
 from camservo.io.recording import Recorder
 from camservo.onnx import HeadingModelMeta, cpu_session, session_metadata
 from camservo.orient.config import OrientLabelConfig, OrientNetConfig, OrientTrainConfig
@@ -141,3 +142,16 @@ def test_one_read_gives_labels_for_any_settings_with_crops_of_their_own(deploy):
     assert (len(a), len(b)) == (loose.labelled.size, strict.labelled.size)
     assert len(list(deploy.orient_dir.glob("crops_16px_*.npy"))) == 2
     np.testing.assert_array_equal(crop_cache(deploy, loose, 16, 0.15), a)  # from the cache
+
+
+def test_the_label_step_reports_labels_per_sector_and_size_band(deploy):
+    results: list[Result] = []
+    labels = label_orientation(
+        deploy, OrientLabelConfig(min_move_px=5), events=lambda e: results.append(e)
+    )
+    (result,) = [e for e in results if isinstance(e, Result)]
+    per_sector = result.figures["labels_per_sector"]
+    assert len(per_sector) == 12 and sum(per_sector) == labels.labelled.size
+    assert result.figures["min_labels_per_sector"] == min(per_sector)
+    assert sum(result.figures["band_labelled"].values()) == labels.labelled.size
+    assert "emptiest 30-degree sector" in result.message
