@@ -134,3 +134,29 @@ def test_straight_driving_is_counted_per_sector_and_turns_are_not():
     counts = ctl.coverage.per_sector
     assert counts[0] > 0 and counts.sum() == counts[0]  # all of it heading right
     assert ctl.coverage.per_cell.sum() == counts.sum()
+
+
+def test_a_steered_turn_that_missed_its_aim_turns_again_by_the_difference():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(seed=1))
+    t, u, _ = drive_right_to_the_fence(ctl)
+    aim = ctl.aim.heading_rad
+    while ctl.step(t, box_at(u, 250)).omega_radps != 0.0:
+        t += 0.1
+    # It comes out of the turn 40 degrees off its aim, on the side that leads further in.
+    miss = math.radians(40) * (1 if math.cos(aim + 0.7) < math.cos(aim - 0.7) else -1)
+    actual, v = aim + miss, 250.0
+    while (cmd := ctl.step(t, box_at(u, v))).omega_radps == 0.0:
+        t, u, v = t + 0.1, u + 3 * math.cos(actual), v - 3 * math.sin(actual)
+        assert t < 100
+    angle = math.copysign((ctl.turn.until_s - t) / ROTATION.s_per_rad, cmd.omega_radps)
+    assert angle == pytest.approx(-miss, abs=math.radians(3))
+    assert ctl.aim.retries == 1
+
+
+def test_a_far_slow_box_still_tells_the_heading():
+    # 3 px a second on a 12 px box: a quarter of its size, over the 0.15 box-size threshold.
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=0.0))
+    for i in range(12):
+        ctl.step(0.1 * i, box_at(300.0, 250.0 - 0.3 * i, size=12))
+    heading, _ = ctl._motion()
+    assert heading == pytest.approx(math.pi / 2)

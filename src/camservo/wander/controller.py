@@ -5,9 +5,12 @@ the spins (seconds per radian at the commanded rate). It reads its heading only 
 own recent straight motion (the box-to-box vector, as the labels do): at the fence the
 random turn aims at a random heading toward the inside when that motion is known, and is
 uniform otherwise; with steer_to_coverage the aim is the point inside whose direction and
-place it has driven least (camservo.wander.coverage). When the box is outside and still
-moving out, it turns toward the polygon's centre and drives back in. With no detection
-for blind_timeout_s it stops until the robot is seen again.
+place it has driven least (camservo.wander.coverage), and once it drives and sees its new
+heading more than aim_tolerance_deg off that aim, it turns again by the difference (at
+most aim_retries times): perspective makes an open-loop turn by an image angle miss
+most in the depth direction. When the box is outside and still moving out, it turns
+toward the polygon's centre and drives back in. With no detection for blind_timeout_s it
+stops until the robot is seen again.
 
 A box that does not move while the robot drives is not a trustworthy robot
 (camservo.stall): after stall_s of driving with the box moved less than stall_box_widths,
@@ -64,7 +67,18 @@ class WanderConfig(BaseModel):
     motion_window_s: float = Field(
         1.0, gt=0, description="recent straight motion that gives heading"
     )
-    min_motion_px: float = Field(6.0, gt=0)
+    # In box sizes as the labels' threshold is (camservo.orient.labels): a far robot driving
+    # away from the camera moves its box a few pixels a second.
+    min_motion_box: float = Field(
+        0.15, ge=0, le=10, description="recent motion under this many box sizes: heading unknown"
+    )
+    min_motion_px: float = Field(2.0, gt=0)
+    # An open-loop turn by an image angle misses in the depth direction, where perspective
+    # squeezes a wide fan of image headings into a few degrees on the floor.
+    aim_tolerance_deg: float = Field(
+        20.0, gt=0, le=180, description="after a steered turn, a heading this far off: turn again"
+    )
+    aim_retries: int = Field(2, ge=0, le=10, description="corrective turns after a steered turn")
     # Over 1.6 s of straight driving (0.4 m at 0.25 m/s, the follow loop's stall travel) the
     # box moved 0.13 widths or more in every window that was on the robot; 2 s, the first
     # setting, missed a passer-by taken for the robot in the workshop, where the fence
@@ -74,6 +88,12 @@ class WanderConfig(BaseModel):
         0.05, ge=0, le=1, description="a box that moved less than this many widths is still"
     )
     seed: Seed = 0
+
+
+@dataclass
+class _Aim:
+    heading_rad: float
+    retries: int = 0
 
 
 @dataclass
@@ -89,12 +109,14 @@ class WanderController:
         self.rng = np.random.default_rng(cfg.seed)
         self.mode = "straight"
         self.turn: _Turn | None = None
+        self.aim: _Aim | None = None  # the image heading a steered turn aimed at
         self.last_seen_s: float | None = None
         self.straight_since_s = 0.0
         self.track: deque[tuple[float, float, float, float]] = deque()  # t, u, v, distance
         self.blind_stops = self.stall_stops = 0
         self.stalled_at_px: tuple[float, float] | None = None
         self.still = StillBoxWatch(cfg.stall_s, cfg.stall_box_widths)
+        self.box_size_px = 0.0
         self.coverage = CoverageMemory(fence)
 
     # A turn by angle_rad at the commanded rate lasts angle * seconds-per-radian.
@@ -117,7 +139,8 @@ class WanderController:
             return None, False
         _, u1, v1, d1 = self.track[0]
         _, u2, v2, d2 = self.track[-1]
-        if math.hypot(u2 - u1, v2 - v1) < self.cfg.min_motion_px:
+        need_px = max(self.cfg.min_motion_px, self.cfg.min_motion_box * self.box_size_px)
+        if math.hypot(u2 - u1, v2 - v1) < need_px:
             return None, False
         return image_heading(u1, v1, u2, v2), d2 < d1
 
@@ -129,7 +152,7 @@ class WanderController:
             if self.last_seen_s is None or t_s - self.last_seen_s >= self.cfg.blind_timeout_s:
                 if self.mode != "blind":
                     self.blind_stops += 1
-                self.mode, self.turn = "blind", None
+                self.mode, self.turn, self.aim = "blind", None, None
                 return STOP
             # A short miss: carry on with what it was doing.
             return self._turning(t_s) if self.mode == "turn" else Twist(self.cfg.v_mps, 0.0)
@@ -140,11 +163,12 @@ class WanderController:
         if self.mode == "turn":
             return self._turning(t_s)
         u, v = box.bottom_centre_px
+        self.box_size_px = math.sqrt(box.width_px * box.height_px)
         if self.mode == "stalled":
             return self._stalled(t_s, u, v, box)
         if self.still.stands_still(t_s, u, v, box.width_px):
             self.stall_stops += 1
-            self.mode, self.stalled_at_px = "stalled", (u, v)
+            self.mode, self.stalled_at_px, self.aim = "stalled", (u, v), None
             return STOP
         distance = self.fence.signed_distance_px(u, v)
         margin = self.cfg.boundary_margin * box.width_px
@@ -161,7 +185,25 @@ class WanderController:
             return self._go_straight(t_s) if distance > margin else Twist(self.cfg.v_mps, 0.0)
         if distance < margin and driven_s >= self.cfg.grace_s:
             return self._start_turn(t_s, self._random_turn(u, v, heading, margin), "straight")
+        if heading is not None and driven_s >= self.cfg.motion_window_s and distance > margin:
+            correction = self._correction(heading)
+            if correction is not None:
+                return self._start_turn(t_s, correction, "straight")
         return Twist(self.cfg.v_mps, 0.0)
+
+    def _correction(self, heading: float) -> float | None:
+        """The turn that brings a steered heading that missed back to its aim, if any."""
+        if self.aim is None or self.mode != "straight":
+            return None
+        error = float(angle_diff(self.aim.heading_rad, heading))
+        if abs(error) <= math.radians(self.cfg.aim_tolerance_deg):
+            self.aim = None
+            return None
+        if self.aim.retries >= self.cfg.aim_retries:
+            self.aim = None
+            return None
+        self.aim.retries += 1
+        return error
 
     def _stalled(self, t_s: float, u: float, v: float, box: Box) -> Twist:
         assert self.stalled_at_px is not None
@@ -183,6 +225,7 @@ class WanderController:
             point = self.coverage.target(u, v, margin_px, self.rng)
         if point is not None:
             target = image_heading(u, v, *point)
+            self.aim = _Aim(target)
         else:
             cu, cv = self.fence.centroid_px
             target = image_heading(u, v, cu, cv) + float(self.rng.uniform(-1.0, 1.0))
@@ -197,6 +240,7 @@ class WanderController:
         return self._go_straight(t_s, then)
 
     def _come_back(self, t_s: float, u: float, v: float, heading: float | None) -> Twist:
+        self.aim = None
         cu, cv = self.fence.centroid_px
         home = image_heading(u, v, cu, cv)
         angle = math.pi if heading is None else float(angle_diff(home, heading))
