@@ -106,6 +106,15 @@ class HeadingModelMeta(_ModelMeta):
         "bins", description="what the graph decodes inside it; the outputs are the same"
     )
     n_bins: PositiveInt | None = Field(None, description="the bins head's bins")
+    # A network trained on recorded (JPEG) crops is unsure on a raw render's pixel noise:
+    # the minibot's, upsampled twice, at confidence 0.2 instead of 0.9.
+    trained_on_jpeg_quality: int | None = Field(
+        None,
+        ge=1,
+        le=100,
+        description="the training frames' JPEG quality: a live crop's pixels go through the "
+        "same codec before the network (null: as they come)",
+    )
 
 
 class DetectorModelMeta(_ModelMeta):

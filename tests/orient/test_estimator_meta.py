@@ -2,15 +2,17 @@
 
 import math
 
+import cv2
 import numpy as np
 import onnxruntime as ort
 import pytest
 from tests.test_model_meta import copy_with, tiny_heading_onnx, without_metadata
 
 from camservo.errors import CamservoError
+from camservo.io.base import RECORDING_JPEG_QUALITY
 from camservo.onnx import HeadingModelMeta, session_metadata, write_metadata
 from camservo.orient.config import OrientNetConfig
-from camservo.orient.crops import square_crop
+from camservo.orient.crops import jpeg_square_crop, square_crop
 from camservo.orient.estimator import OnnxOrientationEstimator, sidecar
 from camservo.types import Box, Frame
 
@@ -50,8 +52,12 @@ def test_the_loader_crops_with_the_files_margin(heading_onnx, frame, tmp_path):
     write_metadata(wide, meta_of(heading_onnx).model_copy(update={"crop_margin": 0.5}))
     est = OnnxOrientationEstimator(wide)
     crops = est.crops(frame, BOXES[:1])
-    assert np.array_equal(crops[0], square_crop(frame.image_bgr, BOXES[0], 0.5, 32))
-    assert not np.array_equal(crops[0], square_crop(frame.image_bgr, BOXES[0], 0.15, 32))
+    quality = est.meta.trained_on_jpeg_quality
+    assert quality == RECORDING_JPEG_QUALITY
+    assert np.array_equal(crops[0], jpeg_square_crop(frame.image_bgr, BOXES[0], 0.5, 32, quality))
+    assert not np.array_equal(
+        crops[0], jpeg_square_crop(frame.image_bgr, BOXES[0], 0.15, 32, quality)
+    )
     before = OnnxOrientationEstimator(heading_onnx).estimate_batch(frame, BOXES)
     assert est.estimate_batch(frame, BOXES) != before
 
@@ -118,3 +124,28 @@ def test_a_new_export_removes_a_stale_sidecar(heading_onnx, tmp_path):
     export_onnx(heading_onnx.with_suffix(".pt"), out)
     assert not sidecar(out).exists()
     assert OnnxOrientationEstimator(out).meta.input_hw == (32, 32)
+
+
+def test_live_crops_go_through_the_training_frames_codec(heading_onnx, frame, tmp_path):
+    raw = tmp_path / "raw.onnx"
+    raw.write_bytes(heading_onnx.read_bytes())
+    write_metadata(raw, meta_of(heading_onnx).model_copy(update={"trained_on_jpeg_quality": None}))
+    plain = OnnxOrientationEstimator(raw).crops(frame, BOXES[:1])[0]
+    assert np.array_equal(plain, square_crop(frame.image_bgr, BOXES[0], 0.15, 32))
+    coded = OnnxOrientationEstimator(heading_onnx).crops(frame, BOXES[:1])[0]
+    assert not np.array_equal(coded, plain)  # the frame is noise: the codec changes it
+
+
+def test_a_recorded_frame_looks_the_same_through_the_codec_again():
+    rng = np.random.default_rng(0)
+    raw = cv2.GaussianBlur(rng.integers(0, 256, (120, 160, 3), dtype=np.uint8), (5, 5), 0)
+    _, coded = cv2.imencode(".jpg", raw, [cv2.IMWRITE_JPEG_QUALITY, RECORDING_JPEG_QUALITY])
+    recorded = cv2.imdecode(coded, cv2.IMREAD_COLOR)
+    box = Box(37.5, 41.0, 81.0, 77.5)
+    again = jpeg_square_crop(recorded, box, 0.15, 32, RECORDING_JPEG_QUALITY).astype(int)
+    as_is = square_crop(recorded, box, 0.15, 32).astype(int)
+    first = jpeg_square_crop(raw, box, 0.15, 32, RECORDING_JPEG_QUALITY).astype(int)
+    assert np.abs(again - as_is).mean() < 3.0  # cut on the frame's blocks: coded alike
+    assert np.abs(first - again).mean() < 3.0
+    # A box at the picture's edge still gets a full, centred crop.
+    assert jpeg_square_crop(raw, Box(-10, -10, 20, 20), 0.15, 32, 90).shape == (32, 32, 3)

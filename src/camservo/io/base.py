@@ -16,6 +16,9 @@ from typing import Self
 
 from camservo.types import STOP, Frame, Twist
 
+# The recordings' frames are JPEG at this quality, and the networks train on them.
+RECORDING_JPEG_QUALITY = 90
+
 PublishListener = Callable[[int, Twist, str], None]
 """Told of each command a RobotLink publishes: (stamp_ns, twist, why). stamp_ns is the
 ROS time of the publish on the link's clock (see RobotLink.sim_time); why is "send" (the

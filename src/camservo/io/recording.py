@@ -38,7 +38,7 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 
 from camservo.errors import CamservoError
 from camservo.io import annotations as ann
-from camservo.io.base import ClosedOnExit, RobotLink
+from camservo.io.base import RECORDING_JPEG_QUALITY, ClosedOnExit, RobotLink
 from camservo.io.recording_format import (
     CMD_VEL_TOPIC,
     DETECTION_TOPIC,
@@ -158,7 +158,7 @@ class Recorder(ClosedOnExit):
         clock_s: Callable[[], float] = time.monotonic,
         geofence_px: Points | None = None,
         path_px: Points | None = None,
-        jpeg_quality: int = 90,
+        jpeg_quality: int = RECORDING_JPEG_QUALITY,
         flush_interval_s: float = 1.0,
     ) -> None:
         self.path = Path(path)

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from camservo.errors import CamservoError
+from camservo.io.base import RECORDING_JPEG_QUALITY
 from camservo.onnx import (
     HeadingModelMeta,
     check_input,
@@ -23,7 +24,12 @@ from camservo.onnx import (
     write_metadata,
 )
 from camservo.orient.config import OrientNetConfig
-from camservo.orient.crops import IMAGENET_MEAN_RGB, IMAGENET_STD_RGB, square_crop
+from camservo.orient.crops import (
+    IMAGENET_MEAN_RGB,
+    IMAGENET_STD_RGB,
+    jpeg_square_crop,
+    square_crop,
+)
 from camservo.types import Box, Frame
 
 if TYPE_CHECKING:  # torch only where a checkpoint is loaded; ONNX needs none of it
@@ -39,6 +45,7 @@ def heading_meta(cfg: OrientNetConfig) -> HeadingModelMeta:
         std=tuple(float(x) for x in IMAGENET_STD_RGB),
         network_head=cfg.head,
         n_bins=cfg.n_bins if cfg.head == "bins" else None,
+        trained_on_jpeg_quality=RECORDING_JPEG_QUALITY,
     )
 
 
@@ -62,8 +69,11 @@ class OrientationEstimator(abc.ABC):
     def crops(self, frame: Frame, boxes: list[Box]) -> np.ndarray:
         """(N, S, S, 3) uint8 BGR: what the network sees of each box."""
         size_px = self.meta.input_hw[0]  # HeadingModelMeta's crop is square
+        margin, quality = self.meta.crop_margin, self.meta.trained_on_jpeg_quality
+        if quality is None:
+            return np.stack([square_crop(frame.image_bgr, b, margin, size_px) for b in boxes])
         return np.stack(
-            [square_crop(frame.image_bgr, b, self.meta.crop_margin, size_px) for b in boxes]
+            [jpeg_square_crop(frame.image_bgr, b, margin, size_px, quality) for b in boxes]
         )
 
     def estimate_batch(self, frame: Frame, boxes: list[Box]) -> list[tuple[float, float]]:
