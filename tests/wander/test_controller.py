@@ -139,7 +139,7 @@ def test_straight_driving_is_counted_per_sector_and_turns_are_not():
 def test_a_steered_turn_that_missed_its_aim_turns_again_by_the_difference():
     ctl = WanderController(FENCE, ROTATION, WanderConfig(seed=1))
     t, u, _ = drive_right_to_the_fence(ctl)
-    aim = ctl.aim.heading_rad
+    aim, turned = ctl.aim.heading_rad, ctl.aim.turn_rad  # it drove right: heading 0
     while ctl.step(t, box_at(u, 250)).omega_radps != 0.0:
         t += 0.1
     # It comes out of the turn 40 degrees off its aim, on the side that leads further in.
@@ -149,7 +149,9 @@ def test_a_steered_turn_that_missed_its_aim_turns_again_by_the_difference():
         t, u, v = t + 0.1, u + 3 * math.cos(actual), v - 3 * math.sin(actual)
         assert t < 100
     angle = math.copysign((ctl.turn.until_s - t) / ROTATION.s_per_rad, cmd.omega_radps)
-    assert angle == pytest.approx(-miss, abs=math.radians(3))
+    # The turn showed as turned + miss in the picture: the correction scales by that.
+    gain = (turned + miss) / turned
+    assert angle == pytest.approx(-miss / gain, abs=math.radians(3))
     assert ctl.aim.retries == 1
 
 

@@ -6,9 +6,10 @@ own recent straight motion (the box-to-box vector, as the labels do): at the fen
 random turn aims at a random heading toward the inside when that motion is known, and is
 uniform otherwise; with steer_to_coverage the aim is the point inside whose direction and
 place it has driven least (camservo.wander.coverage), and once it drives and sees its new
-heading more than aim_tolerance_deg off that aim, it turns again by the difference (at
-most aim_retries times): perspective makes an open-loop turn by an image angle miss
-most in the depth direction. When the box is outside and still moving out, it turns
+heading more than aim_tolerance_deg off that aim, it turns again (at most aim_retries
+times), by the difference scaled with what its last turn did in the picture (a secant
+step): perspective makes an open-loop turn by an image angle miss most in the depth
+direction. When the box is outside and still moving out, it turns
 toward the polygon's centre and drives back in. With no detection for blind_timeout_s it
 stops until the robot is seen again.
 
@@ -78,7 +79,7 @@ class WanderConfig(BaseModel):
     aim_tolerance_deg: float = Field(
         20.0, gt=0, le=180, description="after a steered turn, a heading this far off: turn again"
     )
-    aim_retries: int = Field(2, ge=0, le=10, description="corrective turns after a steered turn")
+    aim_retries: int = Field(3, ge=0, le=10, description="corrective turns after a steered turn")
     # Over 1.6 s of straight driving (0.4 m at 0.25 m/s, the follow loop's stall travel) the
     # box moved 0.13 widths or more in every window that was on the robot; 2 s, the first
     # setting, missed a passer-by taken for the robot in the workshop, where the fence
@@ -90,9 +91,16 @@ class WanderConfig(BaseModel):
     seed: Seed = 0
 
 
+# The image-to-floor ratio of turn angles a corrective turn trusts; outside it the last
+# turn's change was lost in noise.
+MIN_GAIN, MAX_GAIN = 0.2, 5.0
+
+
 @dataclass
 class _Aim:
-    heading_rad: float
+    heading_rad: float  # the image heading aimed at
+    before_rad: float  # the image heading before the last turn
+    turn_rad: float  # that turn, as commanded
     retries: int = 0
 
 
@@ -202,8 +210,19 @@ class WanderController:
         if self.aim.retries >= self.cfg.aim_retries:
             self.aim = None
             return None
+        # The secant step: the last turn changed the image heading by `seen` for turn_rad
+        # on the floor, and the next goes by that ratio (image angles stretch in the
+        # depth direction and squeeze across it). A turn that did not show tells
+        # nothing: then as commanded.
+        last = self.aim.turn_rad
+        seen = last + float(angle_diff(heading, self.aim.before_rad + last))  # unwrapped
+        gain = seen / last if abs(last) > 0.05 else 1.0
+        if not MIN_GAIN <= gain <= MAX_GAIN:
+            gain = 1.0
+        turn = float(np.clip(error / gain, -math.pi, math.pi))
+        self.aim.before_rad, self.aim.turn_rad = heading, turn
         self.aim.retries += 1
-        return error
+        return turn
 
     def _stalled(self, t_s: float, u: float, v: float, box: Box) -> Twist:
         assert self.stalled_at_px is not None
@@ -223,13 +242,14 @@ class WanderController:
         point = None
         if self.cfg.steer_to_coverage:
             point = self.coverage.target(u, v, margin_px, self.rng)
-        if point is not None:
-            target = image_heading(u, v, *point)
-            self.aim = _Aim(target)
-        else:
+        if point is None:
             cu, cv = self.fence.centroid_px
             target = image_heading(u, v, cu, cv) + float(self.rng.uniform(-1.0, 1.0))
-        return float(angle_diff(target, heading))
+            return float(angle_diff(target, heading))
+        target = image_heading(u, v, *point)
+        turn = float(angle_diff(target, heading))
+        self.aim = _Aim(target, heading, turn)
+        return turn
 
     def _turning(self, t_s: float) -> Twist:
         assert self.turn is not None
