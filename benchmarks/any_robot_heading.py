@@ -29,9 +29,14 @@ from camservo.deployment import DeploymentConfig, open_deployment
 from camservo.detect.steps import WINDOW_ONNX_FILE, export_window_model
 from camservo.io.recording import Recording
 from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
-from camservo.orient.labels import SECTOR_DEG, label_coverage
+from camservo.orient.labels import N_SECTORS, LabelCoverage, label_coverage, sector_of
 from camservo.orient.metrics import error_summary
-from camservo.orient.steps import label_orientation, read_wander_track, train_orientation_step
+from camservo.orient.steps import (
+    OrientationLabels,
+    label_orientation,
+    read_wander_track,
+    train_orientation_step,
+)
 from camservo.sim.scoring import held_out_estimates
 
 # Table I's labels: a fixed 8 px of motion in exactly one second.
@@ -56,18 +61,16 @@ def wander_config(cfg: DeploymentConfig, prof: dict, steer: bool = True) -> Depl
     )
 
 
-def _labels_vs_truth(track, true_phi: np.ndarray, label_cfg: OrientLabelConfig) -> dict:
-    labels = track.labels(label_cfg)
+def _labels_vs_truth(labels, true_phi: np.ndarray, cover: LabelCoverage | None = None) -> dict:
     idx = labels.labelled
-    cover = label_coverage(labels.phi_rad, labels.boxes_xyxy_px)
+    cover = cover or label_coverage(labels.phi_rad, labels.boxes_xyxy_px)
+    error = error_summary(labels.phi_rad[idx], true_phi[idx])["median_deg"]
     return {
         "labelled": int(idx.size),
         "min_labels_per_sector": cover.fewest[0],
         "labels_per_sector": cover.per_sector,
         "band_labelled": cover.band_labelled,
-        "label_median_deg_true": round(
-            error_summary(labels.phi_rad[idx], true_phi[idx])["median_deg"], 2
-        ),
+        "label_median_deg_true": round(error, 2),
     }
 
 
@@ -92,15 +95,15 @@ def heading_labels(root: Path, cfg: DeploymentConfig, prof: dict, steer: bool = 
         true_phi = np.array([t.phi_image_rad for t in rec.truths()])
     labels = label_orientation(deploy, wcfg.orient_labels, track)
     cover = label_coverage(labels.phi_rad, labels.boxes_xyxy_px)
-    default = _labels_vs_truth(track, true_phi, wcfg.orient_labels)
-    fixed = _labels_vs_truth(track, true_phi, FIXED_LABELS)
+    default = _labels_vs_truth(labels, true_phi, cover)
+    fixed = _labels_vs_truth(track.labels(FIXED_LABELS), true_phi)
     return {
         "wander_minutes": round(float(track.times_s[-1] - track.times_s[0]) / 60.0, 2),
         "wander_steer_to_coverage": steer,
         "wander_s": round(wander_s, 1),
         "wander_frames": len(track.times_s),
         "detected_share": round(float(np.isfinite(track.boxes_xyxy_px[:, 0]).mean()), 4),
-        "min_labels_per_sector": cover.fewest[0],
+        "min_labels_per_sector": default["min_labels_per_sector"],
         "labels": default,
         "band_detected": cover.band_detected,
         "fixed_8px_labels": fixed,
@@ -109,9 +112,9 @@ def heading_labels(root: Path, cfg: DeploymentConfig, prof: dict, steer: bool = 
 
 def sector_medians(true_phi: np.ndarray, phi_hat: np.ndarray) -> tuple[list, list]:
     """Per 30-degree sector of the true heading: median error (deg, None if empty), count."""
-    sectors = (np.degrees(true_phi) // SECTOR_DEG).astype(int) % (360 // SECTOR_DEG)
+    sectors = sector_of(true_phi)
     medians, counts = [], []
-    for k in range(360 // SECTOR_DEG):
+    for k in range(N_SECTORS):
         sel = sectors == k
         counts.append(int(sel.sum()))
         medians.append(
@@ -131,8 +134,6 @@ def heading(root: Path, cfg: DeploymentConfig, prof: dict, balance: bool = True)
     t0 = time.monotonic()
     metrics = train_orientation_step(deploy, orient, name)
     train_s = time.monotonic() - t0
-    from camservo.orient.steps import OrientationLabels
-
     labels = OrientationLabels.load(deploy.orientation_labels)
     held = held_out_estimates(deploy, Path(metrics["checkpoint"]), orient, labels)
     medians, counts = sector_medians(held.true_phi_rad, held.phi_hat_rad)

@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
+from camservo.orient.labels import N_SECTORS as SECTORS
 from camservo.spin.schema import RotationCalibration
 from camservo.types import Box, Twist
 from camservo.wander.controller import WanderConfig, WanderController
-from camservo.wander.coverage import SECTORS
 from camservo.wander.geofence import Geofence
 
 FENCE = Geofence(image_wh=(640, 480), polygon_px=[(100, 100), (540, 100), (540, 400), (100, 400)])

@@ -29,6 +29,7 @@ from camservo.angles import TWO_PI
 from camservo.orient.config import OrientLabelConfig
 
 SECTOR_DEG = 30
+N_SECTORS = 360 // SECTOR_DEG
 BANDS = ("far", "middle", "near")  # thirds of the detected frames by apparent size
 
 
@@ -91,16 +92,20 @@ def _size_ratio(sizes_px: np.ndarray) -> float:
     return float(np.max(seen.max(axis=0) / np.maximum(seen.min(axis=0), 1e-9)))
 
 
+def sector_of(phi_rad: np.ndarray) -> np.ndarray:
+    """The 30-degree sector (0 .. N_SECTORS - 1) of each finite heading."""
+    return (np.degrees(np.asarray(phi_rad, float)) // SECTOR_DEG).astype(int) % N_SECTORS
+
+
 def sector_weights(phi_rad: np.ndarray, floor_share: float = 0.2) -> np.ndarray:
     """Per-label weights, mean 1, that give each 30-degree sector the same total weight.
 
     A sector with fewer labels than floor_share of an even share counts as having that
     many, so that a handful of labels is not drawn dozens of times an epoch.
     """
-    n_sectors = 360 // SECTOR_DEG
-    k = (np.degrees(np.asarray(phi_rad, float)) // SECTOR_DEG).astype(int) % n_sectors
-    counts = np.bincount(k, minlength=n_sectors)
-    w = 1.0 / np.maximum(counts[k], floor_share * len(k) / n_sectors)
+    k = sector_of(phi_rad)
+    counts = np.bincount(k, minlength=N_SECTORS)
+    w = 1.0 / np.maximum(counts[k], floor_share * len(k) / N_SECTORS)
     return w * len(k) / max(w.sum(), 1e-12)
 
 
@@ -144,8 +149,7 @@ class LabelCoverage:
 def label_coverage(phi_rad: np.ndarray, boxes_xyxy_px: np.ndarray) -> LabelCoverage:
     phi_rad = np.asarray(phi_rad, dtype=float)
     labelled = np.isfinite(phi_rad)
-    sectors = (np.degrees(phi_rad[labelled]) // SECTOR_DEG).astype(int) % (360 // SECTOR_DEG)
-    per_sector = np.bincount(sectors, minlength=360 // SECTOR_DEG).tolist()
+    per_sector = np.bincount(sector_of(phi_rad[labelled]), minlength=N_SECTORS).tolist()
     boxes = np.asarray(boxes_xyxy_px, dtype=float)
     size = np.sqrt(np.prod(boxes[:, 2:] - boxes[:, :2], axis=1))
     seen = np.isfinite(size)

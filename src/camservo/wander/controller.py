@@ -9,9 +9,9 @@ place it has driven least (camservo.wander.coverage), and once it drives and see
 heading more than aim_tolerance_deg off that aim, it turns again (at most aim_retries
 times), by the difference scaled with what its last turn did in the picture (a secant
 step): perspective makes an open-loop turn by an image angle miss most in the depth
-direction. When the box is outside and still moving out, it turns
-toward the polygon's centre and drives back in. With no detection for blind_timeout_s it
-stops until the robot is seen again.
+direction. When the box is outside and still moving out, it turns toward the polygon's
+centre and drives back in. With no detection for blind_timeout_s it stops until the
+robot is seen again.
 
 A box that does not move while the robot drives is not a trustworthy robot
 (camservo.stall): after stall_s of driving with the box moved less than stall_box_widths,

@@ -5,9 +5,9 @@ decides which headings and places the network learns from. A turn that aims at a
 point lets the directions the room favours (its long axis, the way back to the middle)
 crowd out the rest: driving toward or away from a far camera is rare, and those are the
 headings where the network is weakest. So the wander counts, per 30-degree sector of
-its own image heading and per cell of the drawn area, the frames it drove straight
-through, and at the fence it turns toward the candidate point inside that is in the
-emptiest cell and in the emptiest direction from where it stands.
+its own image heading (the labels' sectors) and per cell of the drawn area, the frames
+it drove straight through, and at the fence it turns toward the candidate point inside
+that is in the emptiest cell and in the emptiest direction from where it stands.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import math
 import numpy as np
 
 from camservo.angles import image_heading
+from camservo.orient.labels import N_SECTORS, sector_of
 from camservo.wander.geofence import Geofence
 
-SECTORS = 12
 SAMPLES = 96  # points tried per turn; about 60 % of a convex fence's box is inside
 
 
@@ -30,11 +30,8 @@ class CoverageMemory:
         self.fence, self.cells = fence, cells
         pts = np.asarray(fence.polygon_px, dtype=float)
         self.lo, self.hi = pts.min(axis=0), pts.max(axis=0)
-        self.per_sector = np.zeros(SECTORS)
+        self.per_sector = np.zeros(N_SECTORS)
         self.per_cell = np.zeros((cells, cells))
-
-    def _sector(self, heading_rad: float) -> int:
-        return int(heading_rad // (2 * math.pi / SECTORS)) % SECTORS
 
     def _cell(self, u: float, v: float) -> tuple[int, int]:
         span = np.maximum(self.hi - self.lo, 1e-9)
@@ -45,7 +42,7 @@ class CoverageMemory:
 
     def add(self, u: float, v: float, heading_rad: float) -> None:
         """One frame of straight driving at (u, v) with this image heading."""
-        self.per_sector[self._sector(heading_rad)] += 1
+        self.per_sector[int(sector_of(heading_rad))] += 1
         self.per_cell[self._cell(u, v)] += 1
 
     def target(self, u: float, v: float, margin_px: float, rng: np.random.Generator):
@@ -64,7 +61,7 @@ class CoverageMemory:
             if self.fence.signed_distance_px(p[0], p[1]) < margin_px:
                 continue
             heading = image_heading(u, v, p[0], p[1])
-            score = self.per_sector[self._sector(heading)] / sector_mean
+            score = self.per_sector[int(sector_of(heading))] / sector_mean
             score += self.per_cell[self._cell(p[0], p[1])] / cell_mean
             if score < best_score:
                 best, best_score = (float(p[0]), float(p[1])), score
