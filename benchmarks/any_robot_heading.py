@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import RESULTS
+from benchmarks.common import RESULTS, copy_spins_and_detector
 from benchmarks.orientation import wander_step
 from benchmarks.trials import assemble_trial_deployment, load_runs, run_trials, stats
 from camservo.deployment import DeploymentConfig, open_deployment
@@ -177,11 +177,7 @@ def steering_comparison(root: Path, cfg: DeploymentConfig, prof: dict) -> dict:
     """A second wander from the same start with steering off, in a copy of the deployment."""
     other = root.with_name(root.name + "_unsteered")
     if not other.exists():
-        other.mkdir(parents=True)
-        for part in ("spin", "detector"):
-            shutil.copytree(
-                root / part, other / part, ignore=shutil.ignore_patterns("dataset", "train")
-            )
+        copy_spins_and_detector(root, open_deployment(other, create=True))
         shutil.copy(root / "deployment.yaml", other / "deployment.yaml")
     row = heading_labels(other, cfg, prof, steer=False)
     return {

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 from pathlib import Path
 
 from camservo.detect.config import SMOKE_DETECTOR
@@ -109,3 +110,15 @@ def write_json(path: Path, data: dict, indent: int = 2) -> Path:
 def read_json(path: Path) -> dict:
     """A results file's contents, or {} when there is none yet."""
     return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def copy_spins_and_detector(source: Path, deploy) -> None:
+    """source's spin folder and trained detector into deploy (a DeploymentPaths), without
+    the detector's training set and run."""
+    shutil.copytree(source / "spin", deploy.root / "spin", dirs_exist_ok=True)
+    shutil.copytree(
+        source / "detector",
+        deploy.detector_dir,
+        dirs_exist_ok=True,
+        ignore=shutil.ignore_patterns("dataset", "train"),
+    )

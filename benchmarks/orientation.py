@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -33,7 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import add_profile_args, results_dir, suffix_of, work_root
+from benchmarks.common import (
+    add_profile_args,
+    copy_spins_and_detector,
+    results_dir,
+    suffix_of,
+    work_root,
+)
 from benchmarks.orientation_profiles import CAMERA, MODELS, PROFILES, run_name
 from benchmarks.orientation_report import summary, write_tables
 from benchmarks.orientation_rows import room_state, save_state, set_aside_other_recordings_rows
@@ -59,13 +64,7 @@ def room_deployment(room: str, work: Path, detector_work: Path, fps: float, prof
     if not (deploy.detector_dir / "detector.onnx").exists():
         if not (source / "detector" / "detector.onnx").exists():
             raise SystemExit(f"no trained detector for {room}: run benchmarks.detector first")
-        shutil.copytree(source / "spin", deploy.root / "spin", dirs_exist_ok=True)
-        shutil.copytree(
-            source / "detector",
-            deploy.detector_dir,
-            dirs_exist_ok=True,
-            ignore=shutil.ignore_patterns("dataset", "train"),
-        )
+        copy_spins_and_detector(source, deploy)
     camera = prof.get("camera", CAMERA) | {"fps": fps}
     over = prof.get("deployment", {}) | {"sim": {"room": room, "camera": camera}}
     deploy.save_config(DeploymentConfig.model_validate(over))

@@ -27,7 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import add_profile_args, orient_work, results_file, work_root
+from benchmarks.common import (
+    add_profile_args,
+    copy_spins_and_detector,
+    orient_work,
+    results_file,
+    work_root,
+)
 
 # The trial modes as follow-config changes; the first two are the Fig. 6 comparison, the
 # third measures the heading filter (run it with --modes compensated_with_filter).
@@ -66,9 +72,7 @@ def assemble_trial_deployment(source: Path, model: Path, target: Path, fps: floa
         raise SystemExit(f"no trained orientation model in {model}: run its benchmark first")
     deploy = open_deployment(target, create=True)
     if not (deploy.orient_dir / "model" / "orientation.onnx").exists():
-        shutil.copytree(source / "spin", deploy.root / "spin", dirs_exist_ok=True)
-        ignore = shutil.ignore_patterns("dataset", "train")
-        shutil.copytree(source / "detector", deploy.detector_dir, dirs_exist_ok=True, ignore=ignore)
+        copy_spins_and_detector(source, deploy)
         shutil.copytree(model, deploy.orient_dir / "model", dirs_exist_ok=True)
     cfg = open_deployment(source).load_config()
     sim = cfg.sim.model_copy(update={"camera": cfg.sim.camera.model_copy(update={"fps": fps})})

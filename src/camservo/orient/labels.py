@@ -33,6 +33,12 @@ N_SECTORS = 360 // SECTOR_DEG
 BANDS = ("far", "middle", "near")  # thirds of the detected frames by apparent size
 
 
+def apparent_size_px(boxes_xyxy_px: np.ndarray) -> np.ndarray:
+    """(N,) the square root of each box's area, NaN where there is no box."""
+    boxes = np.asarray(boxes_xyxy_px, dtype=float)
+    return np.sqrt(np.prod(boxes[:, 2:] - boxes[:, :2], axis=1))
+
+
 def box_track_labels(
     times_s: np.ndarray,
     boxes_xyxy_px: np.ndarray,
@@ -58,7 +64,7 @@ def box_track_labels(
         return phi
     centres = (boxes[:, :2] + boxes[:, 2:]) / 2
     sizes = boxes[:, 2:] - boxes[:, :2]
-    need_px = np.maximum(cfg.min_move_px, cfg.min_move_box * np.sqrt(np.prod(sizes, axis=1)))
+    need_px = np.maximum(cfg.min_move_px, cfg.min_move_box * apparent_size_px(boxes))
     first = np.searchsorted(times_s, times_s + cfg.interval_s - 1e-9, side="left")
     last = np.searchsorted(times_s, times_s + cfg.longest_interval_s + 1e-9, side="right") - 1
     last = np.minimum(np.maximum(last, first), n - 1)
@@ -150,8 +156,7 @@ def label_coverage(phi_rad: np.ndarray, boxes_xyxy_px: np.ndarray) -> LabelCover
     phi_rad = np.asarray(phi_rad, dtype=float)
     labelled = np.isfinite(phi_rad)
     per_sector = np.bincount(sector_of(phi_rad[labelled]), minlength=N_SECTORS).tolist()
-    boxes = np.asarray(boxes_xyxy_px, dtype=float)
-    size = np.sqrt(np.prod(boxes[:, 2:] - boxes[:, :2], axis=1))
+    size = apparent_size_px(boxes_xyxy_px)
     seen = np.isfinite(size)
     if seen.any():
         edges = np.quantile(size[seen], [1 / 3, 2 / 3])

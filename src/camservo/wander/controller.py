@@ -171,7 +171,7 @@ class WanderController:
         if self.mode == "turn":
             return self._turning(t_s)
         u, v = box.bottom_centre_px
-        self.box_size_px = math.sqrt(box.width_px * box.height_px)
+        self.box_size_px = math.sqrt(box.area_px2)
         if self.mode == "stalled":
             return self._stalled(t_s, u, v, box)
         if self.still.stands_still(t_s, u, v, box.width_px):
@@ -204,10 +204,8 @@ class WanderController:
         if self.aim is None or self.mode != "straight":
             return None
         error = float(angle_diff(self.aim.heading_rad, heading))
-        if abs(error) <= math.radians(self.cfg.aim_tolerance_deg):
-            self.aim = None
-            return None
-        if self.aim.retries >= self.cfg.aim_retries:
+        on_aim = abs(error) <= math.radians(self.cfg.aim_tolerance_deg)
+        if on_aim or self.aim.retries >= self.cfg.aim_retries:
             self.aim = None
             return None
         # The secant step: the last turn changed the image heading by `seen` for turn_rad
