@@ -32,17 +32,22 @@ demo: $(STAMP)
 rooms: $(STAMP)
 	$(BIN)/camservo sim snapshot --all --out runs/rooms
 
+# Two workers, a test file each at a time (a file's tests share its fixtures); the longest
+# files go first (tests/conftest.py), so that one worker runs the end-to-end demo while
+# the other runs the rest.
+PYTEST := $(BIN)/python -m pytest -n 2 --dist loadfile --no-loadscope-reorder
+
 test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
-	$(BIN)/python -m pytest
+	$(PYTEST)
 
 # The inner loop, at most 2 minutes on 2 cores: the same checks without the tests marked
 # slow (those train real networks or run for seconds in real time; make test runs them).
 test-fast: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
-	$(BIN)/python -m pytest -m "not slow" -q --durations=10
+	$(PYTEST) -m "not slow" -q --durations=10
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks run sim_render --force

@@ -32,6 +32,35 @@ def chromium():
             browser.close()
 
 
+# The files whose module fixtures run for minutes (the end-to-end demo, every benchmark on
+# its tiny profile): first, so that on two workers (make test) each starts one of them
+# at once and the other tests fill the second worker beside the demo.
+LONG_FILES = ("test_end_to_end.py", "test_harness.py")
+
+
+def pytest_collection_modifyitems(items):
+    def rank(item) -> int:
+        name = item.path.name
+        return LONG_FILES.index(name) if name in LONG_FILES else len(LONG_FILES)
+
+    items.sort(key=rank)  # stable: the order within each rank is the collected one
+
+
+_fuzz_tests: dict[str, dict] = {}  # the xdist workers' fuzz entries (tests/fuzz/conftest.py)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    _fuzz_tests.update(getattr(node, "workeroutput", {}).get("camservo_fuzz", {}))
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _fuzz_tests:
+        from fuzz.conftest import report, totals
+
+        report(terminalreporter, totals(_fuzz_tests))
+
+
 def pytest_runtest_setup(item):
     """One torch thread in the test process, whichever test ran first.
 

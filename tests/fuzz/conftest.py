@@ -60,6 +60,11 @@ def summary() -> dict:
         }
         for nodeid, entry in sorted(_results.items())
     }
+    return totals(tests)
+
+
+def totals(tests: dict[str, dict]) -> dict:
+    """The summary of these tests' entries (one process's, or every xdist worker's)."""
     failures = [t["failure"] for t in tests.values() if t["outcome"] == "failed"]
     return {
         "schema": "camservo.fuzz_summary",
@@ -69,14 +74,11 @@ def summary() -> dict:
         "failed": len(failures),
         "xfailed": sum(t["outcome"] == "xfailed" for t in tests.values()),
         "seconds": round(sum(t["seconds"] for t in tests.values()), 3),
-        "tests": tests,
+        "tests": dict(sorted(tests.items())),
     }
 
 
-def pytest_terminal_summary(terminalreporter):
-    if not _results:
-        return
-    done = summary()
+def report(terminalreporter, done: dict) -> None:
     terminalreporter.write_line(
         f"camservo fuzz: {done['cases']} cases in {len(done['tests'])} tests, "
         f"{done['failed']} failed ({', '.join(f'{k} {done[k]}' for k in KINDS)}), "
@@ -87,6 +89,21 @@ def pytest_terminal_summary(terminalreporter):
             path = Path(os.environ[env])
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(done, indent=1) + "\n")
+
+
+def pytest_sessionfinish(session):
+    """An xdist worker hands its entries to the controller, which reports them all
+    (tests/conftest.py): a worker's own terminal summary is never shown."""
+    out = getattr(session.config, "workeroutput", None)
+    if out is not None and _results:
+        out["camservo_fuzz"] = summary()["tests"]
+
+
+def pytest_terminal_summary(terminalreporter):
+    # An xdist controller hears every test's report, fuzz or not: its workers' count it.
+    controller = terminalreporter.config.pluginmanager.getplugin("dsession") is not None
+    if _results and not controller:
+        report(terminalreporter, summary())
 
 
 @pytest.fixture(scope="session")
