@@ -6,8 +6,9 @@
   each such function being one implementation of the step (the bar: 1 each).
 - upward_imports: imports that go up a layer or sideways (`camservo.layers`; the bar: 0).
 - test_fast_s, test_all_s (full profile only; null otherwise): wall time of `make
-  test-fast` (ruff and the fast lane) and of the whole pytest suite, run here one after
-  the other. Time them with nothing else running on the machine.
+  test-fast` (ruff and the fast lane) and of `make test` (ruff and the whole suite, as
+  CI runs it), run here one after the other. Time them with nothing else running on the
+  machine.
 
     .venv/bin/python -m benchmarks run architecture --profile full
 """
@@ -18,7 +19,6 @@ import argparse
 import ast
 import json
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -78,7 +78,7 @@ def measure(time_tests: bool) -> dict[str, object]:
     }
     if time_tests:
         out["test_fast_s"] = _timed(["make", "test-fast"])
-        out["test_all_s"] = _timed([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"])
+        out["test_all_s"] = _timed(["make", "test"])
     return out
 
 
