@@ -3,14 +3,22 @@ devices:
   camera: null
   robot:
     key: cmd_vel
-    msg_type: Twist
+    msg_type: TwistStamped
+    wire: bridge
+    ros_domain_id: 0
     zenoh:
-      mode: peer
+      mode: client
       connect:
       - tcp/127.0.0.1:7447
       listen: []
-      multicast_scouting: false
+      multicast_scouting: null
       config_file: null
+      user: null
+      password_file: null
+      users_file: null
+      tls_ca: null
+      tls_cert: null
+      tls_key: null
     repeat_hz: 10.0
     watchdog_s: 0.5
     max_v_mps: 0.7
@@ -39,6 +47,7 @@ sim:
     latency_s: 0.08
     slip_std: 0.03
     substep_s: 0.008333333333333333
+    pivot_x_m: null
   actors: true
   lighting_drift: true
   start_xy_m: null
@@ -52,37 +61,51 @@ spin:
   operator_noise_px: 2.0
   interpolation: motion
 detector:
-  model: yolov8n.yaml
-  crop_px: 160
+  model: base
+  crop_px: null
   crops_per_frame: 1
   background_crops: 0.15
   frame_stride: 2
   val_spins: 1
-  epochs: 20
+  val_share: 0.2
+  steps: 500
+  patience_steps: 200
+  epochs: null
+  patience: null
+  min_epoch_crops: 256
+  warmup_epochs: 3.0
   batch: 16
-  patience: 100
   seed: 0
   infer_imgsz: 640
-  window_px: 224
+  search_max_px: 640
+  window_px: null
   window_sure_score: 0.6
+  min_val_map50: 0.5
   conf: 0.25
   iou: 0.5
 wander:
   minutes: 6.0
+  learn_heading: false
   v_mps: 0.25
   min_turn_deg: 90.0
   max_turn_deg: 270.0
+  steer_to_coverage: true
   blind_timeout_s: 0.5
   boundary_margin: 0.5
   grace_s: 2.0
   motion_window_s: 1.0
-  min_motion_px: 6.0
+  min_motion_box: 0.15
+  min_motion_px: 2.0
+  aim_tolerance_deg: 20.0
+  aim_retries: 3
   stall_s: 1.6
   stall_box_widths: 0.05
   seed: 0
 orient_labels:
   interval_s: 1.0
-  min_move_px: 8.0
+  min_move_box: 0.15
+  min_move_px: 2.0
+  max_interval_s: null
   turn_pad_s: 0.4
   max_size_ratio: null
 orient:
@@ -110,6 +133,22 @@ orient:
   mirror: true
   box_jitter: 0.0
   erase_p: 0.0
+  balance_sectors: true
+  frozen_blocks: null
+  finetune_epochs: 0
+  feature_copies: 4
+  patience: 0
+orient_live:
+  frozen_blocks: 15
+  round_s: 30.0
+  epochs_per_round: 3
+  val_chunk_s: 10.0
+  val_every: 5
+  min_minutes: 3.0
+  patience_rounds: 3
+  min_gain_deg: 0.1
+  frames_per_s: 5.0
+  queue_frames: 600
 follow:
   v_mps: 0.2
   k_cross: 4.0
