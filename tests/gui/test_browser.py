@@ -13,7 +13,7 @@ import pytest
 
 from camservo.gui.app import create_app
 from camservo.gui.server import ServerThread
-from gui.kit import SPIN, H, W, click_at, drag, screenshot, write_spin_recording
+from gui.kit import SPIN, H, W, click_at, drag, screenshot, to_screen, write_spin_recording
 
 SAVED = "#message.ok"
 
@@ -76,15 +76,20 @@ def test_drawing_edits_refuses_a_crossing_polygon_and_saves(served, page, deploy
     assert page.errors == []
 
 
-def test_annotating_a_spin_writes_the_annotations_file(served, page, deployment):
-    write_spin_recording(deployment)
-    url, _, _ = served
+def load_spins(page, url):
+    """The page's Spins panel with the recording's spins loaded and both frames shown."""
     page.goto(url + "/")
     page.click('.tabs button[data-tab="spins"]')
     page.click("#spins-load")
     page.wait_for_function(
         "['#spin-first img', '#spin-last img'].every(s => document.querySelector(s).naturalWidth)"
     )
+
+
+def test_annotating_a_spin_writes_the_annotations_file(served, page, deployment):
+    write_spin_recording(deployment)
+    url, _, _ = served
+    load_spins(page, url)
     first, last = "#spin-first svg", "#spin-last svg"
     drag(page, first, (W, H), (60, 45), (100, 75))  # draw the first box
     drag(page, last, (W, H), (50, 40), (90, 70))  # draw the last box,
@@ -113,6 +118,56 @@ def test_annotating_a_spin_writes_the_annotations_file(served, page, deployment)
         (a[2] - a[0]) + t * ((b[2] - b[0]) - (a[2] - a[0])), abs=0.01
     )
     screenshot(page, "spin_annotation")
+    assert page.errors == []
+
+
+def scrub_to(page, frame):
+    page.eval_on_selector(
+        "#scrubber", "(el, v) => { el.value = v; el.dispatchEvent(new Event('input')); }", frame
+    )
+    page.wait_for_function(
+        f"document.getElementById('scrub-info').textContent.startsWith('frame {frame} ')"
+    )
+
+
+def test_one_more_box_drawn_on_a_middle_frame_is_saved_and_bends_the_interpolation(
+    served, page, deployment
+):
+    """The box the label step asks for, drawn on the scrubbed frame of a spin."""
+    write_spin_recording(deployment)
+    url, _, _ = served
+    load_spins(page, url)
+    drag(page, "#spin-first svg", (W, H), (60, 45), (100, 75))
+    drag(page, "#spin-last svg", (W, H), (60, 45), (100, 75))
+    middle = (SPIN[0] + SPIN[1]) // 2
+    scrub_to(page, middle)
+    assert "draw one more box" in page.text_content("#scrub-info")
+    drag(page, "#spin-scrub svg", (W, H), (20, 30), (70, 90))  # not where the line runs
+    page.wait_for_selector('#spin-scrub svg rect[data-kind="drawn"]')
+    page.wait_for_function(
+        "document.getElementById('scrub-info').textContent.includes('drawn [20, 30, 70, 90]')"
+    )
+    # The line between the drawn boxes now passes through the middle one.
+    rect = page.locator('#spin-scrub svg rect[data-kind="linear"]')
+    assert float(rect.get_attribute("x")) == pytest.approx(20, abs=0.8)
+    assert float(rect.get_attribute("width")) == pytest.approx(50, abs=0.8)
+    page.click("#spins-save")
+    page.wait_for_selector(SAVED)
+    (spin,) = json.loads((deployment / "spin" / "annotations.json").read_text())["spins"]
+    (more,) = spin["more_boxes"]
+    assert more["frame"] == middle
+    assert more["box_xyxy_px"] == pytest.approx([20, 30, 70, 90], abs=0.8)
+    # Loaded again, the page shows it; a right-click removes it.
+    load_spins(page, url)
+    scrub_to(page, middle)
+    page.wait_for_selector('#spin-scrub svg rect[data-kind="drawn"]')
+    page.mouse.click(*to_screen(page, "#spin-scrub svg", 40, 60, (W, H)), button="right")
+    page.wait_for_selector('#spin-scrub svg rect[data-kind="drawn"]', state="detached")
+    page.click("#spins-save")
+    page.wait_for_selector(SAVED)
+    (spin,) = json.loads((deployment / "spin" / "annotations.json").read_text())["spins"]
+    assert spin["more_boxes"] == []
+    screenshot(page, "spin_more_box")
     assert page.errors == []
 
 

@@ -139,6 +139,10 @@ class SpinFrames:
                     "last_frame": s.last_frame,
                     "first_box_xyxy_px": list(a.first_box_xyxy_px) if a else None,
                     "last_box_xyxy_px": list(a.last_box_xyxy_px) if a else None,
+                    "more_boxes": [
+                        {"frame": b.frame, "box_xyxy_px": list(b.box_xyxy_px)}
+                        for b in (a.more_boxes if a else [])
+                    ],
                 }
             )
         return {

@@ -19,8 +19,22 @@
 
   const current = () => (listing ? listing.spins[Number(sel.value)] : null);
 
+  // A spin as the server takes it: boxes to a tenth of a pixel, the inner ones inside it.
+  const round = (b) => (b ? b.map((x) => Math.round(x * 10) / 10) : null);
+  const annotation = (s) => ({
+    first_frame: s.first_frame,
+    last_frame: s.last_frame,
+    first_box_xyxy_px: round(s.first_box_xyxy_px),
+    last_box_xyxy_px: round(s.last_box_xyxy_px),
+    more_boxes: s.more_boxes
+      .filter((m) => s.first_frame < m.frame && m.frame < s.last_frame)
+      .sort((a, b) => a.frame - b.frame)
+      .map((m) => ({ frame: m.frame, box_xyxy_px: round(m.box_xyxy_px) })),
+  });
+
   // One box editor on one frame: drag on empty ground draws, inside moves, a corner resizes.
-  function boxEditor(container, key) {
+  // box.get(spin) and box.set(spin, b) say which box; under(svg) draws what lies beneath.
+  function boxEditor(container, box, under = () => {}) {
     const svg = container.querySelector("svg");
     let drag = null;
     const draw = () => {
@@ -30,9 +44,10 @@
       const [w, h] = listing.image_wh;
       svg.setAttribute("viewBox", `0 0 ${w} ${h}`);
       svg.setAttribute("preserveAspectRatio", "none");
-      const b = spin[key];
+      under(svg);
+      const b = box.get(spin);
       if (!b) return;
-      CS.svg(svg, "rect", { class: "box", x: b[0], y: b[1], width: b[2] - b[0], height: b[3] - b[1] });
+      CS.svg(svg, "rect", { class: "box", x: b[0], y: b[1], width: b[2] - b[0], height: b[3] - b[1], "data-kind": "drawn" });
       const r = Math.max(2, w / 90);
       for (const [u, v] of [[b[0], b[1]], [b[2], b[1]], [b[0], b[3]], [b[2], b[3]]]) {
         CS.svg(svg, "circle", { class: "handle", cx: u, cy: v, r });
@@ -43,7 +58,7 @@
       const spin = current();
       if (!spin) return;
       const p = clamp(CS.toImage(svg, ev, listing.image_wh));
-      const b = spin[key];
+      const b = box.get(spin);
       const near = listing.image_wh[0] / 40;
       svg.setPointerCapture(ev.pointerId);
       if (b) {
@@ -66,17 +81,17 @@
       if (!drag || !spin) return;
       const p = clamp(CS.toImage(svg, ev, listing.image_wh));
       if (drag.kind === "new") {
-        spin[key] = [Math.min(drag.from[0], p[0]), Math.min(drag.from[1], p[1]), Math.max(drag.from[0], p[0]), Math.max(drag.from[1], p[1])];
+        box.set(spin, [Math.min(drag.from[0], p[0]), Math.min(drag.from[1], p[1]), Math.max(drag.from[0], p[0]), Math.max(drag.from[1], p[1])]);
       } else if (drag.kind === "move") {
         const [w, h] = listing.image_wh, b = drag.box;
         const du = Math.min(w - b[2], Math.max(-b[0], p[0] - drag.from[0]));
         const dv = Math.min(h - b[3], Math.max(-b[1], p[1] - drag.from[1]));
-        spin[key] = [b[0] + du, b[1] + dv, b[2] + du, b[3] + dv];
+        box.set(spin, [b[0] + du, b[1] + dv, b[2] + du, b[3] + dv]);
       } else {
-        const b = spin[key].slice();
+        const b = box.get(spin).slice();
         b[drag.iu] = p[0];
         b[drag.iv] = p[1];
-        spin[key] = [Math.min(b[0], b[2]), Math.min(b[1], b[3]), Math.max(b[0], b[2]), Math.max(b[1], b[3])];
+        box.set(spin, [Math.min(b[0], b[2]), Math.min(b[1], b[3]), Math.max(b[0], b[2]), Math.max(b[1], b[3])]);
         if (b[0] > b[2]) drag.iu = 2 - drag.iu;
         if (b[1] > b[3]) drag.iv = 4 - drag.iv;
       }
@@ -84,9 +99,9 @@
     });
     const end = () => {
       const spin = current();
-      if (drag && spin && spin[key]) {
-        const b = spin[key];
-        if (b[2] - b[0] < 2 || b[3] - b[1] < 2) spin[key] = null; // a click, not a box
+      const b = drag && spin ? box.get(spin) : null;
+      if (b) {
+        if (b[2] - b[0] < 2 || b[3] - b[1] < 2) box.set(spin, null); // a click, not a box
         draw();
         refreshScrub();
       }
@@ -94,11 +109,44 @@
     };
     svg.addEventListener("pointerup", end);
     svg.addEventListener("pointercancel", end);
+    svg.addEventListener("contextmenu", (ev) => {
+      ev.preventDefault(); // a right-click removes the box
+      const spin = current();
+      if (!spin || !box.get(spin)) return;
+      box.set(spin, null);
+      draw();
+      refreshScrub();
+    });
     return draw;
   }
 
-  const drawFirst = boxEditor(document.getElementById("spin-first"), "first_box_xyxy_px");
-  const drawLast = boxEditor(document.getElementById("spin-last"), "last_box_xyxy_px");
+  const field = (key) => ({ get: (spin) => spin[key], set: (spin, b) => { spin[key] = b; } });
+  const drawFirst = boxEditor(document.getElementById("spin-first"), field("first_box_xyxy_px"));
+  const drawLast = boxEditor(document.getElementById("spin-last"), field("last_box_xyxy_px"));
+
+  // The scrubbed frame takes one more box of its own (the spin's more_boxes): the label step
+  // asks for one in the middle of a spin whose labels it does not trust.
+  const scrubFrame = () => Number(scrubber.value);
+  const moreBox = {
+    get: (spin) => {
+      const drawn = spin.more_boxes.find((m) => m.frame === scrubFrame());
+      return drawn ? drawn.box_xyxy_px : null;
+    },
+    set: (spin, b) => {
+      if (!inner(spin)) return; // the first and last frames have their own editors
+      const others = spin.more_boxes.filter((m) => m.frame !== scrubFrame());
+      spin.more_boxes = b ? [...others, { frame: scrubFrame(), box_xyxy_px: b }] : others;
+    },
+  };
+  const throughBoxes = (svg) => {
+    if (!boxesThrough) return;
+    for (const [kind, cls] of [["linear", "box interp"], ["labelled", "box"]]) {
+      const b = boxesThrough[kind][scrubFrame()];
+      if (b) CS.svg(svg, "rect", { class: cls, x: b[0], y: b[1], width: b[2] - b[0], height: b[3] - b[1], "data-kind": kind });
+    }
+  };
+  const drawScrub = boxEditor(document.getElementById("spin-scrub"), moreBox, throughBoxes);
+  const inner = (spin) => (spin.first_frame < scrubFrame() && scrubFrame() < spin.last_frame);
 
   async function showSpin() {
     const spin = current();
@@ -122,12 +170,7 @@
     boxesThrough = null;
     if (spin && spin.first_box_xyxy_px && spin.last_box_xyxy_px) {
       try {
-        boxesThrough = await CS.api("POST", "/api/spins/boxes", {
-          first_frame: spin.first_frame,
-          last_frame: spin.last_frame,
-          first_box_xyxy_px: spin.first_box_xyxy_px,
-          last_box_xyxy_px: spin.last_box_xyxy_px,
-        });
+        boxesThrough = await CS.api("POST", "/api/spins/boxes", annotation(spin));
       } catch (e) {
         CS.say("spin boxes: " + e.message, "error");
       }
@@ -140,25 +183,21 @@
     scrubbing = scrubbing.then(async () => {
       const spin = current();
       if (!spin) return;
-      const frame = Number(scrubber.value);
-      const container = document.getElementById("spin-scrub");
-      await loadImage(container.querySelector("img"), frame);
-      const svg = container.querySelector("svg");
-      svg.replaceChildren();
-      const [w, h] = listing.image_wh;
-      svg.setAttribute("viewBox", `0 0 ${w} ${h}`);
-      svg.setAttribute("preserveAspectRatio", "none");
+      const frame = scrubFrame();
+      await loadImage(document.querySelector("#spin-scrub img"), frame);
+      drawScrub();
       const parts = [`frame ${frame}`];
+      const shown = (name, b) => parts.push(`${name} [${b.map((x) => x.toFixed(0)).join(", ")}]`);
       if (boxesThrough) {
-        for (const [kind, cls] of [["linear", "box interp"], ["labelled", "box"]]) {
-          const b = boxesThrough[kind][frame];
-          if (!b) continue;
-          CS.svg(svg, "rect", { class: cls, x: b[0], y: b[1], width: b[2] - b[0], height: b[3] - b[1], "data-kind": kind });
-          parts.push(`${kind} [${b.map((x) => x.toFixed(0)).join(", ")}]`);
+        for (const kind of ["linear", "labelled"]) {
+          if (boxesThrough[kind][frame]) shown(kind, boxesThrough[kind][frame]);
         }
       } else {
         parts.push("draw both boxes to see the interpolated ones");
       }
+      const drawn = moreBox.get(spin);
+      if (drawn) shown("drawn", drawn);
+      else if (inner(spin)) parts.push("drag to draw one more box on this frame");
       document.getElementById("scrub-info").textContent = parts.join(" | ");
     }).catch((e) => CS.say(e.message, "error"));
     return scrubbing;
@@ -187,13 +226,7 @@
   document.getElementById("spins-load").addEventListener("click", loadSpins);
   document.getElementById("spins-save").addEventListener("click", async () => {
     if (!listing) { CS.say("load the spins first", "error"); return; }
-    const round = (b) => (b ? b.map((x) => Math.round(x * 10) / 10) : null);
-    const spins = listing.spins.map((s) => ({
-      first_frame: s.first_frame,
-      last_frame: s.last_frame,
-      first_box_xyxy_px: round(s.first_box_xyxy_px),
-      last_box_xyxy_px: round(s.last_box_xyxy_px),
-    }));
+    const spins = listing.spins.map(annotation);
     try {
       const r = await CS.api("PUT", "/api/spins/annotations", { spins });
       const left = r.left_out.length ? `; spins without both boxes left out: ${r.left_out.map((k) => k + 1).join(", ")}` : "";
