@@ -56,9 +56,9 @@ def pytest_testnodedown(node, error):
 
 def pytest_terminal_summary(terminalreporter):
     if _fuzz_tests:
-        from fuzz.conftest import report, totals
+        from fuzz import kit
 
-        report(terminalreporter, totals(_fuzz_tests))
+        kit.report(terminalreporter, kit.totals(_fuzz_tests))
 
 
 def pytest_runtest_setup(item):

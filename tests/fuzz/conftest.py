@@ -14,17 +14,12 @@ The JSON (schema camservo.fuzz_summary, version 1):
 
 from __future__ import annotations
 
-import json
-import os
 import time
-from pathlib import Path
 
 import pytest
 
 from fuzz import kit
 
-SUMMARY_ENVS = ("CAMSERVO_FUZZ_SUMMARY", "CAMSERVO_FUZZ_REPORT")
-KINDS = ("tracebacks", "http_5xx", "hangs", "broken")
 _results: dict[str, dict] = {}
 
 
@@ -60,35 +55,7 @@ def summary() -> dict:
         }
         for nodeid, entry in sorted(_results.items())
     }
-    return totals(tests)
-
-
-def totals(tests: dict[str, dict]) -> dict:
-    """The summary of these tests' entries (one process's, or every xdist worker's)."""
-    failures = [t["failure"] for t in tests.values() if t["outcome"] == "failed"]
-    return {
-        "schema": "camservo.fuzz_summary",
-        "version": 1,
-        "cases": sum(t["cases"] for t in tests.values()),
-        **{kind: failures.count(kind) for kind in KINDS},
-        "failed": len(failures),
-        "xfailed": sum(t["outcome"] == "xfailed" for t in tests.values()),
-        "seconds": round(sum(t["seconds"] for t in tests.values()), 3),
-        "tests": dict(sorted(tests.items())),
-    }
-
-
-def report(terminalreporter, done: dict) -> None:
-    terminalreporter.write_line(
-        f"camservo fuzz: {done['cases']} cases in {len(done['tests'])} tests, "
-        f"{done['failed']} failed ({', '.join(f'{k} {done[k]}' for k in KINDS)}), "
-        f"{done['seconds']:.1f} s"
-    )
-    for env in SUMMARY_ENVS:
-        if os.environ.get(env):
-            path = Path(os.environ[env])
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(done, indent=1) + "\n")
+    return kit.totals(tests)
 
 
 def pytest_sessionfinish(session):
@@ -103,7 +70,7 @@ def pytest_terminal_summary(terminalreporter):
     # An xdist controller hears every test's report, fuzz or not: its workers' count it.
     controller = terminalreporter.config.pluginmanager.getplugin("dsession") is not None
     if _results and not controller:
-        report(terminalreporter, summary())
+        kit.report(terminalreporter, summary())
 
 
 @pytest.fixture(scope="session")

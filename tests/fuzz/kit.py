@@ -14,11 +14,13 @@ from __future__ import annotations
 import contextlib
 import copy
 import functools
+import json
 import math
 import os
 import signal
 from collections import Counter
 from datetime import timedelta
+from pathlib import Path
 
 from hypothesis import event, settings
 from hypothesis import strategies as st
@@ -41,6 +43,40 @@ settings.register_profile(
     print_blob=False,
 )
 BASE = settings.get_profile(PROFILE)
+
+# --- the run's summary (conftest.py counts; tests/conftest.py gathers xdist workers) ----
+
+SUMMARY_ENVS = ("CAMSERVO_FUZZ_SUMMARY", "CAMSERVO_FUZZ_REPORT")
+KINDS = ("tracebacks", "http_5xx", "hangs", "broken")
+
+
+def totals(tests: dict[str, dict]) -> dict:
+    """The summary of these tests' entries (one process's, or every xdist worker's)."""
+    failures = [t["failure"] for t in tests.values() if t["outcome"] == "failed"]
+    return {
+        "schema": "camservo.fuzz_summary",
+        "version": 1,
+        "cases": sum(t["cases"] for t in tests.values()),
+        **{kind: failures.count(kind) for kind in KINDS},
+        "failed": len(failures),
+        "xfailed": sum(t["outcome"] == "xfailed" for t in tests.values()),
+        "seconds": round(sum(t["seconds"] for t in tests.values()), 3),
+        "tests": dict(sorted(tests.items())),
+    }
+
+
+def report(terminalreporter, done: dict) -> None:
+    terminalreporter.write_line(
+        f"camservo fuzz: {done['cases']} cases in {len(done['tests'])} tests, "
+        f"{done['failed']} failed ({', '.join(f'{k} {done[k]}' for k in KINDS)}), "
+        f"{done['seconds']:.1f} s"
+    )
+    for env in SUMMARY_ENVS:
+        if os.environ.get(env):
+            path = Path(os.environ[env])
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(done, indent=1) + "\n")
+
 
 # --- counting, kinds of failure, the hang limit ------------------------------------------
 
