@@ -146,6 +146,34 @@ def test_leaving_the_corridor_stops_for_good():
     assert all(s.command.is_zero for s in steps) and world.sent[-1][1].is_zero
 
 
+class PasserByTakenForTheRobot(WorldPerception):
+    """From 3.0 to 3.3 s the detector's box is a person 4 robot sizes above the path."""
+
+    def observe(self, frame):
+        pose = super().observe(frame)
+        if not 3.0 <= self.world.t < 3.3:
+            return pose
+        box = Box(pose.u_px - 15, 65.0, pose.u_px + 15, 95.0)
+        return dataclasses.replace(pose, v_px=80.0, box=box)
+
+
+def test_a_passer_by_taken_for_the_robot_for_a_moment_stops_it_but_ends_nothing():
+    world = TopDownWorld()
+    summary, _, steps, _ = follow(world, perception=PasserByTakenForTheRobot(world))
+    during = [s for s in steps if 3.0 <= s.t_s < 3.3]
+    assert during and all(s.command.is_zero for s in during)  # never steered by that box
+    assert summary.completed, summary.fault
+    assert summary.stops["off the corridor"] == len(during)
+
+
+def test_a_box_that_stays_off_the_corridor_latches_after_corridor_latch_s():
+    world = TopDownWorld(u=50, v=320)
+    safety = SafetyConfig(corridor_latch_s=0.8)
+    summary, _, steps, _ = follow(world, safety=safety)
+    assert "left the corridor" in summary.fault
+    assert 0.8 <= steps[-1].t_s - steps[0].t_s < 0.8 + 0.2
+
+
 class Blocked(TopDownWorld):
     """The robot hits something at 3 s: commands reach it, but it no longer moves."""
 

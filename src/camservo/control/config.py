@@ -155,8 +155,18 @@ class SafetyConfig(ConfigModel):
         2.5,
         gt=0,
         le=10,
-        description="farther than this from the path (robot sizes): stop for good; 10 sizes "
-        "off is a robot not on the path at all",
+        description="farther than this from the path (robot sizes): stop, and for good "
+        "when it lasts corridor_latch_s; 10 sizes off is a robot not on the path at all",
+    )
+    # A passer-by hiding the robot can be taken for it for a few frames (the workshop's
+    # minibot trials: a 6 x 8 px box on a person 2 sizes above the hidden robot). The
+    # robot is stopped at once either way; only a box that stays off the path is a robot
+    # that really left it.
+    corridor_latch_s: float = Field(
+        0.5,
+        ge=0,
+        le=MAX_BLIND_S,
+        description="off the corridor this long: stop for good (0: at once)",
     )
     # The wander's stop (camservo.stall): a box that stands still while the robot is told
     # to move is a detector latched on to something else or a blocked robot; it latches.

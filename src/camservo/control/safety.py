@@ -1,7 +1,8 @@
 """DESIGN.md section 8 in the control loop: the reasons to send zero, and the limits.
 
-Each check names its reason, so a stop is never silent. Leaving the corridor around the
-path latches (the robot is somewhere nobody drew), and so does a box that stands still
+Each check names its reason, so a stop is never silent. A box off the corridor around
+the path stops the robot at once, and latches when it stays off (the robot is somewhere
+nobody drew, not a passer-by taken for it for a moment); so does a box that stands still
 while the robot drives (camservo.stall: the box is not the robot, or the robot is
 blocked); the others clear when the fault does (a fresh frame, the robot seen again, a
 confident heading).
@@ -24,6 +25,7 @@ class SafetyMonitor:
         self.latched: str | None = None
         self.last_seen_s: float | None = None
         self.last_confident_s: float | None = None
+        self.off_since_s: float | None = None  # the first of the poses off the corridor now
         self.stops: dict[str, int] = {}
         self.still = StillBoxWatch(cfg.stall_travel_m, cfg.stall_box_widths)
         self.travel_m, self.last_check_s = 0.0, None  # commanded travel, for the stall check
@@ -75,8 +77,12 @@ class SafetyMonitor:
         self.last_seen_s = pose.t_s
         off = distance_to_path_px(self.path, pose.u_px, pose.v_px) / box_size_px(pose.box)
         if off > c.corridor_sizes:
-            self.latched = f"left the corridor: {off:.1f} robot sizes from the path"
-            return self.latched
+            self.off_since_s = pose.t_s if self.off_since_s is None else self.off_since_s
+            if pose.t_s - self.off_since_s >= c.corridor_latch_s:
+                self.latched = f"left the corridor: {off:.1f} robot sizes from the path"
+                return self.latched
+            return f"off the corridor: {off:.1f} robot sizes from the path"
+        self.off_since_s = None
         if self.still.stands_still(self.travel_m, pose.u_px, pose.v_px, pose.box.width_px):
             self.latched = (
                 f"stalled: the robot's box stood still through {c.stall_travel_m:g} m of "
