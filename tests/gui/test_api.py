@@ -195,6 +195,32 @@ def test_a_save_from_the_page_keeps_the_boxes_drawn_inside_a_spin(client, deploy
     assert saved["spins"] == [{**moved, "more_boxes": more}]
 
 
+def test_the_listing_names_the_frame_the_label_step_wants_a_box_on(client, deployment):
+    write_spin_recording(deployment)
+    spin = {"first_frame": SPIN[0], "last_frame": SPIN[1], "first_box_xyxy_px": [10, 10, 30, 30]}
+    spin["last_box_xyxy_px"] = [40, 20, 60, 40]
+    assert client.put("/api/spins/annotations", json={"spins": [spin]}).status_code == 200
+    assert client.get("/api/spins").json()["spins"][0]["wanted_frame"] is None  # no labels
+    asked = SPIN[0] + 4
+    labels = {
+        "schema": "camservo.spin_labels",
+        "method": "motion",
+        "image_wh": [W, H],
+        "frames": [{"frame": SPIN[0], "spin": 0, "box_xyxy_px": [10, 10, 30, 30]}],
+        "wanted_boxes": [{"spin": 0, "frame": asked}],
+    }
+    (deployment / "spin" / "labels.json").write_text(json.dumps(labels))
+    assert client.get("/api/spins").json()["spins"][0]["wanted_frame"] == asked
+    # Drawn there, it is asked for no more, before the spins are labelled again.
+    drawn = {**spin, "more_boxes": [{"frame": asked, "box_xyxy_px": [20, 12, 40, 32]}]}
+    assert client.put("/api/spins/annotations", json={"spins": [drawn]}).status_code == 200
+    assert client.get("/api/spins").json()["spins"][0]["wanted_frame"] is None
+    # A damaged labels file costs the ask, not the panel.
+    (deployment / "spin" / "labels.json").write_text("{not json")
+    listing = client.get("/api/spins").json()
+    assert listing["spins"][0]["wanted_frame"] is None and "labels" in listing["note"]
+
+
 @pytest.mark.slow
 def test_label_spins_runs_as_a_child_process_with_its_results(client, deployment):
     write_spin_recording(deployment)

@@ -171,6 +171,36 @@ def test_one_more_box_drawn_on_a_middle_frame_is_saved_and_bends_the_interpolati
     assert page.errors == []
 
 
+def test_the_spins_panel_opens_on_the_frame_the_label_step_wants_a_box_on(served, page, deployment):
+    write_spin_recording(deployment)
+    url, _, _ = served
+    asked = SPIN[0] + 6
+    spin = {"first_frame": SPIN[0], "last_frame": SPIN[1], "more_boxes": []}
+    spin["first_box_xyxy_px"] = spin["last_box_xyxy_px"] = [60, 45, 100, 75]
+    annotations = {"schema": "camservo.spin_annotations", "image_wh": [W, H], "spins": [spin]}
+    (deployment / "spin" / "annotations.json").write_text(json.dumps(annotations))
+    labels = {
+        "schema": "camservo.spin_labels",
+        "method": "motion",
+        "image_wh": [W, H],
+        "frames": [{"frame": SPIN[0], "spin": 0, "box_xyxy_px": [60, 45, 100, 75]}],
+        "wanted_boxes": [{"spin": 0, "frame": asked}],
+    }
+    (deployment / "spin" / "labels.json").write_text(json.dumps(labels))
+    load_spins(page, url)
+    page.wait_for_function(
+        "document.getElementById('scrub-info').textContent.includes('asks for one more box')"
+    )
+    assert page.input_value("#scrubber") == str(asked)
+    assert f"wanted on frame {asked}" in page.text_content("#spin-select")
+    drag(page, "#spin-scrub svg", (W, H), (62, 47), (98, 73))
+    page.click("#spins-save")
+    page.wait_for_selector(SAVED)
+    (saved,) = json.loads((deployment / "spin" / "annotations.json").read_text())["spins"]
+    assert [m["frame"] for m in saved["more_boxes"]] == [asked]
+    assert page.errors == []
+
+
 def _path_from(d, wh, length_px=70.0, margin_px=20.0):
     """From the robot's image point, along its heading if that stays in view, else turned."""
     u0, v0 = (

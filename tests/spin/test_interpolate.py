@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from camservo.config import write_json
+from camservo.config import load_json, write_json
 from camservo.events import Message
 from camservo.io.recording import Recording
 from camservo.paths import DeploymentPaths
@@ -16,6 +16,7 @@ from camservo.spin.schema import (
     DrawnBox,
     SpinAnnotation,
     SpinAnnotations,
+    SpinLabels,
     SpinSession,
     SpinSpan,
 )
@@ -210,6 +211,11 @@ def test_an_unreliable_spin_asks_for_one_more_box_and_labels_through_it(tmp_path
     label_spins(deploy2, "motion", events.append)
     warned = [e.text for e in events if isinstance(e, Message) and e.level == "warn"]
     assert len(warned) == 1 and f"draw one more box on frame {middle}" in warned[0]
+    # The ask is in the labels file too, for the operator's page to open that frame.
+    labels = load_json(deploy2.spin_labels, SpinLabels, "labels")
+    assert [(w.spin, w.frame) for w in labels.wanted_boxes] == [(0, middle)]
+    again = load_json(deploy.spin_labels, SpinLabels, "labels").wanted_boxes
+    assert middle not in [w.frame for w in again]  # drawn there: never asked again
 
 
 def test_a_box_drawn_outside_its_spin_is_refused(spin_recording):

@@ -20,7 +20,13 @@ from camservo.io.recording import Recording
 from camservo.io.recording_format import encode_jpeg
 from camservo.paths import DeploymentPaths as Deployment
 from camservo.spin.interpolate import linear_boxes
-from camservo.spin.schema import SPINS_FILE, SpinAnnotation, SpinAnnotations, SpinSession
+from camservo.spin.schema import (
+    SPINS_FILE,
+    SpinAnnotation,
+    SpinAnnotations,
+    SpinLabels,
+    SpinSession,
+)
 from camservo.wander.geofence import Geofence
 
 
@@ -129,9 +135,13 @@ class SpinFrames:
             drawn = self._saved()
         except CamservoError as err:
             note = str(err)
+        wanted, labels_note = self._wanted_frames()
+        note = note or labels_note
         spins = []
         for k, s in enumerate(session.spins):
             a = drawn.get((s.first_frame, s.last_frame))
+            have = {b.frame for b in a.more_boxes} if a else set()
+            asked = [f for f in wanted if s.first_frame < f < s.last_frame and f not in have]
             spins.append(
                 {
                     "index": k,
@@ -143,6 +153,8 @@ class SpinFrames:
                         {"frame": b.frame, "box_xyxy_px": list(b.box_xyxy_px)}
                         for b in (a.more_boxes if a else [])
                     ],
+                    # The label step's ask: one more box on this frame (None: no ask).
+                    "wanted_frame": asked[0] if asked else None,
                 }
             )
         return {
@@ -151,6 +163,17 @@ class SpinFrames:
             "annotations_file": str(Path(self.deploy.spin_annotations)),
             "note": note,
         }
+
+    def _wanted_frames(self) -> tuple[list[int], str | None]:
+        """The frames the last label step asked one more box for, and a note when its
+        labels file cannot be read (the panel works without it)."""
+        if not self.deploy.spin_labels.exists():
+            return [], None
+        try:
+            labels = load_json(self.deploy.spin_labels, SpinLabels, "labels")
+        except CamservoError as err:
+            return [], str(err)
+        return [w.frame for w in labels.wanted_boxes], None
 
     def save(self, body: object) -> tuple[SpinAnnotations, list[int]]:
         """Write the spins that have both boxes; (what was written, the spins left out)."""
@@ -214,8 +237,6 @@ class SpinFrames:
         linear = {i: list(b.xyxy_px) for i, b in linear_boxes(spin).items()}
         labelled: dict[int, list[float]] = {}
         if self.deploy.spin_labels.exists():
-            from camservo.spin.schema import SpinLabels
-
             labels = load_json(self.deploy.spin_labels, SpinLabels, "labels")
             labelled = {
                 f.frame: list(f.box_xyxy_px)

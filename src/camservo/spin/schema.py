@@ -160,6 +160,14 @@ class LabelledFrame(_Schema):
     box_xyxy_px: BoxXyxy
 
 
+class WantedBox(_Schema):
+    """A frame of a spin whose labels the label step did not trust: one more box drawn
+    there (the spin's more_boxes) lets it label the spin again through it."""
+
+    spin: int = Field(ge=0, description="the spin's place in annotations.json")
+    frame: int = Field(ge=0)
+
+
 class SpinLabels(_Schema):
     """labels.json: a box for every frame of every spin, and how it was made.
 
@@ -171,6 +179,10 @@ class SpinLabels(_Schema):
     method: str
     image_wh: ImageWh
     frames: list[LabelledFrame] = Field(min_length=1)
+    wanted_boxes: list[WantedBox] = Field(
+        default_factory=list,
+        description="where one more drawn box would help (the operator's page goes there)",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> SpinLabels:

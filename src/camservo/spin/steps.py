@@ -19,6 +19,7 @@ from camservo.spin.schema import (
     SpinAnnotations,
     SpinLabels,
     SpinSession,
+    WantedBox,
 )
 
 # A spin whose robot was found in fewer of its frames than this asks for one more box.
@@ -55,7 +56,7 @@ def label_spins(
     operator for one more box, in the middle of its longest stretch without one; with
     boxes drawn, the spins are labelled again through them."""
     summary, result = _label_spins(deploy, method, events)
-    requests = more_box_requests(summary.spins, load_annotations(deploy))
+    requests = [(w.spin, w.frame) for w in summary.labels.wanted_boxes]
     drawn = operator.draw_more_spin_boxes(deploy, requests, events) if requests and operator else 0
     if drawn:
         summary, result = _label_spins(deploy, method, events)
@@ -66,8 +67,9 @@ def label_spins(
                 Message(
                     "label_spins",
                     f"spin {spin + 1}: the robot was found in {c.refined} of its {c.frames} "
-                    f"frames; draw one more box on frame {frame} (annotations.json, the "
-                    "spin's more_boxes) and label the spins again",
+                    f"frames; draw one more box on frame {frame} (camservo gui's Spins panel "
+                    "opens there, or the spin's more_boxes in annotations.json) and label "
+                    "the spins again",
                     "warn",
                 )
             )
@@ -118,6 +120,9 @@ def _label_spins(deploy: Deployment, method: str, events: EventSink) -> tuple[La
         frames=[
             LabelledFrame(frame=i, spin=k, box_xyxy_px=b.xyxy_px)
             for i, (k, b) in sorted(boxes.items())
+        ],
+        wanted_boxes=[
+            WantedBox(spin=k, frame=f) for k, f in more_box_requests(counts, annotations)
         ],
     )
     write_json(labels, deploy.spin_labels)

@@ -161,7 +161,8 @@
     drawLast();
     scrubber.min = spin.first_frame;
     scrubber.max = spin.last_frame;
-    scrubber.value = spin.first_frame;
+    // Where the label step asked for one more box, the scrubber opens on that frame.
+    scrubber.value = spin.wanted_frame ?? spin.first_frame;
     await refreshScrub();
   }
 
@@ -197,6 +198,7 @@
       }
       const drawn = moreBox.get(spin);
       if (drawn) shown("drawn", drawn);
+      else if (frame === spin.wanted_frame) parts.push("the label step asks for one more box on this frame: drag to draw it, Save, then label the spins again");
       else if (inner(spin)) parts.push("drag to draw one more box on this frame");
       document.getElementById("scrub-info").textContent = parts.join(" | ");
     }).catch((e) => CS.say(e.message, "error"));
@@ -215,10 +217,13 @@
     listing.spins.forEach((s) => {
       const o = document.createElement("option");
       o.value = s.index;
-      o.textContent = `spin ${s.index + 1} (frames ${s.first_frame}-${s.last_frame})` + (s.first_box_xyxy_px ? " *" : "");
+      o.textContent = `spin ${s.index + 1} (frames ${s.first_frame}-${s.last_frame})` + (s.first_box_xyxy_px ? " *" : "") +
+        (s.wanted_frame != null ? ` - one more box wanted on frame ${s.wanted_frame}` : "");
       sel.appendChild(o);
     });
     if (listing.note) CS.say(listing.note, "error");
+    const asking = listing.spins.find((s) => s.wanted_frame != null);
+    if (asking) sel.value = asking.index; // the first spin that wants a box opens
     await showSpin();
   }
 
@@ -247,8 +252,15 @@
   document.getElementById("spin-start").addEventListener("click", () => button("/api/steps/spin", "spin"));
   document.getElementById("spin-placed").addEventListener("click", () => button("/api/spin/placed", "robot placed"));
   document.getElementById("spin-done").addEventListener("click", () => button("/api/spin/spin_done", "spin done"));
+  // A label step that ends while the spins are shown may ask for boxes: show its asks.
+  let labelRun = null;
   CS.onState.push((s) => {
     const step = s.step;
+    if (step && step.name === "label_spins") {
+      const ended = step.state !== "running" && labelRun === "running";
+      labelRun = step.state;
+      if (ended && listing) loadSpins();
+    }
     const spinning = step && step.name === "spin" && step.state === "running";
     document.getElementById("spin-placed").disabled = !(spinning && step.waiting_for === "placed");
     document.getElementById("spin-done").disabled = !(spinning && step.waiting_for === "spin_done");
