@@ -5,6 +5,7 @@ against the simulator's lag, latency, slip and perspective, apart from the netwo
 """
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -13,12 +14,19 @@ from camservo.config import write_json
 from camservo.control.config import FollowerConfig
 from camservo.control.step import FollowOptions, follow
 from camservo.detect.detector import Detection, Detector
+from camservo.events import Loop
 from camservo.paths import DeploymentPaths
 from camservo.sim.config import CameraConfig, SimConfig
 from camservo.sim.devices import open_sim_devices
 from camservo.sim.operator import TAPED_CORNERS_FILE
 from camservo.sim.rooms import get_room
-from camservo.sim.tape import ground_cross_track_m, path_from_taped_corners, taped_track
+from camservo.sim.tape import (
+    TrackRun,
+    ground_cross_track_m,
+    path_from_taped_corners,
+    taped_track,
+)
+from camservo.sim.trials import headings_seen
 from camservo.types import RobotPose
 
 
@@ -100,3 +108,27 @@ def test_a_detector_that_sees_the_same_box_at_every_corner_gives_one_line(tmp_pa
     corners = taped_track(get_room("empty_room").drive_area)
     with open_sim_devices(cfg) as devices, pytest.raises(CamservoError, match="make no path"):
         path_from_taped_corners(devices.sim, devices.camera, SameBoxDetector(), corners, "centre")
+
+
+def _loop(t_s, phi_rad, confidence, reason=None):
+    return Loop(
+        "follow", t_s, t_s, None, None, None, phi_rad, confidence, 0.1, 0.0, "follow", reason
+    )
+
+
+def test_a_flip_counts_as_acted_on_only_when_the_controller_steered_by_it():
+    t_s = np.array([0.0, 0.1, 0.2, 0.3, 0.4])
+    truth = np.zeros(5)
+    track = TrackRun(t_s, np.zeros((5, 2)), np.zeros(5), 0.0, truth, np.array([1, 1, 0.2, 0.2, 1]))
+    loops = [
+        _loop(0.0, 0.1, 0.9),  # right and acted on
+        _loop(0.1, math.pi, 0.9),  # a confident flip, steered by: acted on
+        _loop(0.2, math.pi, 0.3),  # a flip too unsure to steer by
+        _loop(0.3, -3.0, 0.9, reason="robot lost: ..."),  # the loop was standing still
+        _loop(0.4, 1.7, 0.9),  # 97 degrees off, steered by
+    ]
+    seen = headings_seen(loops, track, min_confidence=0.5)
+    assert seen.acted.tolist() == [True, True, False, False, True]
+    assert seen.flips_acted == 2
+    assert seen.visible_fraction.tolist() == [1, 1, 0.2, 0.2, 1]
+    assert seen.error_rad[0] == pytest.approx(0.1) and seen.error_rad[3] == pytest.approx(3.0)

@@ -56,6 +56,19 @@ class MotionConfig(_Strict):
     )
 
 
+class PasserByConfig(_Strict):
+    """One person who steps between the camera and the robot, stands in the line of
+    sight, and walks on (camservo.sim.passer_by)."""
+
+    at_s: float = Field(
+        ge=0, le=86_400, description="after the robot is put down (or the start), seconds"
+    )
+    gap_m: float = Field(0.4, gt=0, le=3, description="in front of the robot, towards the camera")
+    stand_s: float = Field(2.0, ge=0, le=60, description="standing in the line of sight")
+    walk_m: float = Field(1.2, gt=0, le=10, description="walked in from the side, and on")
+    speed_mps: float = Field(1.0, gt=0, le=3, description="walking speed")
+
+
 class SimConfig(_Strict):
     room: str = "office_1"
     robot: str = Field(
@@ -66,6 +79,7 @@ class SimConfig(_Strict):
     camera: CameraConfig = CameraConfig()
     motion: MotionConfig = MotionConfig()
     actors: bool = True
+    passer_by: PasserByConfig | None = None
     lighting_drift: bool = True
     start_xy_m: tuple[float, float] | None = None
     start_yaw_deg: float | None = None

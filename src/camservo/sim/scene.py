@@ -205,9 +205,9 @@ def load_prop(cid: int, prop: Prop) -> int:
     return body
 
 
-def build_actor(cid: int, actor: ActorPath) -> int:
+def build_actor(cid: int, clothes_rgb: tuple[int, int, int]) -> int:
     """A people-sized figure, 1.75 m tall, facing +x."""
-    clothes = _rgba(actor.clothes_rgb)
+    clothes = _rgba(clothes_rgb)
     trousers = _rgba((40, 40, 50))
     skin = _rgba((205, 160, 130))
     parts: list[Part] = [

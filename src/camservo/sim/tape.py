@@ -95,6 +95,8 @@ class TrackRun:
     xy_m: np.ndarray  # (N, 2) the robot's true ground position, for evaluation
     xte_m: np.ndarray  # per frame, against the taped track
     end_error_m: float  # from the last taped corner, where it stopped
+    phi_true_rad: np.ndarray | None = None  # per frame, the true image heading
+    visible_fraction: np.ndarray | None = None  # per frame, of the robot's silhouette
 
     @property
     def max_xte_m(self) -> float:
@@ -111,4 +113,6 @@ def measure_on_track(truths: list, corners_m: list[Point]) -> TrackRun:
     xy_m = np.array([(t.x_m, t.y_m) for t in truths]).reshape(-1, 2)
     xte = np.array([ground_cross_track_m(x, y, corners_m) for x, y in xy_m])
     end = math.dist(tuple(xy_m[-1]), corners_m[-1]) if len(xy_m) else math.nan
-    return TrackRun(t_s, xy_m, xte, end)
+    phi = np.array([t.phi_image_rad for t in truths])
+    visible = np.array([t.visible_fraction for t in truths])
+    return TrackRun(t_s, xy_m, xte, end, phi, visible)

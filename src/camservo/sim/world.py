@@ -31,6 +31,7 @@ from camservo.sim.motion import (
     UnicycleState,
     step_unicycle,
 )
+from camservo.sim.passer_by import Crossing, crossing_pose, plan_crossing
 from camservo.sim.robots import get_robot
 from camservo.sim.rooms import WALL_CLEARANCE_M, RoomSpec, get_room
 from camservo.sim.scene import (
@@ -47,6 +48,7 @@ from camservo.types import Box, Twist
 
 # The silhouette used for the visible fraction sees this many times the image's extent,
 # so a robot half out of view still has its whole outline counted.
+PASSER_BY_RGB = (110, 60, 40)
 SILHOUETTE_MARGIN = 1.6
 SILHOUETTE_WIDTH_PX = 256
 
@@ -121,7 +123,11 @@ class Simulation(ClosedOnExit):
         for prop in self.room.props:
             load_prop(self.client, prop)
         self.actor_paths = self.room.actors if self.config.actors else ()
-        self.actor_bodies = [build_actor(self.client, a) for a in self.actor_paths]
+        self.actor_bodies = [build_actor(self.client, a.clothes_rgb) for a in self.actor_paths]
+        passer = self.config.passer_by
+        self.passer_body = None if passer is None else build_actor(self.client, PASSER_BY_RGB)
+        self.crossing: Crossing | None = None
+        self.placed_at_s = 0.0  # the passer-by's clock starts when the robot is put down
         self.robot = load_robot(self.client, spec.urdf_path, spec.scale)
         # A second world holding only the robot: its unoccluded, uncropped silhouette.
         self.silhouette_client = new_client()
@@ -171,6 +177,7 @@ class Simulation(ClosedOnExit):
         """Put the robot down at rest, as a person carrying it to a taped mark would."""
         self.state = UnicycleState(x_m, y_m, yaw_rad)
         self.commands = CommandQueue(self.config.motion.latency_s)
+        self.placed_at_s, self.crossing = self.t_s, None
         self._place_bodies()
 
     def _keep_inside_walls(self, state: UnicycleState) -> UnicycleState:
@@ -199,6 +206,23 @@ class Simulation(ClosedOnExit):
             pb.resetBasePositionAndOrientation(
                 body, (x, y, 0.0), yaw_quat(yaw), physicsClientId=self.client
             )
+        self._place_passer_by()
+
+    def _place_passer_by(self) -> None:
+        cfg = self.config.passer_by
+        if cfg is None or self.passer_body is None:
+            return
+        if self.crossing is None and self.t_s >= self.placed_at_s + cfg.at_s:
+            eye = self.config.camera.eye_m or self.room.camera_eye_m
+            robot_xy = (self.state.x_m, self.state.y_m)
+            self.crossing = plan_crossing(cfg, robot_xy, (eye[0], eye[1]), self.t_s)
+        pose = None if self.crossing is None else crossing_pose(self.crossing, self.t_s)
+        # Out of the room: under the floor, where no ray reaches.
+        x, y, yaw = pose if pose is not None else (0.0, 0.0, 0.0)
+        z = 0.0 if pose is not None else -10.0
+        pb.resetBasePositionAndOrientation(
+            self.passer_body, (x, y, z), yaw_quat(yaw), physicsClientId=self.client
+        )
 
     # ----- capture ------------------------------------------------------------------
     def capture(self) -> tuple[int, Render]:
