@@ -41,8 +41,11 @@ MODES: dict[str, dict] = {
     "plain": {"compensate_projection": False},
     "compensated": {"compensate_projection": True},
     "compensated_with_filter": {"compensate_projection": True, "heading_filter": {"enabled": True}},
+    "compensated_without_gate": {"compensate_projection": True, "flip_gate": {"enabled": False}},
 }
 FIG6_MODES = ("plain", "compensated")
+# camservo.sim.trials.HeadingsSeen's arrays, cached per run as heading_NAME
+HEADING_FIELDS = ("t_s", "error_rad", "confidence", "acted", "visible_fraction")
 # The U's depth as a share of the drive area's (inset) depth. The workshop's full-depth U
 # reaches 10 m from the camera, where the heading network, seeing the robot from behind
 # at about 20 px, is unsure or confidently flipped: every run gave up there (README).
@@ -83,14 +86,17 @@ def assemble_trial_deployment(source: Path, model: Path, target: Path, fps: floa
     return deploy
 
 
-def one_trial(deploy, cfg, perception, follow_cfg, offset_rad: float, seed: int, s: float, room):
+def one_trial(
+    deploy, cfg, perception, follow_cfg, offset_rad: float, seed: int, s: float, room, sim=None
+):
     """One run of the follow step from the first taped corner, measured on the floor; the
-    simulated operator tapes the track and reads the path on the first run."""
+    simulated operator tapes the track and reads the path on the first run. sim: more
+    changes to the simulator (a passer-by)."""
     from camservo.control.step import FollowOptions
     from camservo.sim.trials import run_trial
 
     options = FollowOptions(follow=follow_cfg, safety=cfg.safety, max_seconds=s, record=False)
-    sim_cfg = cfg.sim.model_copy(update={"seed": seed})
+    sim_cfg = cfg.sim.model_copy(update={"seed": seed, **(sim or {})})
     return run_trial(deploy, sim_cfg, options, offset_rad, perception, TRACK_DEPTH.get(room, 1.0))
 
 
@@ -102,8 +108,9 @@ def run_room(room: str, args: argparse.Namespace) -> None:
     run_trials(deploy, room, args.modes, args.runs, args.max_run_s)
 
 
-def run_trials(deploy, room: str, modes, runs: int, max_run_s: float) -> None:
-    """runs runs per mode along the room's U, each cached in the deployment's follow/."""
+def run_trials(deploy, room: str, modes, runs: int, max_run_s: float, sim_of_run=None) -> None:
+    """runs runs per mode along the room's U, each cached in the deployment's follow/;
+    sim_of_run(i): the simulator's changes for run i (none by default)."""
     from camservo.perception.load import load_perception
 
     cfg = deploy.load_config()
@@ -117,25 +124,34 @@ def run_trials(deploy, room: str, modes, runs: int, max_run_s: float) -> None:
             rng = np.random.default_rng(i)
             offset = math.radians(rng.choice([-1, 1]) * rng.uniform(20, 40))
             t0 = time.monotonic()
-            run = one_trial(deploy, cfg, perception, follow_cfg, offset, 100 + i, max_run_s, room)
+            sim = sim_of_run(i) if sim_of_run is not None else None
+            run = one_trial(
+                deploy, cfg, perception, follow_cfg, offset, 100 + i, max_run_s, room, sim
+            )
             if run.summary.interrupted:
                 raise SystemExit(f"{room} {mode} run {i} interrupted; not cached")
+            h = run.headings
             np.savez(
                 out,
                 t_s=run.t_s,
                 xy_m=run.xy_m,
                 xte_m=run.xte_m,
+                visible_fraction=run.visible_fraction,
                 completed=run.summary.completed,
                 end_error_m=run.end_error_m,
                 fault=str(run.summary.fault),
                 wall_s=time.monotonic() - t0,
+                stops=json.dumps(run.summary.stops),
+                flips_acted=h.flips_acted,
+                **{f"heading_{k}": getattr(h, k) for k in HEADING_FIELDS},
             )
             print(
                 deploy.root.name,
                 mode,
                 i,
                 f"completed={run.summary.completed} max_xte={run.xte_m.max():.3f} m "
-                f"end={run.end_error_m:.3f} m fault={run.summary.fault}",
+                f"end={run.end_error_m:.3f} m flips_acted={h.flips_acted} "
+                f"fault={run.summary.fault}",
                 flush=True,
             )
 
@@ -153,8 +169,11 @@ def load_runs(work: Path, room: str, mode: str, runs: int) -> list[dict]:
 
 def stats(runs: list[dict]) -> dict:
     xte = np.concatenate([r["xte_m"] for r in runs]) if runs else np.zeros(0)
+    # Runs cached before the flips were counted have none: then the figure is unknown.
+    flips = [int(r["flips_acted"]) for r in runs if "flips_acted" in r]
     return {
         "runs": len(runs),
+        "flips_acted": sum(flips) if runs and len(flips) == len(runs) else None,
         "completed": int(sum(bool(r["completed"]) for r in runs)),
         "max_xte_m": float(xte.max()) if xte.size else math.nan,
         "mean_xte_m": float(xte.mean()) if xte.size else math.nan,

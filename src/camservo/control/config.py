@@ -12,6 +12,7 @@ from typing import Literal
 from pydantic import Field
 
 from camservo.config import ConfigModel
+from camservo.control.flip_gate import FlipGateConfig
 from camservo.control.heading_filter import HeadingFilterConfig
 
 # Gains past these saturate omega at its limit for any error worth correcting: the law
@@ -110,6 +111,7 @@ class FollowerConfig(ConfigModel):
         "centre", description="the point of the box that stands for the robot"
     )
     heading_filter: HeadingFilterConfig = HeadingFilterConfig()
+    flip_gate: FlipGateConfig = FlipGateConfig()
 
 
 class SafetyConfig(ConfigModel):

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from camservo.control.config import SafetyConfig
+from camservo.control.flip_gate import FlipGate
 from camservo.control.follower import PathFollower
 from camservo.control.heading_filter import HeadingFilter
 from camservo.control.safety import CommandLimiter, SafetyMonitor
@@ -66,6 +67,7 @@ def run_follow(
     safety = SafetyMonitor(safety_cfg, follower.path)
     limiter = CommandLimiter(safety_cfg, cfg.v_mps, max(cfg.max_omega_radps, cfg.turn_omega_radps))
     heading = HeadingFilter(cfg.heading_filter)
+    gate = FlipGate(cfg.flip_gate)
     summary = FollowSummary()
     recorder = None
     if out is not None:
@@ -96,6 +98,7 @@ def run_follow(
                     if picture is not None:
                         picture.update(now, frame.image_bgr, not sent.is_zero)
                     pose = heading.observe(perception.observe(frame), frame.t_s)
+                    pose = gate.observe(pose, frame.t_s)
                 frozen = picture is not None and picture.frozen
                 linked = robot.reachable
                 reason = safety.check(now, last_frame_t, pose, sent.v_mps, frozen, linked)
@@ -120,6 +123,7 @@ def run_follow(
                     summary.fault = f"robot link failed: {err}"
                     break
                 heading.commanded(sent)
+                gate.commanded(sent)
                 summary.frames += frame is not None
                 if recorder is not None and frame is not None:
                     recorder.write_frame(frame)
