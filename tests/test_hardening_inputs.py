@@ -10,6 +10,7 @@ from matplotlib.path import Path as MplPath
 
 from camservo.config import write_json
 from camservo.control.config import FollowerConfig, SafetyConfig
+from camservo.control.flip_gate import FlipGateConfig
 from camservo.control.path import ImagePath
 from camservo.control.step import FollowOptions, follow
 from camservo.deployment import DeploymentConfig, open_deployment
@@ -50,6 +51,9 @@ def refused(tmp_path, text, match):
         ("safety: {give_up_s: 1.0e+6}\n", "safety.give_up_s: Input should be less"),
         ("safety: {max_accel_mps2: 1.0e+9}\n", "safety.max_accel_mps2: Input should be less"),
         ("follow: {k_cross: 1.0e+6}\n", "follow.k_cross: Input should be less"),
+        ("safety: {corridor_latch_s: .inf}\n", "safety.corridor_latch_s: inf is not a finite"),
+        ("follow: {flip_gate: {gate_deg: 1000}}\n", "follow.flip_gate.gate_deg: Input should"),
+        ("follow: {flip_gate: {confirm_s: .nan}}\n", "follow.flip_gate.confirm_s: nan is not"),
     ],
 )
 def test_safety_settings_are_finite_and_bounded(tmp_path, text, match):
@@ -57,7 +61,8 @@ def test_safety_settings_are_finite_and_bounded(tmp_path, text, match):
 
 
 @pytest.mark.parametrize(
-    "model", [SafetyConfig, FollowerConfig, SpinConfig, FollowOptions, ZenohLinkConfig]
+    "model",
+    [SafetyConfig, FollowerConfig, FlipGateConfig, SpinConfig, FollowOptions, ZenohLinkConfig],
 )
 def test_every_number_of_the_safety_and_control_blocks_has_a_documented_maximum(model):
     for name, field in model.model_fields.items():

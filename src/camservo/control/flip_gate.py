@@ -21,14 +21,14 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from camservo.angles import wrap_pi
+from camservo.config import ConfigModel
 from camservo.types import RobotPose, Twist
 
 
-class FlipGateConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class FlipGateConfig(ConfigModel):
     enabled: bool = True
     gate_deg: float = Field(
         60.0, gt=0, le=180, description="a confident heading this far from the expected one is held"
