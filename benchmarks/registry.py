@@ -130,6 +130,16 @@ BENCHMARKS: dict[str, Benchmark] = {
             reads="orientation's deployments (detector, full_AvgPool1FC model)",
         ),
         Benchmark(
+            "heading_trust",
+            "issue 26's passers-by: trials with a person stepping in front of the robot, "
+            "flips acted on",
+            ("heading_trust.json", "heading_trust_passers_by.png", "heading_trust_trials.png"),
+            ("passers_by", "trials", "command"),
+            lambda ctx: ["--work", str(ctx.work / "bench_heading_trust"), *_orient(ctx)],
+            deps=("orientation",),
+            reads="orientation's office_1 deployment, or --deployment (a camservo demo folder)",
+        ),
+        Benchmark(
             "latency",
             "frame-to-command latency through MJPEG over HTTP in and Zenoh cmd_vel out",
             ("latency.json",),

@@ -48,9 +48,9 @@ from camservo.types import Box, Twist
 
 # The silhouette used for the visible fraction sees this many times the image's extent,
 # so a robot half out of view still has its whole outline counted.
-PASSER_BY_RGB = (110, 60, 40)
 SILHOUETTE_MARGIN = 1.6
 SILHOUETTE_WIDTH_PX = 256
+PASSER_BY_RGB = (110, 60, 40)  # the scripted passer-by's clothes
 
 
 @dataclass(frozen=True)
