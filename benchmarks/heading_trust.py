@@ -4,12 +4,13 @@ Two parts, each 8 runs of the trials' U in office_1 (benchmarks/trials.py, compe
 with the flip gate (`follow.flip_gate`, the default) and again without it. `trials`:
 the U as it is. `passers_by`: each run with a scripted person (`camservo.sim.passer_by`)
 who steps between the camera and the robot once, at a seeded time 5 to 25 s after the
-robot is put down, stands 2 s in the line of sight facing the camera, and walks on. The detector and the
-heading network are a deployment's: orientation's office_1 default model, or
-`--deployment DIR` (a `camservo demo` folder, for instance). Per run: whether it
-completed, the maximum cross-track error, the flips acted on (a heading handed to the
-controller more than 90 degrees from the truth), how long more than half of the robot
-was hidden, and what the loop did then (headings acted on, confident flips, stops).
+robot is put down, stands 2 s in the line of sight facing the camera, and walks on.
+The detector and the heading network are a deployment's: orientation's office_1
+default model, or `--deployment DIR` (a `camservo demo` folder, for instance). Per
+run: whether it completed, the maximum cross-track error, the flips acted on (a
+heading handed to the controller more than 90 degrees from the truth), how long more
+than half of the robot was hidden, and what the loop did then (headings acted on,
+confident flips, stops).
 
     .venv/bin/python -m benchmarks.heading_trust --deployment runs/demo-X
     .venv/bin/python -m benchmarks.heading_trust --profile tiny
