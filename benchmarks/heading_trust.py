@@ -1,8 +1,10 @@
 """A heading you can trust (issue 26): a person walks in front of the robot in each trial.
 
-Two parts, each 8 runs of the trials' U in office_1 (benchmarks/trials.py, compensated)
-with the flip gate (`follow.flip_gate`, the default) and again without it. `trials`:
-the U as it is. `passers_by`: each run with a scripted person (`camservo.sim.passer_by`)
+Each part is 8 runs of the trials' U (benchmarks/trials.py, compensated) with the flip
+gate (`follow.flip_gate`, the default) and again without it. `trials`: the U as it is,
+in `--room` (office_1 by default). `far_field`: the workshop's U at its full depth (10 m
+from the camera at its far side; the trials' is half as deep). `passers_by`: office_1's
+U, each run with a scripted person (`camservo.sim.passer_by`)
 who steps between the camera and the robot once, at a seeded time 5 to 25 s after the
 robot is put down, stands 2 s in the line of sight facing the camera, and walks on.
 The detector and the heading network are a deployment's: orientation's office_1
@@ -13,6 +15,8 @@ than half of the robot was hidden, and what the loop did then (headings acted on
 confident flips, stops).
 
     .venv/bin/python -m benchmarks.heading_trust --deployment runs/demo-X
+    .venv/bin/python -m benchmarks.heading_trust --room workshop --parts trials far_field \
+        --deployment runs/demo-workshop   # a `camservo demo --room workshop` folder
     .venv/bin/python -m benchmarks.heading_trust --profile tiny
 
 Writes benchmarks/results/heading_trust.json and, per part, heading_trust_PART.png and
@@ -41,11 +45,12 @@ from benchmarks.trials import (
 
 # The trials' compensated mode with the flip gate (the default) and without it.
 MODES = ("compensated", "compensated_without_gate")
-PARTS = ("passers_by", "trials")
+PARTS = ("passers_by", "trials", "far_field")  # far_field: the workshop's full-depth U
+PASSERS_BY_ROOM, FAR_FIELD_ROOM = "office_1", "workshop"
 HIDDEN = 0.5  # less than this share of the robot's silhouette in view: more than half hidden
 PROFILES = {
-    "full": {"room": "office_1", "runs": 8, "fps": 10.0, "max_run_s": 300.0, "at_s": (5, 25)},
-    "tiny": {"room": "office_1", "runs": 1, "fps": 5.0, "max_run_s": 8.0, "at_s": (1, 2)},
+    "full": {"runs": 8, "fps": 10.0, "max_run_s": 300.0, "at_s": (5, 25)},
+    "tiny": {"runs": 1, "fps": 5.0, "max_run_s": 8.0, "at_s": (1, 2)},
 }
 PROFILES["quick"] = PROFILES["full"] | {"runs": 2}
 
@@ -133,20 +138,21 @@ def source_deployment(args: argparse.Namespace, room: str) -> tuple[Path, Path]:
     return source, source / "orient" / MODEL_RUN
 
 
-def run_part(args, prof: dict, part: str) -> dict:
+def run_part(args, prof: dict, part: str, room: str) -> dict:
     """One part's runs, with the flip gate (the default) and without, and their figures."""
-    room = prof["room"]
     source, model = source_deployment(args, room)
     target = args.work / f"{room}_{part}"
     deploy = assemble_trial_deployment(source, model, target, prof["fps"])
     sim_of_run = passer_of_run(prof["at_s"]) if part == "passers_by" else None
-    run_trials(deploy, room, MODES, prof["runs"], prof["max_run_s"], sim_of_run)
+    depth = 1.0 if part == "far_field" else None  # the full depth, else the trials' U
+    run_trials(deploy, room, MODES, prof["runs"], prof["max_run_s"], sim_of_run, depth)
     figures = {}
     for mode in MODES:
         runs = load_runs(args.work, target.name, mode, prof["runs"])
         figures[mode] = summarise(runs, prof["fps"])
         suffix = "" if mode == MODES[0] else "_without_gate"
-        plot_strips(runs, results_file(args, f"heading_trust_{part}{suffix}", ".png"))
+        name = part if room == PASSERS_BY_ROOM else f"{part}_{room}"
+        plot_strips(runs, results_file(args, f"heading_trust_{name}{suffix}", ".png"))
     return {
         "room": room,
         "deployment": str(source),
@@ -161,7 +167,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--deployment", type=Path, help="its detector and heading network")
     parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
     parser.add_argument("--work", type=Path, help="default: runs/bench_heading_trust")
-    parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS))
+    parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS[:2]))
+    parser.add_argument(
+        "--room",
+        default=PASSERS_BY_ROOM,
+        help="the trials' room (its deployment: --deployment); passers_by is in office_1 "
+        "and far_field in the workshop",
+    )
     args = parser.parse_args(argv)
     prof = PROFILES[args.profile]
     args.orient_work = args.orient_work or orient_work(args.profile)
@@ -169,9 +181,11 @@ def main(argv: list[str] | None = None) -> int:
     out = results_file(args, "heading_trust")
     results = json.loads(out.read_text()) if out.exists() else {}
     if "passers_by" in args.parts:
-        results["passers_by"] = run_part(args, prof, "passers_by")
+        results["passers_by"] = run_part(args, prof, "passers_by", PASSERS_BY_ROOM)
     if "trials" in args.parts:
-        results.setdefault("trials", {})[prof["room"]] = run_part(args, prof, "trials")
+        results.setdefault("trials", {})[args.room] = run_part(args, prof, "trials", args.room)
+    if "far_field" in args.parts:
+        results["far_field"] = run_part(args, prof, "far_field", FAR_FIELD_ROOM)
     results["command"] = "python -m benchmarks.heading_trust"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")

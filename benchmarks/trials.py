@@ -87,17 +87,27 @@ def assemble_trial_deployment(source: Path, model: Path, target: Path, fps: floa
 
 
 def one_trial(
-    deploy, cfg, perception, follow_cfg, offset_rad: float, seed: int, s: float, room, sim=None
+    deploy,
+    cfg,
+    perception,
+    follow_cfg,
+    offset_rad: float,
+    seed: int,
+    s: float,
+    room,
+    sim=None,
+    track_depth: float | None = None,
 ):
     """One run of the follow step from the first taped corner, measured on the floor; the
     simulated operator tapes the track and reads the path on the first run. sim: more
-    changes to the simulator (a passer-by)."""
+    changes to the simulator (a passer-by); track_depth: the U's, else the room's."""
     from camservo.control.step import FollowOptions
     from camservo.sim.trials import run_trial
 
     options = FollowOptions(follow=follow_cfg, safety=cfg.safety, max_seconds=s, record=False)
     sim_cfg = cfg.sim.model_copy(update={"seed": seed, **(sim or {})})
-    return run_trial(deploy, sim_cfg, options, offset_rad, perception, TRACK_DEPTH.get(room, 1.0))
+    depth = TRACK_DEPTH.get(room, 1.0) if track_depth is None else track_depth
+    return run_trial(deploy, sim_cfg, options, offset_rad, perception, depth)
 
 
 def run_room(room: str, args: argparse.Namespace) -> None:
@@ -108,9 +118,12 @@ def run_room(room: str, args: argparse.Namespace) -> None:
     run_trials(deploy, room, args.modes, args.runs, args.max_run_s)
 
 
-def run_trials(deploy, room: str, modes, runs: int, max_run_s: float, sim_of_run=None) -> None:
+def run_trials(
+    deploy, room: str, modes, runs: int, max_run_s: float, sim_of_run=None, track_depth=None
+) -> None:
     """runs runs per mode along the room's U, each cached in the deployment's follow/;
-    sim_of_run(i): the simulator's changes for run i (none by default)."""
+    sim_of_run(i): the simulator's changes for run i (none by default); track_depth: the
+    U's depth as a share of the drive area's (default: the room's TRACK_DEPTH)."""
     from camservo.perception.load import load_perception
 
     cfg = deploy.load_config()
@@ -126,7 +139,16 @@ def run_trials(deploy, room: str, modes, runs: int, max_run_s: float, sim_of_run
             t0 = time.monotonic()
             sim = sim_of_run(i) if sim_of_run is not None else None
             run = one_trial(
-                deploy, cfg, perception, follow_cfg, offset, 100 + i, max_run_s, room, sim
+                deploy,
+                cfg,
+                perception,
+                follow_cfg,
+                offset,
+                100 + i,
+                max_run_s,
+                room,
+                sim,
+                track_depth,
             )
             if run.summary.interrupted:
                 raise SystemExit(f"{room} {mode} run {i} interrupted; not cached")
