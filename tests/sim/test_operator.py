@@ -2,7 +2,7 @@
 
 import math
 
-from camservo.sim.operator import _drawable_box
+from camservo.sim.operator import _drawable_box, _nearest_whole
 from camservo.truth import GroundTruth
 from camservo.types import Box
 
@@ -33,3 +33,24 @@ def test_the_frame_s_own_box_when_the_robot_shows_there():
 def test_no_box_from_a_frame_where_the_robot_stood_elsewhere():
     truths = [_truth(0, Box(10, 10, 20, 20), 0.4), _truth(1, SEEN, 1.0, x_m=1.5)]
     assert _drawable_box(truths, 0) == Box(10, 10, 20, 20)
+
+
+def _spin(first, last, more=()):
+    from camservo.spin.schema import DrawnBox, SpinAnnotation
+
+    drawn = [DrawnBox(frame=f, box_xyxy_px=(1, 1, 9, 9)) for f in more]
+    box = (1.0, 1.0, 9.0, 9.0)
+    return SpinAnnotation(
+        first_frame=first, last_frame=last, first_box_xyxy_px=box, last_box_xyxy_px=box,
+        more_boxes=drawn,
+    )  # fmt: skip
+
+
+def test_a_box_asked_for_where_the_robot_is_hidden_is_drawn_a_few_frames_on():
+    # Frames 10 to 13 hidden, 14 drawn already: 9 is the nearest frame to draw on.
+    visible = {10: 0.0, 11: 0.2, 12: 0.0, 13: 0.5, 14: 1.0}
+    truths = [_truth(k, SEEN, visible.get(k, 1.0)) for k in range(40)]
+    assert _nearest_whole(truths, _spin(0, 39, more=[14]), 12) == 9
+    assert _nearest_whole(truths, _spin(0, 39), 12) == 14
+    # Hidden throughout the eighth of the spin around it: none.
+    assert _nearest_whole([_truth(k, None, 0.0) for k in range(40)], _spin(0, 39), 12) is None

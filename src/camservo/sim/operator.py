@@ -212,10 +212,11 @@ class SimOperator(Operator):
         rng = np.random.default_rng([self.seed, len(requests)])
         spins, drawn = list(annotations.spins), 0
         w, h = annotations.image_wh
-        for k, frame in requests:
+        for k, asked in requests:
+            frame = _nearest_whole(truths, spins[k], asked)
+            if frame is None:
+                continue  # hidden all around there: a person cannot draw it either
             box = truths[frame].box
-            if box is None or truths[frame].visible_fraction < WHOLE_ENOUGH:
-                continue  # hidden there (the robot turns): a person cannot draw it either
             noisy = np.clip(
                 np.array(box.xyxy_px) + rng.normal(0.0, self.noise_px, 4), 0, [w, h, w, h]
             )
@@ -268,3 +269,17 @@ class SimOperator(Operator):
             "mean_xte_m": run.mean_xte_m,
             "end_error_m": run.end_error_m,
         }
+
+
+def _nearest_whole(truths: list, spin, asked: int) -> int | None:
+    """The frame nearest the one asked for, within an eighth of the spin, where the robot
+    stands whole enough to draw and no box is drawn yet: a person told to draw on a
+    frame where someone hides the robot draws it a few frames on."""
+    drawn = {f for f, _ in spin.drawn()}
+    reach = max(1, (spin.last_frame - spin.first_frame) // 8)
+    for f in sorted(range(asked - reach, asked + reach + 1), key=lambda f: abs(f - asked)):
+        inside = spin.first_frame < f < spin.last_frame and f not in drawn
+        t = truths[f] if inside else None
+        if t is not None and t.box is not None and t.visible_fraction >= WHOLE_ENOUGH:
+            return f
+    return None
