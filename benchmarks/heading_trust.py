@@ -12,7 +12,9 @@ default model, or `--deployment DIR` (a `camservo demo` folder, for instance). P
 run: whether it completed, the maximum cross-track error, the flips acted on (a
 heading handed to the controller more than 90 degrees from the truth), how long more
 than half of the robot was hidden, and what the loop did then (headings acted on,
-confident flips, stops).
+confident flips, stops). `calibration` (benchmarks/heading_calibration.py): coverage,
+confident flips and the calibration error of the heading's confidence on `--room`'s
+test minutes of the same deployment's wander.
 
     .venv/bin/python -m benchmarks.heading_trust --deployment runs/demo-X
     .venv/bin/python -m benchmarks.heading_trust --room workshop --parts trials far_field \
@@ -35,6 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.common import add_profile_args, orient_work, results_file, work_root
+from benchmarks.heading_calibration import calibration, plot_reliability
+from benchmarks.heading_calibration import figures as headings_figures
 from benchmarks.trials import (
     MODEL_RUN,
     assemble_trial_deployment,
@@ -42,11 +46,14 @@ from benchmarks.trials import (
     run_trials,
     stats,
 )
+from camservo.control.config import SafetyConfig
 
 # The trials' compensated mode with the flip gate (the default) and without it.
 MODES = ("compensated", "compensated_without_gate")
-PARTS = ("passers_by", "trials", "far_field")  # far_field: the workshop's full-depth U
+# far_field: the workshop's full-depth U; calibration: --room's test minutes
+PARTS = ("passers_by", "trials", "far_field", "calibration")
 PASSERS_BY_ROOM, FAR_FIELD_ROOM = "office_1", "workshop"
+CALIBRATION_KEYS = ("error_rad", "confidence", "visible_fraction")
 HIDDEN = 0.5  # less than this share of the robot's silhouette in view: more than half hidden
 PROFILES = {
     "full": {"runs": 8, "fps": 10.0, "max_run_s": 300.0, "at_s": (5, 25)},
@@ -94,11 +101,20 @@ def summarise(runs: list[dict], fps: float) -> dict:
             }
         )
     st = stats(runs)
+    every = {k: np.concatenate([r[f"heading_{k}"] for r in runs]) for k in CALIBRATION_KEYS}
+    on_the_u = headings_figures(
+        np.degrees(every["error_rad"]),
+        every["confidence"],
+        every["visible_fraction"],
+        SafetyConfig().min_heading_confidence,
+    )
     return {
         "runs": st["runs"],
         "completed": st["completed"],
         "max_xte_m": round(st["max_xte_m"], 4),
         "flips_acted": st["flips_acted"],
+        # Every fresh heading of the runs, as the controller got it, against the truth.
+        "headings": {k: v for k, v in on_the_u.items() if k != "reliability"},
         "per_run": per_run,
     }
 
@@ -186,6 +202,13 @@ def main(argv: list[str] | None = None) -> int:
         results.setdefault("trials", {})[args.room] = run_part(args, prof, "trials", args.room)
     if "far_field" in args.parts:
         results["far_field"] = run_part(args, prof, "far_field", FAR_FIELD_ROOM)
+    if "calibration" in args.parts:
+        source, model = source_deployment(args, args.room)
+        results.setdefault("rooms", {})[args.room] = {
+            "deployment": str(source),
+            **calibration(source, model),
+        }
+        plot_reliability(results["rooms"], results_file(args, "heading_trust_reliability", ".png"))
     results["command"] = "python -m benchmarks.heading_trust"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
