@@ -183,7 +183,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--deployment", type=Path, help="its detector and heading network")
     parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
     parser.add_argument("--work", type=Path, help="default: runs/bench_heading_trust")
-    parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS[:2]))
+    parser.add_argument(
+        "--parts", nargs="+", choices=PARTS, default=[p for p in PARTS if p != "far_field"]
+    )
     parser.add_argument(
         "--room",
         default=PASSERS_BY_ROOM,

@@ -133,8 +133,13 @@ BENCHMARKS: dict[str, Benchmark] = {
             "heading_trust",
             "issue 26's passers-by: trials with a person stepping in front of the robot, "
             "flips acted on",
-            ("heading_trust.json", "heading_trust_passers_by.png", "heading_trust_trials.png"),
-            ("passers_by", "trials", "command"),
+            (
+                "heading_trust.json",
+                "heading_trust_passers_by.png",
+                "heading_trust_trials.png",
+                "heading_trust_reliability.png",
+            ),
+            ("rooms", "passers_by", "trials", "command"),
             lambda ctx: ["--work", str(ctx.work / "bench_heading_trust"), *_orient(ctx)],
             deps=("orientation",),
             reads="orientation's office_1 deployment, or --deployment (a camservo demo folder)",
