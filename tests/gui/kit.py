@@ -1,5 +1,6 @@
 """Helpers of the GUI tests: fake devices, a spin recording, waiting, screenshots."""
 
+import json
 import math
 import threading
 import time
@@ -134,3 +135,15 @@ def drag(page, selector, wh, a, b):
     page.mouse.down()
     page.mouse.move(*to_screen(page, selector, *b, wh), steps=6)
     page.mouse.up()
+
+
+def write_wanted_box_labels(root: Path, frame: int) -> None:
+    """A labels.json whose label step asked for one more box on frame of the one spin."""
+    labels = {
+        "schema": "camservo.spin_labels",
+        "method": "motion",
+        "image_wh": [W, H],
+        "frames": [{"frame": SPIN[0], "spin": 0, "box_xyxy_px": [60, 45, 100, 75]}],
+        "wanted_boxes": [{"spin": 0, "frame": frame}],
+    }
+    (root / "spin" / "labels.json").write_text(json.dumps(labels))

@@ -8,7 +8,7 @@ from fastapi.testclient import TestClient
 
 from camservo.gui.server import open_session, resolve_token
 from camservo.types import STOP, Twist
-from gui.kit import LOCAL, SPIN, H, W, wait_for, write_spin_recording
+from gui.kit import LOCAL, SPIN, H, W, wait_for, write_spin_recording, write_wanted_box_labels
 
 A = {"X-Camservo-Client": "client-a"}
 B = {"X-Camservo-Client": "client-b"}
@@ -202,14 +202,7 @@ def test_the_listing_names_the_frame_the_label_step_wants_a_box_on(client, deplo
     assert client.put("/api/spins/annotations", json={"spins": [spin]}).status_code == 200
     assert client.get("/api/spins").json()["spins"][0]["wanted_frame"] is None  # no labels
     asked = SPIN[0] + 4
-    labels = {
-        "schema": "camservo.spin_labels",
-        "method": "motion",
-        "image_wh": [W, H],
-        "frames": [{"frame": SPIN[0], "spin": 0, "box_xyxy_px": [10, 10, 30, 30]}],
-        "wanted_boxes": [{"spin": 0, "frame": asked}],
-    }
-    (deployment / "spin" / "labels.json").write_text(json.dumps(labels))
+    write_wanted_box_labels(deployment, asked)
     assert client.get("/api/spins").json()["spins"][0]["wanted_frame"] == asked
     # Drawn there, it is asked for no more, before the spins are labelled again.
     drawn = {**spin, "more_boxes": [{"frame": asked, "box_xyxy_px": [20, 12, 40, 32]}]}

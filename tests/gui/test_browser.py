@@ -13,7 +13,17 @@ import pytest
 
 from camservo.gui.app import create_app
 from camservo.gui.server import ServerThread
-from gui.kit import SPIN, H, W, click_at, drag, screenshot, to_screen, write_spin_recording
+from gui.kit import (
+    SPIN,
+    H,
+    W,
+    click_at,
+    drag,
+    screenshot,
+    to_screen,
+    write_spin_recording,
+    write_wanted_box_labels,
+)
 
 SAVED = "#message.ok"
 
@@ -179,14 +189,7 @@ def test_the_spins_panel_opens_on_the_frame_the_label_step_wants_a_box_on(served
     spin["first_box_xyxy_px"] = spin["last_box_xyxy_px"] = [60, 45, 100, 75]
     annotations = {"schema": "camservo.spin_annotations", "image_wh": [W, H], "spins": [spin]}
     (deployment / "spin" / "annotations.json").write_text(json.dumps(annotations))
-    labels = {
-        "schema": "camservo.spin_labels",
-        "method": "motion",
-        "image_wh": [W, H],
-        "frames": [{"frame": SPIN[0], "spin": 0, "box_xyxy_px": [60, 45, 100, 75]}],
-        "wanted_boxes": [{"spin": 0, "frame": asked}],
-    }
-    (deployment / "spin" / "labels.json").write_text(json.dumps(labels))
+    write_wanted_box_labels(deployment, asked)
     load_spins(page, url)
     page.wait_for_function(
         "document.getElementById('scrub-info').textContent.includes('asks for one more box')"
