@@ -192,8 +192,9 @@ def main(argv: list[str] | None = None) -> int:
         help="the trials' room (its deployment: --deployment); passers_by is in office_1 "
         "and far_field in the workshop",
     )
+    parser.add_argument("--runs", type=int, help="runs per part and mode (default: the profile's)")
     args = parser.parse_args(argv)
-    prof = PROFILES[args.profile]
+    prof = PROFILES[args.profile] | ({"runs": args.runs} if args.runs else {})
     args.orient_work = args.orient_work or orient_work(args.profile)
     args.work = args.work or work_root(args.profile) / "bench_heading_trust"
     out = results_file(args, "heading_trust")
