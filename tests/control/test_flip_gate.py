@@ -19,7 +19,7 @@ def pose(phi_rad, t_s, confidence=0.9):
 
 
 def test_a_single_confident_flip_is_held_and_the_headings_around_it_pass_untouched():
-    gate = FlipGate(FlipGateConfig())
+    gate = FlipGate(FlipGateConfig(), 0.5)
     phis = [0.1, 0.12, 0.1 + math.pi, 0.11, 0.1]
     out = [gate.observe(pose(p, 0.1 * k), 0.1 * k) for k, p in enumerate(phis)]
     assert [o.heading_confidence for o in out] == [0.9, 0.9, 0.0, 0.9, 0.9]
@@ -27,7 +27,7 @@ def test_a_single_confident_flip_is_held_and_the_headings_around_it_pass_untouch
 
 
 def test_a_commanded_turn_is_followed_however_far_it_goes():
-    gate = FlipGate(FlipGateConfig())
+    gate = FlipGate(FlipGateConfig(), 0.5)
     gate.observe(pose(0.0, 0.0), 0.0)
     for k in range(1, 40):  # 1 rad/s for 4 s: 229 degrees, the network reading it
         gate.commanded(Twist(0.0, 1.0))
@@ -37,7 +37,7 @@ def test_a_commanded_turn_is_followed_however_far_it_goes():
 
 
 def test_a_flip_kept_up_consistently_is_believed_after_confirm_s():
-    gate = FlipGate(FlipGateConfig(confirm_s=1.0))
+    gate = FlipGate(FlipGateConfig(confirm_s=1.0), 0.5)
     gate.observe(pose(0.0, 0.0), 0.0)
     held = [gate.observe(pose(math.pi, 0.1 * k), 0.1 * k).heading_confidence for k in range(1, 15)]
     assert held[:10] == [0.0] * 10  # 0.1 to 1.0 s: held
@@ -45,7 +45,7 @@ def test_a_flip_kept_up_consistently_is_believed_after_confirm_s():
 
 
 def test_a_gap_breaks_a_disagreement_so_it_must_start_over():
-    gate = FlipGate(FlipGateConfig(confirm_s=1.0))
+    gate = FlipGate(FlipGateConfig(confirm_s=1.0), 0.5)
     gate.observe(pose(0.0, 0.0), 0.0)
     for k in range(1, 8):
         gate.observe(pose(math.pi, 0.1 * k), 0.1 * k)
@@ -58,7 +58,7 @@ def test_a_gap_breaks_a_disagreement_so_it_must_start_over():
 
 
 def test_switched_off_it_passes_every_heading():
-    gate = FlipGate(FlipGateConfig(enabled=False))
+    gate = FlipGate(FlipGateConfig(enabled=False), 0.5)
     gate.observe(pose(0.0, 0.0), 0.0)
     assert gate.observe(pose(math.pi, 0.1), 0.1).heading_confidence == 0.9
 

@@ -43,9 +43,6 @@ class FlipGateConfig(ConfigModel):
     stale_s: float = Field(
         10.0, gt=0, le=600, description="no accepted heading for this long: start again"
     )
-    min_confidence: float = Field(
-        0.5, ge=0, le=1, description="headings below this pass untouched (none acts on them)"
-    )
 
 
 @dataclasses.dataclass
@@ -56,8 +53,11 @@ class _Track:
 
 
 class FlipGate:
-    def __init__(self, cfg: FlipGateConfig) -> None:
-        self.cfg = cfg
+    """min_confidence: the controller's (safety.min_heading_confidence); a heading below
+    it is acted on by nobody, and passes untouched."""
+
+    def __init__(self, cfg: FlipGateConfig, min_confidence: float) -> None:
+        self.cfg, self.min_confidence = cfg, min_confidence
         self.reset()
 
     def reset(self) -> None:
@@ -90,7 +90,7 @@ class FlipGate:
         if not self.cfg.enabled:
             return pose
         self._carry(t_s)
-        if pose is None or pose.heading_confidence < self.cfg.min_confidence:
+        if pose is None or pose.heading_confidence < self.min_confidence:
             self.pending = None  # a gap: what was kept up is not consistent any more
             return pose
         a = self.accepted

@@ -67,7 +67,7 @@ def run_follow(
     safety = SafetyMonitor(safety_cfg, follower.path)
     limiter = CommandLimiter(safety_cfg, cfg.v_mps, max(cfg.max_omega_radps, cfg.turn_omega_radps))
     heading = HeadingFilter(cfg.heading_filter)
-    gate = FlipGate(cfg.flip_gate)
+    gate = FlipGate(cfg.flip_gate, safety_cfg.min_heading_confidence)
     summary = FollowSummary()
     recorder = None
     if out is not None:
