@@ -23,6 +23,7 @@ HELPERS |= {
     "tables",  # prints the README's tables from the results; measures nothing
     "sim_truth",  # the simulator's truth for tests and benchmarks; measures nothing
     "any_robot_heading",  # parts of any_robot
+    "heading_calibration",  # a part of heading_trust
 }
 
 
