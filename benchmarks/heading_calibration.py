@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from camservo.sim.trials import FLIP_RAD
+
 BOUND_DEG = 15.0  # an error the follower steers through (its k_heading term) without leaving
 BINS = 10
 HALF_VISIBLE = 0.5
@@ -67,7 +69,7 @@ def figures(err_deg: np.ndarray, conf: np.ndarray, visible: np.ndarray, min_conf
                 "share_within_bound": round(share, 4),
             }
         )
-    flips = err_deg[confident] > 90
+    flips = err_deg[confident] > np.degrees(FLIP_RAD)
     return {
         "frames": len(err_deg),
         "half_visible_frames": int(seen.sum()),

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +46,7 @@ from benchmarks.trials import (
     stats,
 )
 from camservo.control.config import SafetyConfig
+from camservo.sim.trials import FLIP_RAD
 
 # The trials' compensated mode with the flip gate (the default) and without it.
 MODES = ("compensated", "compensated_without_gate")
@@ -78,7 +78,7 @@ def hidden_figures(run: dict, fps: float) -> dict:
     hidden_s = float(np.count_nonzero(run["visible_fraction"] < HIDDEN)) / fps
     seen_hidden = run["heading_visible_fraction"] < HIDDEN
     acted = run["heading_acted"].astype(bool)
-    flipped = run["heading_error_rad"] > math.pi / 2
+    flipped = run["heading_error_rad"] > FLIP_RAD
     return {
         "hidden_s": round(hidden_s, 2),
         "poses_while_hidden": int(np.count_nonzero(seen_hidden)),
