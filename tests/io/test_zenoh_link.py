@@ -134,6 +134,7 @@ def test_twist_as_a_setting_on_another_key():
             time.sleep(0.3)
             link.send(Twist(0.2, -0.4))
             rx.wait_for(lambda g: any(tw == Twist(0.2, -0.4) for _, tw in g))
+        rx.wait_for(lambda g: g[-1][1].is_zero)  # delivery is asynchronous: wait for the zero
         with rx.lock:
             msg = JAZZY.deserialize_cdr(rx.raw[-1][0], "geometry_msgs/msg/Twist")
         assert (msg.linear.x, msg.angular.z) == (0.0, 0.0)  # the zero on close
