@@ -181,6 +181,8 @@ def serve(
         where = zenoh_cfg.config_file or listen
         said = f"{serve_cfg.msg_type} ({serve_cfg.wire}, ROS domain {serve_cfg.ros_domain_id})"
         console.print(f"camera {url}  robot: {said} on Zenoh '{key}' at {where}  (Ctrl-C stops)")
+        for other in cfg.others:
+            console.print(f"robot {other.name} ({other.robot}) on Zenoh '{other.cmd_key}'")
 
     def rate(stats: ServeStats) -> None:
         if not Settings.quiet:  # its progress, every few seconds

@@ -69,10 +69,57 @@ class PasserByConfig(_Strict):
     speed_mps: float = Field(1.0, gt=0, le=3, description="walking speed")
 
 
+# The room's floor holds a handful: each robot is rendered alone again per frame (its
+# unoccluded silhouette), so every robot costs a render.
+MAX_ROBOTS = 4
+
+
+def _robot_model(robot: str) -> str:
+    try:
+        get_robot(robot)
+    except CamservoError as err:
+        raise ValueError(str(err)) from err
+    return robot
+
+
+class OtherRobotConfig(_Strict):
+    """One more robot in the room, beside the first: its own body, motion and command
+    channel. It is driven by whoever sends to its key, and stands still otherwise."""
+
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$", description="e.g. robot2")
+    robot: str = Field("turtlebot2", description="a built-in robot or a path to a URDF")
+    start_xy_m: tuple[float, float] = Field(description="where it stands, on the floor")
+    start_yaw_deg: float | None = Field(None, description="random (seeded) if unset")
+    # Checked as a Zenoh key by `sim serve`, on the wire it serves (camservo.sim.serve).
+    key: str | None = Field(
+        None, min_length=1, description="its cmd_vel key under `sim serve`; unset: NAME/cmd_vel"
+    )
+    pivot_x_m: float | None = Field(
+        None, ge=-2.0, le=2.0, description="the point it turns about; None: the robot's own"
+    )
+
+    @field_validator("robot")
+    @classmethod
+    def _robot_exists(cls, robot: str) -> str:
+        return _robot_model(robot)
+
+    @property
+    def cmd_key(self) -> str:
+        return self.key or f"{self.name}/cmd_vel"
+
+
 class SimConfig(_Strict):
     room: str = "office_1"
     robot: str = Field(
         "turtlebot2", description="turtlebot2, husky, longbot, minibot, or a path to a URDF"
+    )
+    robot_name: str = Field(
+        "robot1",
+        pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$",
+        description="the first robot's name in the ground truth",
+    )
+    others: list[OtherRobotConfig] = Field(
+        [], max_length=MAX_ROBOTS - 1, description="more robots in the room, each its own"
     )
     seed: Seed = 0
     clock: Literal["lockstep", "realtime"] = "lockstep"
@@ -94,11 +141,7 @@ class SimConfig(_Strict):
     @field_validator("robot")
     @classmethod
     def _robot_exists(cls, robot: str) -> str:
-        try:
-            get_robot(robot)
-        except CamservoError as err:
-            raise ValueError(str(err)) from err
-        return robot
+        return _robot_model(robot)
 
     @model_validator(mode="after")
     def _fits_the_room(self) -> SimConfig:
@@ -107,14 +150,26 @@ class SimConfig(_Strict):
         target = self.camera.target_m or room.camera_target_m
         check_camera_pose(eye, target)
         if self.start_xy_m is not None:
-            x, y = self.start_xy_m
-            c = WALL_CLEARANCE_M
-            if not (c <= x <= room.size_x_m - c and c <= y <= room.size_y_m - c):
-                raise ValueError(
-                    f"start_xy_m ({x:g}, {y:g}) is not on the floor of {self.room} "
-                    f"(x {c:g} to {room.size_x_m - c:g} m, y {c:g} to {room.size_y_m - c:g} m)"
-                )
+            _check_on_floor("start_xy_m", self.start_xy_m, self.room)
+        names = [self.robot_name] + [o.name for o in self.others]
+        keys = [o.cmd_key for o in self.others]
+        for what, values in (("name", names), ("key", keys)):
+            twice = sorted({v for v in values if values.count(v) > 1})
+            if twice:
+                raise ValueError(f"robots: each needs its own {what}; {', '.join(twice)} twice")
+        for i, other in enumerate(self.others):
+            _check_on_floor(f"others[{i}] ({other.name}): start_xy_m", other.start_xy_m, self.room)
         return self
+
+
+def _check_on_floor(what: str, xy_m: tuple[float, float], room_name: str) -> None:
+    room, c = ROOMS[room_name], WALL_CLEARANCE_M
+    x, y = xy_m
+    if not (c <= x <= room.size_x_m - c and c <= y <= room.size_y_m - c):
+        raise ValueError(
+            f"{what} ({x:g}, {y:g}) is not on the floor of {room_name} "
+            f"(x {c:g} to {room.size_x_m - c:g} m, y {c:g} to {room.size_y_m - c:g} m)"
+        )
 
 
 def check_camera_pose(eye_m: tuple[float, ...], target_m: tuple[float, ...]) -> None:

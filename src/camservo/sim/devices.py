@@ -45,17 +45,19 @@ class SimCamera(FrameSource):
 
 
 class SimRobot(RobotLink):
-    """Commands go to the simulated robot; `last_sent` is what it was really given. It
-    has no wire to repeat on: it reports each command once, stamped with sim time."""
+    """Commands go to one simulated robot (by name; the first without one); `last_sent`
+    is what it was really given. It has no wire to repeat on: it reports each command
+    once, stamped with sim time."""
 
     sim_time = True
 
-    def __init__(self, sim: Simulation) -> None:
+    def __init__(self, sim: Simulation, name: str | None = None) -> None:
         self.sim = sim
+        self.name = sim.body(name).name  # an unknown name fails here, in one line
         self.last_sent: Twist = STOP
 
     def send(self, twist: Twist, why: str = "send") -> Twist:
-        self.last_sent = self.sim.command(twist)
+        self.last_sent = self.sim.command(twist, self.name)
         self._report_published(round(self.sim.now_s() * 1e9), self.last_sent, why)
         return self.last_sent
 

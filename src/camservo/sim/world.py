@@ -1,4 +1,7 @@
-"""The simulated world: a room, a robot driven by Twist commands, and a camera.
+"""The simulated world: a room, robots driven by Twist commands, and a camera.
+
+The first robot is `config.robot`; `config.others` puts more in the room, each with its
+own motion and commands (by name), its own ground truth, and a bumper against the others.
 
 `Simulation` owns the clock. In lockstep each capture advances time by one frame period,
 as fast as the machine renders, deterministically for a seed. In real time, captures
@@ -15,8 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from camservo.angles import image_heading
+from camservo.errors import CamservoError
 from camservo.io.base import ClosedOnExit
 from camservo.sim._pybullet import pb
+from camservo.sim.bodies import SimBody, bumped, gap_m, load_body
 from camservo.sim.camera import (
     PinholeCamera,
     add_sensor_noise,
@@ -39,7 +44,6 @@ from camservo.sim.scene import (
     build_actor,
     build_shell,
     load_prop,
-    load_robot,
     new_client,
     yaw_quat,
 )
@@ -56,17 +60,18 @@ PASSER_BY_RGB = (110, 60, 40)  # the scripted passer-by's clothes
 @dataclass(frozen=True)
 class Render:
     image_bgr: np.ndarray
-    truth: GroundTruth
+    truth: GroundTruth  # the first robot's
+    truths: dict[str, GroundTruth]  # every robot's, by name, the first included
 
 
 class Simulation(ClosedOnExit):
     def __init__(self, config: SimConfig) -> None:
         self.config = config
         self.room: RoomSpec = get_room(config.room)
-        seeds = np.random.SeedSequence(config.seed).spawn(3)
-        self._slip = SlipProcess(np.random.default_rng(seeds[0]))
+        # Two streams more per extra robot: the first three stay those of one robot alone.
+        seeds = np.random.SeedSequence(config.seed).spawn(3 + 2 * len(config.others))
+        self._seeds = seeds
         self._noise_rng = np.random.default_rng(seeds[1])
-        start_rng = np.random.default_rng(seeds[2])
         self.camera = self._make_camera()
         self.params = MotionParams(
             max_v_mps=config.motion.max_v_mps,
@@ -76,13 +81,12 @@ class Simulation(ClosedOnExit):
             lag_tau_s=config.motion.lag_tau_s,
             slip_std=config.motion.slip_std,
         )
-        self.commands = CommandQueue(config.motion.latency_s)
         self.frame_period_s = 1.0 / config.camera.fps
         self.t_s = 0.0
         self._next_index = 0
         self._wall_t0: float | None = None
-        self.state = self._start_state(start_rng)
-        self.client = self.silhouette_client = -1
+        self.bodies: list[SimBody] = []
+        self.client = -1
         try:
             self._build_world()
         except BaseException:
@@ -102,22 +106,17 @@ class Simulation(ClosedOnExit):
             k1=cam.distortion_k1,
         )
 
-    def _start_state(self, rng: np.random.Generator) -> UnicycleState:
+    def _start_state(
+        self, xy_m: tuple[float, float] | None, yaw_deg: float | None, rng: np.random.Generator
+    ) -> UnicycleState:
         x_lo, y_lo, x_hi, y_hi = self.room.drive_area
-        if self.config.start_xy_m is not None:
-            x, y = self.config.start_xy_m
-        else:
-            x, y = (x_lo + x_hi) / 2.0, (y_lo + y_hi) / 2.0
-        if self.config.start_yaw_deg is not None:
-            yaw = math.radians(self.config.start_yaw_deg)
-        else:
-            yaw = float(rng.uniform(-math.pi, math.pi))
+        x, y = xy_m if xy_m is not None else ((x_lo + x_hi) / 2.0, (y_lo + y_hi) / 2.0)
+        if yaw_deg is not None:
+            return UnicycleState(x, y, math.radians(yaw_deg))
+        yaw = float(rng.uniform(-math.pi, math.pi))
         return UnicycleState(x, y, yaw)
 
     def _build_world(self) -> None:
-        spec = get_robot(self.config.robot)
-        pivot = self.config.motion.pivot_x_m
-        self.pivot_x_m = spec.pivot_x_m if pivot is None else pivot
         self.client = new_client()
         build_shell(self.client, self.room)
         for prop in self.room.props:
@@ -128,10 +127,13 @@ class Simulation(ClosedOnExit):
         self.passer_body = None if passer is None else build_actor(self.client, PASSER_BY_RGB)
         self.crossing: Crossing | None = None
         self.placed_at_s = 0.0  # the passer-by's clock starts when the robot is put down
-        self.robot = load_robot(self.client, spec.urdf_path, spec.scale)
-        # A second world holding only the robot: its unoccluded, uncropped silhouette.
-        self.silhouette_client = new_client()
-        self.silhouette_robot = load_robot(self.silhouette_client, spec.urdf_path, spec.scale)
+        cfg = self.config
+        self._add_body(
+            cfg.robot_name, cfg.robot, cfg.start_xy_m, cfg.start_yaw_deg, cfg.motion.pivot_x_m
+        )
+        for o in cfg.others:
+            self._add_body(o.name, o.robot, o.start_xy_m, o.start_yaw_deg, o.pivot_x_m)
+        self.robot = self.bodies[0].main
         cam = self.camera
         self._view = as_gl_list(cam.view)
         self._projection = as_gl_list(cam.projection)
@@ -143,16 +145,74 @@ class Simulation(ClosedOnExit):
         # Main-image pixels per silhouette pixel, for comparing the two pixel counts.
         self._sil_pixel_area = (SILHOUETTE_MARGIN * cam.width_px / self._sil_size[0]) ** 2
 
+    def _add_body(
+        self,
+        name: str,
+        model: str,
+        xy_m: tuple[float, float] | None,
+        yaw_deg: float | None,
+        pivot_x_m: float | None,
+    ) -> None:
+        spec = get_robot(model)
+        i = len(self.bodies)
+        slip_seed, start_seed = (0, 2) if i == 0 else (1 + 2 * i, 2 + 2 * i)
+        body = load_body(
+            self.client,
+            name,
+            spec,
+            spec.pivot_x_m if pivot_x_m is None else pivot_x_m,
+            self._start_state(xy_m, yaw_deg, np.random.default_rng(self._seeds[start_seed])),
+            CommandQueue(self.config.motion.latency_s),
+            SlipProcess(np.random.default_rng(self._seeds[slip_seed])),
+        )
+        self.bodies.append(body)
+        for other in self.bodies[:-1]:
+            if gap_m(body, other) < 0:
+                raise CamservoError(
+                    f"sim: robot {body.name} at ({body.state.x_m:g}, {body.state.y_m:g}) m "
+                    f"stands on robot {other.name}; put it further away"
+                )
+
     def close(self) -> None:
-        for cid in (self.client, self.silhouette_client):
-            if cid >= 0 and pb.isConnected(cid):
-                pb.disconnect(cid)
+        for body in self.bodies:
+            body.close()
+        if self.client >= 0 and pb.isConnected(self.client):
+            pb.disconnect(self.client)
+
+    # ----- the robots -----------------------------------------------------------------
+    @property
+    def robot_names(self) -> list[str]:
+        return [b.name for b in self.bodies]
+
+    def body(self, name: str | None = None) -> SimBody:
+        """A robot by name; the first robot without one."""
+        if name is None:
+            return self.bodies[0]
+        for b in self.bodies:
+            if b.name == name:
+                return b
+        raise CamservoError(f"sim: no robot named {name!r}; robots: {', '.join(self.robot_names)}")
+
+    @property
+    def state(self) -> UnicycleState:
+        """The first robot's ground state (others: body(name).state)."""
+        return self.bodies[0].state
+
+    @property
+    def pivot_x_m(self) -> float:
+        return self.bodies[0].pivot_x_m
+
+    def closest_gap_m(self) -> float | None:
+        """The smallest distance between two robots' footprints now; None with one robot."""
+        gaps = [gap_m(a, b) for i, a in enumerate(self.bodies) for b in self.bodies[i + 1 :]]
+        return min(gaps) if gaps else None
 
     # ----- motion -------------------------------------------------------------------
-    def command(self, twist: Twist) -> Twist:
-        """Take a command now; returns it after the robot's speed limits."""
+    def command(self, twist: Twist, robot: str | None = None) -> Twist:
+        """Take a command now for a robot (the first by default); returns it after the
+        robot's speed limits."""
         sent = twist.clipped(self.params.max_v_mps, self.params.max_omega_radps)
-        self.commands.push(self.now_s(), sent.v_mps, sent.omega_radps)
+        self.body(robot).commands.push(self.now_s(), sent.v_mps, sent.omega_radps)
         return sent
 
     def now_s(self) -> float:
@@ -165,19 +225,23 @@ class Simulation(ClosedOnExit):
         n_steps = math.ceil(span_s / self.config.motion.substep_s - 1e-9) if span_s > 0 else 0
         for k in range(n_steps):
             t = self.t_s + span_s * k / n_steps
-            v, w = self.commands.active_at(t)
             dt = span_s / n_steps
-            state = step_unicycle(self.state, v, w, dt, self.params, self._slip.step(dt))
-            self.state = self._keep_inside_walls(state)
+            for body in self.bodies:
+                v, w = body.commands.active_at(t)
+                state = step_unicycle(body.state, v, w, dt, self.params, body.slip.step(dt))
+                body.state = self._keep_apart(body, self._keep_inside_walls(state))
         # Set, not accumulated: frame k is at exactly k / fps, with no drift over hours.
         self.t_s = max(self.t_s, t_s)
         self._place_bodies()
 
-    def place_robot(self, x_m: float, y_m: float, yaw_rad: float) -> None:
-        """Put the robot down at rest, as a person carrying it to a taped mark would."""
-        self.state = UnicycleState(x_m, y_m, yaw_rad)
-        self.commands = CommandQueue(self.config.motion.latency_s)
-        self.placed_at_s, self.crossing = self.t_s, None
+    def place_robot(self, x_m: float, y_m: float, yaw_rad: float, robot: str | None = None) -> None:
+        """Put a robot (the first by default) down at rest, as a person carrying it to a
+        taped mark would."""
+        body = self.body(robot)
+        body.state = UnicycleState(x_m, y_m, yaw_rad)
+        body.commands = CommandQueue(self.config.motion.latency_s)
+        if body is self.bodies[0]:
+            self.placed_at_s, self.crossing = self.t_s, None
         self._place_bodies()
 
     def _keep_inside_walls(self, state: UnicycleState) -> UnicycleState:
@@ -189,18 +253,18 @@ class Simulation(ClosedOnExit):
         # Against a wall the robot stops moving forward, as a bumper would make it.
         return UnicycleState(x, y, state.yaw_rad, 0.0, state.omega_radps)
 
+    def _keep_apart(self, body: SimBody, state: UnicycleState) -> UnicycleState:
+        """Against another robot a robot stays where it was and stops moving forward, as
+        its bumper would make it; turning on the spot goes on."""
+        others = [b for b in self.bodies if b is not body]
+        if not others or not bumped(body, state, others):
+            return state
+        old = body.state
+        return UnicycleState(old.x_m, old.y_m, state.yaw_rad, 0.0, state.omega_radps)
+
     def _place_bodies(self) -> None:
-        s = self.state
-        # The state is the point the robot turns about; the URDF's origin is behind it.
-        x_m = s.x_m - self.pivot_x_m * math.cos(s.yaw_rad)
-        y_m = s.y_m - self.pivot_x_m * math.sin(s.yaw_rad)
-        for cid, robot in (
-            (self.client, self.robot),
-            (self.silhouette_client, self.silhouette_robot),
-        ):
-            pb.resetBasePositionAndOrientation(
-                robot.body, (x_m, y_m, robot.lift_m), yaw_quat(s.yaw_rad), physicsClientId=cid
-            )
+        for body in self.bodies:
+            body.place(self.client)
         for body, path in zip(self.actor_bodies, self.actor_paths, strict=True):
             x, y, yaw = actor_pose(path, self.t_s)
             pb.resetBasePositionAndOrientation(
@@ -280,18 +344,18 @@ class Simulation(ClosedOnExit):
             **self._lighting(),
         )
         rgb = np.asarray(rgba, np.uint8).reshape(cam.height_px, cam.width_px, 4)[:, :, :3]
-        robot_mask = np.asarray(seg).reshape(cam.height_px, cam.width_px) == self.robot.body
+        seg = np.asarray(seg).reshape(cam.height_px, cam.width_px)
         image = (rgb[:, :, ::-1].astype(np.float32) * self._exposure()).clip(0, 255)
         image = cam.distort_image(image.astype(np.uint8))
         image = add_sensor_noise(image, self.config.camera.noise_std_dn, self._noise_rng)
         if self.config.camera.jpeg_quality is not None:
             image = jpeg_roundtrip(image, self.config.camera.jpeg_quality)
-        truth = self._truth(index, robot_mask)
-        return Render(np.ascontiguousarray(image), truth)
+        truths = {b.name: self._truth(index, b, seg == b.main.body) for b in self.bodies}
+        return Render(np.ascontiguousarray(image), truths[self.bodies[0].name], truths)
 
     # ----- ground truth (evaluation only) -------------------------------------------
-    def _truth(self, index: int, robot_mask: np.ndarray) -> GroundTruth:
-        s = self.state
+    def _truth(self, index: int, body: SimBody, robot_mask: np.ndarray) -> GroundTruth:
+        s = body.state
         visible_px = int(robot_mask.sum())
         mask = self.camera.distort_image(robot_mask.astype(np.uint8), nearest=True)
         return GroundTruth(
@@ -300,14 +364,14 @@ class Simulation(ClosedOnExit):
             x_m=s.x_m,
             y_m=s.y_m,
             yaw_rad=s.yaw_rad,
-            phi_image_rad=self.true_image_heading(),
+            phi_image_rad=self.true_image_heading(body.name),
             box=_mask_box(mask),
-            visible_fraction=self._visible_fraction(visible_px),
+            visible_fraction=self._visible_fraction(body, visible_px),
         )
 
-    def true_image_heading(self) -> float:
-        """Angle of the projection of the robot's forward vector at its ground contact."""
-        s = self.state
+    def true_image_heading(self, robot: str | None = None) -> float:
+        """Angle of the projection of a robot's forward vector at its ground contact."""
+        s = self.body(robot).state
         ahead_m = 0.05
         pts = np.array(
             [
@@ -318,7 +382,7 @@ class Simulation(ClosedOnExit):
         uv, _ = self.camera.project(pts)
         return image_heading(uv[0, 0], uv[0, 1], uv[1, 0], uv[1, 1])
 
-    def _visible_fraction(self, visible_px: int) -> float:
+    def _visible_fraction(self, body: SimBody, visible_px: int) -> float:
         w, h = self._sil_size
         _, _, _, _, seg = pb.getCameraImage(
             w,
@@ -326,9 +390,9 @@ class Simulation(ClosedOnExit):
             self._view,
             self._sil_projection,
             renderer=pb.ER_TINY_RENDERER,
-            physicsClientId=self.silhouette_client,
+            physicsClientId=body.silhouette_client,
         )
-        whole_px = float(np.count_nonzero(np.asarray(seg) == self.silhouette_robot.body))
+        whole_px = float(np.count_nonzero(np.asarray(seg) == body.silhouette.body))
         if whole_px == 0:
             return 0.0
         return float(min(1.0, visible_px / (whole_px * self._sil_pixel_area)))
