@@ -32,6 +32,25 @@ def chromium():
             browser.close()
 
 
+@pytest.fixture
+def make_sim():
+    """Build simulations that are closed after the test, 160x120 at 10 fps by default."""
+    from camservo.sim.config import CameraConfig, SimConfig
+    from camservo.sim.world import Simulation
+
+    sims = []
+
+    def make(**kwargs):
+        kwargs.setdefault("camera", CameraConfig(width_px=160, height_px=120, fps=10))
+        sim = Simulation(SimConfig(**kwargs))
+        sims.append(sim)
+        return sim
+
+    yield make
+    for sim in sims:
+        sim.close()
+
+
 # The files whose module fixtures run for minutes (the end-to-end demo, every benchmark on
 # its tiny profile): first, so that on two workers (make test) each starts one of them
 # at once and the other tests fill the second worker beside the demo.
