@@ -40,6 +40,7 @@ LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"detect", "orient"}),
     frozenset({"perception"}),
     frozenset({"wander", "control"}),
+    frozenset({"fleet"}),
     frozenset({"sim"}),
     frozenset({"deployment"}),
     frozenset({"deploy"}),

@@ -1,0 +1,1 @@
+"""Several robots in one picture: which track is which robot, and each its own task."""

@@ -1,0 +1,195 @@
+"""Active identification: which track is which robot, found by asking each robot to move.
+
+Identical robots look the same, and marker-free trackers swap them when they cross.
+camservo commands every robot it sees, so it can ask: each robot in turn is given a small,
+safe motion (a turn on the spot, one way and back to where it faced) while every other
+robot is held still, and the track that answers is that robot. A track answers with its
+box (a long robot's outline swings about its axle, any robot's box shifts a little) and,
+where a heading network serves the robots, with its heading, which turns with the robot.
+
+A track that changed less than the settings call an answer, or not clearly more than
+another track, answers nothing: that robot stays unidentified and gets only STOP. Every
+robot is stopped when the identification ends, however it ends.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from camservo.angles import wrap_pi
+from camservo.events import EventSink, Message, Result, ignore
+from camservo.fleet.config import IdentifyConfig
+from camservo.interrupt import StopRequest
+from camservo.io.base import FrameSource, RobotLink
+from camservo.types import STOP, Box, Frame, Twist
+
+STEP = "identify"
+# The share of the motion's frames a track must have changed in, at least, for the
+# change to count: a heading network's odd flip on a robot standing still is not one.
+ANSWER_QUANTILE = 0.75
+
+
+@dataclass(frozen=True)
+class Seen:
+    """One track in one frame: its box and, where a heading network serves, its heading."""
+
+    box: Box
+    phi_rad: float | None = None
+
+
+Look = Callable[[Frame], dict[int, Seen]]
+"""A frame -> what each track (by its tracker id) shows in it; called on every frame."""
+
+
+@dataclass
+class Identification:
+    tracks: dict[str, int] = field(default_factory=dict)  # robot name -> its track id
+    unidentified: list[str] = field(default_factory=list)  # no track answered (or stopped)
+    responses: dict[str, dict[int, float]] = field(default_factory=dict)  # the last probe's
+
+
+def _box_change(reference: Box, box: Box) -> float:
+    """How far a box moved or changed shape from the reference, in robot sizes."""
+    (ru, rv), (u, v) = reference.centre_px, box.centre_px
+    change = abs(u - ru) + abs(v - rv)
+    change += abs(box.width_px - reference.width_px) + abs(box.height_px - reference.height_px)
+    return change / max(1.0, math.hypot(reference.width_px, reference.height_px))
+
+
+def response(reference: list[Seen], moving: list[Seen | None], cfg: IdentifyConfig) -> float:
+    """How clearly one track answered a probe, in units of an answer (1: just one): its
+    change from its still reference, reached in a quarter of the motion's frames at least.
+    A track not seen still, or never seen moving, answers nothing."""
+    seen = [s for s in moving if s is not None]
+    if not reference or not seen:
+        return 0.0
+    ref_box = Box.from_xyxy(np.median([s.box.xyxy_px for s in reference], axis=0))
+    box = [_box_change(ref_box, s.box) for s in seen]
+    box += [0.0] * (len(moving) - len(seen))  # a frame without the track shows no change
+    out = float(np.quantile(box, ANSWER_QUANTILE)) / cfg.box_change
+    ref_phis = [s.phi_rad for s in reference if s.phi_rad is not None]
+    if ref_phis:
+        ref_phi = math.atan2(np.mean(np.sin(ref_phis)), np.mean(np.cos(ref_phis)))
+        turned = [abs(float(wrap_pi(s.phi_rad - ref_phi))) for s in seen if s.phi_rad is not None]
+        turned += [0.0] * (len(moving) - len(turned))
+        out = max(out, float(np.quantile(turned, ANSWER_QUANTILE)) / cfg.heading_change_rad)
+    return out
+
+
+def answer(responses: dict[int, float], cfg: IdentifyConfig) -> int | None:
+    """The track that answered: the strongest, if it is an answer and clearly the
+    strongest (margin times the runner-up); None otherwise."""
+    ranked = sorted(responses.items(), key=lambda kv: -kv[1])
+    if not ranked or ranked[0][1] < 1.0:
+        return None
+    runner_up = ranked[1][1] if len(ranked) > 1 else 0.0
+    return ranked[0][0] if ranked[0][1] >= cfg.margin * runner_up else None
+
+
+def _probe_twist(t_s: float, cfg: IdentifyConfig) -> Twist:
+    """The probe's command t_s into it: still, turn one way, turn back, still."""
+    turn_s = cfg.turn_rad / cfg.omega_radps
+    if cfg.settle_s <= t_s < cfg.settle_s + turn_s:
+        return Twist(0.0, cfg.omega_radps)
+    if cfg.settle_s + turn_s <= t_s < cfg.settle_s + 2.0 * turn_s:
+        return Twist(0.0, -cfg.omega_radps)
+    return STOP
+
+
+def probe(
+    camera: FrameSource,
+    look: Look,
+    links: dict[str, RobotLink],
+    name: str,
+    cfg: IdentifyConfig,
+    stop: StopRequest | None = None,
+) -> dict[int, float] | None:
+    """Probe one robot, every other held still: each track's response; None when a stop
+    was requested before the probe ended (half a probe decides nothing)."""
+    turn_s = cfg.turn_rad / cfg.omega_radps
+    end_s = 2.0 * (cfg.settle_s + turn_s)
+    reference: dict[int, list[Seen]] = {}
+    moving: list[dict[int, Seen]] = []
+    t0_s: float | None = None
+    twist = STOP
+    while True:
+        if stop is not None and stop.requested:
+            return None
+        for other, link in links.items():
+            link.send(twist if other == name else STOP)
+        frame = camera.read()
+        t0_s = frame.t_s if t0_s is None else t0_s
+        t_s = frame.t_s - t0_s
+        seen = look(frame)
+        if t_s < cfg.settle_s:
+            for track_id, s in seen.items():
+                reference.setdefault(track_id, []).append(s)
+        else:
+            moving.append(seen)
+        if t_s >= end_s:
+            break
+        twist = _probe_twist(t_s, cfg)
+    return {
+        track_id: response(ref, [m.get(track_id) for m in moving], cfg)
+        for track_id, ref in reference.items()
+    }
+
+
+def identify(
+    camera: FrameSource,
+    look: Look,
+    links: dict[str, RobotLink],
+    cfg: IdentifyConfig,
+    names: list[str] | None = None,
+    events: EventSink = ignore,
+    stop: StopRequest | None = None,
+) -> Identification:
+    """Probe each named robot (all by default) in turn until a track answers it, at most
+    cfg.attempts times; a track answers one robot at most. Every robot stops at the end."""
+    result = Identification()
+    todo = list(names if names is not None else links)
+    try:
+        for name in todo:
+            track_id = _identify_one(camera, look, links, name, cfg, result, events, stop)
+            if track_id is None:
+                result.unidentified.append(name)
+            else:
+                result.tracks[name] = track_id
+            if stop is not None and stop.requested:
+                result.unidentified += todo[todo.index(name) + 1 :]
+                break
+    finally:
+        for link in links.values():
+            link.stop()
+    events(Result(STEP, {"tracks": result.tracks, "unidentified": result.unidentified}))
+    return result
+
+
+def _identify_one(
+    camera: FrameSource,
+    look: Look,
+    links: dict[str, RobotLink],
+    name: str,
+    cfg: IdentifyConfig,
+    result: Identification,
+    events: EventSink,
+    stop: StopRequest | None,
+) -> int | None:
+    """Probe one robot until a track not yet taken answers, at most cfg.attempts times."""
+    for attempt in range(cfg.attempts):
+        responses = probe(camera, look, links, name, cfg, stop)
+        if responses is None:
+            return None
+        for taken in result.tracks.values():
+            responses.pop(taken, None)
+        result.responses[name] = responses
+        track_id = answer(responses, cfg)
+        if track_id is not None:
+            events(Message(STEP, f"{name} is track {track_id}"))
+            return track_id
+        events(Message(STEP, f"{name}: no track answered probe {attempt + 1}", "warn"))
+    return None
