@@ -305,6 +305,17 @@ BENCHMARKS: dict[str, Benchmark] = {
             reads="the simulator",
         ),
         Benchmark(
+            "fleet",
+            "issue 29: several robots of the deployment's model in one room: the detector "
+            "on all of them, and active identification (each probed with a turn while "
+            "the others hold still)",
+            ("fleet.json",),
+            ("detect", "identify", "command"),
+            _orient,
+            deps=("orientation",),
+            reads="orientation's office_1 deployment, or --deployment (a camservo demo folder)",
+        ),
+        Benchmark(
             "deploy_time",
             "the demo's deployment on this CPU: wall time per step, the heading and path "
             "figures it deploys, and the default's training minutes and Table I medians",

@@ -1,12 +1,13 @@
 """Every robot in the picture from frame to frame: Ultralytics' ByteTrack on the boxes.
 
-(`camservo.detect.detector.RobotTracker` is the one-robot form: it picks the box of
-the one robot that is driven.) Why Ultralytics' ByteTrack: it ships with the detector camservo already runs (one vision
-stack; supervision's tracker would bring opencv-python, which clashes with the headless
-OpenCV), it is maintained, and its second association keeps a track on the low-score
-boxes of a robot half hidden by a person. It uses no appearance model, and needs none:
-identical robots look the same, so appearance could not tell them apart. Which track is
-which robot is settled by asking a robot to move and watching which box answers.
+(`camservo.detect.detector.RobotTracker` is the one-robot form: it picks the box of the
+one robot that is driven.) Why Ultralytics' ByteTrack: it ships with the detector
+camservo already runs (one vision stack; supervision's tracker would bring
+opencv-python, which clashes with the headless OpenCV), it is maintained, and its second
+association keeps a track on the low-score boxes of a robot half hidden by a person. It
+uses no appearance model, and needs none: identical robots look the same, so appearance
+could not tell them apart. Which track is which robot is settled by asking a robot to
+move and watching which box answers (camservo.fleet.identify).
 
 A track's id is the tracker's own, new for every track it starts; two robots that cross
 or touch may swap ids or get new ones. That is the ambiguity the identification handles.

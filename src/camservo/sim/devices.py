@@ -23,6 +23,8 @@ class SimCamera(FrameSource):
         self.max_frames = max_frames
         self._count = 0
         self.last_truth_for_evaluation: GroundTruth | None = None
+        # Every robot's, by name, the first's included (sim.others).
+        self.last_truths_for_evaluation: dict[str, GroundTruth] = {}
         # Set to a list, it collects the truth of every frame captured from then on.
         self.truth_log_for_evaluation: list[GroundTruth] | None = None
 
@@ -32,6 +34,7 @@ class SimCamera(FrameSource):
         index, render = self.sim.capture()
         self._count += 1
         self.last_truth_for_evaluation = render.truth
+        self.last_truths_for_evaluation = render.truths
         if self.truth_log_for_evaluation is not None:
             self.truth_log_for_evaluation.append(render.truth)
         return Frame(render.image_bgr, self.sim.t_s, index)

@@ -1,0 +1,36 @@
+"""What every track shows in a frame: the detector's boxes, tracked, and each box's
+heading where the heading network is sure of it."""
+
+from __future__ import annotations
+
+from camservo.detect.detector import Detector
+from camservo.fleet.identify import Seen
+from camservo.orient.estimator import OrientationEstimator
+from camservo.perception.robot_tracks import MultiRobotTracker
+from camservo.types import Frame
+
+
+class TrackLook:
+    """A `Look` (camservo.fleet.identify): detect, track, and estimate each track's
+    heading in one batch. A heading below min_confidence is left out: an unsure heading
+    must not answer a probe, nor hide an answer."""
+
+    def __init__(
+        self,
+        detector: Detector,
+        tracker: MultiRobotTracker,
+        estimator: OrientationEstimator | None = None,
+        min_confidence: float = 0.5,
+    ) -> None:
+        self.detector, self.tracker, self.estimator = detector, tracker, estimator
+        self.min_confidence = min_confidence
+
+    def __call__(self, frame: Frame) -> dict[int, Seen]:
+        tracks = self.tracker.update(self.detector.detect(frame))
+        if self.estimator is None or not tracks:
+            return {t.track_id: Seen(t.box) for t in tracks}
+        headings = self.estimator.estimate_batch(frame, [t.box for t in tracks])
+        return {
+            t.track_id: Seen(t.box, phi if confidence >= self.min_confidence else None)
+            for t, (phi, confidence) in zip(tracks, headings, strict=True)
+        }
