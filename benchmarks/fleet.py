@@ -10,6 +10,13 @@ active identification.
   robot probed in turn (`camservo.fleet.identify`). A robot is identified right when its
   track's box, a frame later, is that robot's true box (IoU 0.5 or more), wrong when it
   is another's.
+- crossings: runs of 2 robots on straight taped tracks 3.4 m long that cross in their
+  middles at a seeded place and angle (60 to 120 degrees), both put down on their starts
+  at once, driven by `camservo.fleet.run.run_fleet` with the deployment's follower and
+  safety settings; each path read from the detector's box on the robot put on its
+  corners. Per run: whether both reached their last corners, the commands sent to a
+  robot while its pose was another robot's box (IoU under 0.5 with its own true box),
+  and the closest distance between the robots' middles (truth).
 
 The detector and heading network are a deployment's: orientation's office_1 default
 model, or `--deployment DIR` (a `camservo demo` folder, for instance).
@@ -34,10 +41,12 @@ from benchmarks.common import add_profile_args, orient_work, results_file
 from benchmarks.heading_trust import source_deployment
 
 PROFILES = {
-    "full": {"scenes": 12, "frames": 5, "runs": 10, "robots": 3},
-    "quick": {"scenes": 4, "frames": 3, "runs": 3, "robots": 3},
-    "tiny": {"scenes": 1, "frames": 2, "runs": 1, "robots": 2},
+    "full": {"scenes": 12, "frames": 5, "runs": 10, "robots": 3, "crossings": 20, "max_s": 150},
+    "quick": {"scenes": 4, "frames": 3, "runs": 3, "robots": 3, "crossings": 3, "max_s": 150},
+    "tiny": {"scenes": 1, "frames": 2, "runs": 1, "robots": 2, "crossings": 1, "max_s": 3},
 }
+PARTS = ("detect", "identify", "crossings")
+HALF_TRACK_M = 1.7
 MIN_APART_M = 1.0
 IOU = 0.5
 
@@ -152,6 +161,116 @@ def identify_part(base, detector, estimator, prof: dict) -> dict:
     }
 
 
+def crossing_tracks(room: str, rng: np.random.Generator) -> dict[str, list[tuple[float, float]]]:
+    """Two straight tracks that cross in their middles, inside the room's drive area."""
+    from camservo.sim.rooms import get_room
+
+    x_lo, y_lo, x_hi, y_hi = get_room(room).drive_area
+    while True:
+        cx, cy = float(rng.uniform(x_lo, x_hi)), float(rng.uniform(y_lo, y_hi))
+        a = float(rng.uniform(-math.pi, math.pi))
+        b = a + math.radians(float(rng.uniform(60.0, 120.0)))
+        tracks = {
+            name: [
+                (cx - HALF_TRACK_M * math.cos(t), cy - HALF_TRACK_M * math.sin(t)),
+                (cx + HALF_TRACK_M * math.cos(t), cy + HALF_TRACK_M * math.sin(t)),
+            ]
+            for name, t in (("robot1", a), ("robot2", b))
+        }
+        ends = [p for corners in tracks.values() for p in corners]
+        if all(x_lo <= x <= x_hi and y_lo <= y <= y_hi for x, y in ends):
+            return tracks
+
+
+class CrossingWatch:
+    """Per loop step: the closest distance between the robots' middles, and the commands
+    sent to a robot while its pose was not its own box (truth)."""
+
+    def __init__(self, sim, camera) -> None:
+        self.sim, self.camera = sim, camera
+        self.closest_m, self.wrong_commands, self.commands = math.inf, 0, 0
+
+    def __call__(self, step) -> None:
+        a, b = (self.sim.body(n).state for n in self.sim.robot_names)
+        self.closest_m = min(self.closest_m, math.hypot(a.x_m - b.x_m, a.y_m - b.y_m))
+        truths = self.camera.last_truths_for_evaluation
+        for name, pose in step.poses.items():
+            if pose is None or step.commands[name].is_zero:
+                continue
+            self.commands += 1
+            own = truths[name].box
+            self.wrong_commands += own is None or pose.box.iou(own) < IOU
+
+
+def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
+    from camservo.control.follower import PathFollower
+    from camservo.fleet.config import FleetConfig
+    from camservo.fleet.look import TrackLook
+    from camservo.fleet.run import FleetRobot, run_fleet
+    from camservo.perception.config import TrackerConfig
+    from camservo.perception.robot_tracks import MultiRobotTracker
+    from camservo.sim.config import OtherRobotConfig
+    from camservo.sim.devices import SimRobot, open_sim_devices
+    from camservo.sim.tape import path_from_taped_corners, yaw_towards
+
+    base = deploy_cfg.sim.model_copy(update={"clock": "lockstep"})
+    tracks = crossing_tracks(base.room, np.random.default_rng(200 + run))
+    x_lo, y_lo, *_ = _drive_area(base.room)
+    # robot2 waits in a corner of the drive area while robot1's path is read.
+    spare = OtherRobotConfig(name="robot2", robot=base.robot, start_xy_m=(x_lo, y_lo))
+    sim_cfg = base.model_copy(update={"seed": 200 + run, "others": [spare]})
+    with open_sim_devices(sim_cfg) as devices:
+        sim, camera = devices.sim, devices.camera
+        paths = {
+            n: path_from_taped_corners(sim, camera, detector, c, "centre", n)
+            for n, c in tracks.items()
+        }
+        for name, (start, end) in tracks.items():
+            sim.place_robot(*start, yaw_towards(start, end), name)
+        robots = [
+            FleetRobot(n, SimRobot(sim, n), PathFollower(p, deploy_cfg.follow, p.robot_size_px))
+            for n, p in paths.items()
+        ]
+        tracker = MultiRobotTracker(TrackerConfig(), base.camera.fps)
+        look = TrackLook(detector, tracker, estimator, deploy_cfg.safety.min_heading_confidence)
+        watch = CrossingWatch(sim, camera)
+        wall0 = time.monotonic()
+        summary = run_fleet(
+            camera, robots, look, FleetConfig(), deploy_cfg.safety, prof["max_s"], watch
+        )
+    return {
+        "completed": summary.completed,
+        "fault": summary.fault,
+        "wrong_commands": watch.wrong_commands,
+        "commands": watch.commands,
+        "closest_m": round(watch.closest_m, 3),
+        "identifications": summary.identifications,
+        "sim_s": round(summary.seconds, 1),
+        "wall_s": round(time.monotonic() - wall0, 1),
+    }
+
+
+def _drive_area(room: str) -> tuple[float, float, float, float]:
+    from camservo.sim.rooms import get_room
+
+    return get_room(room).drive_area
+
+
+def crossings_part(deploy_cfg, detector, estimator, prof: dict) -> dict:
+    runs = []
+    for run in range(prof["crossings"]):
+        runs.append(crossing_run(deploy_cfg, detector, estimator, prof, run))
+        print(f"crossing {run}: {runs[-1]}", flush=True)
+    return {
+        "runs": len(runs),
+        "completed": sum(r["completed"] for r in runs),
+        "wrong_commands": sum(r["wrong_commands"] for r in runs),
+        "commands": sum(r["commands"] for r in runs),
+        "closest_m": min(r["closest_m"] for r in runs),
+        "per_run": runs,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     from camservo.deployment import open_deployment
     from camservo.detect.steps import load_whole_frame_detector
@@ -161,27 +280,31 @@ def main(argv: list[str] | None = None) -> int:
     add_profile_args(parser)
     parser.add_argument("--deployment", type=Path, help="its detector and heading network")
     parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
+    parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS))
     args = parser.parse_args(argv)
     prof = PROFILES[args.profile]
     args.orient_work = args.orient_work or orient_work(args.profile)
     source, model = source_deployment(args, "office_1")
     deploy = open_deployment(source)
-    base = deploy.load_config().sim.model_copy(update={"clock": "lockstep"})
+    deploy_cfg = deploy.load_config()
+    base = deploy_cfg.sim.model_copy(update={"clock": "lockstep"})
     detector = load_whole_frame_detector(deploy)
     estimator = load_estimator(model)
-    results = {
-        "room": base.room,
-        "robot": base.robot,
-        "deployment": str(source),
-        "detect": detect_part(base, detector, prof),
-        "identify": identify_part(base, detector, estimator, prof),
-        "command": "python -m benchmarks.fleet",
-    }
     out = results_file(args, "fleet")
+    results = json.loads(out.read_text()) if out.exists() else {}
+    results |= {"room": base.room, "robot": base.robot, "deployment": str(source)}
+    if "detect" in args.parts:
+        results["detect"] = detect_part(base, detector, prof)
+    if "identify" in args.parts:
+        results["identify"] = identify_part(base, detector, estimator, prof)
+    if "crossings" in args.parts:
+        results["crossings"] = crossings_part(deploy_cfg, detector, estimator, prof)
+    results["command"] = "python -m benchmarks.fleet"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
-    print(json.dumps({k: v for k, v in results.items() if k != "identify"}, indent=1))
-    print(json.dumps({k: v for k, v in results["identify"].items() if k != "per_run"}))
+    for part in PARTS:
+        if part in results:
+            print(part, json.dumps({k: v for k, v in results[part].items() if k != "per_run"}))
     return 0
 
 

@@ -6,50 +6,17 @@ import math
 
 import pytest
 
-from camservo.detect.detector import Detection
 from camservo.fleet.config import IdentifyConfig
 from camservo.fleet.identify import Seen, answer, identify, response
 from camservo.interrupt import StopRequest
-from camservo.io.base import FrameSource, RobotLink
-from camservo.perception.config import TrackerConfig
-from camservo.perception.robot_tracks import MultiRobotTracker
+from camservo.io.base import RobotLink
 from camservo.sim.config import CameraConfig, OtherRobotConfig
 from camservo.sim.devices import SimRobot
-from camservo.types import STOP, Box, Frame, Twist
+from camservo.types import STOP, Box, Twist
+from fleetkit import TruthEye, TruthLook
 
 FPS = 10.0
 CFG = IdentifyConfig()
-
-
-class TruthEye(FrameSource):
-    """The simulator's frames, keeping every robot's truth of the last one (test code)."""
-
-    def __init__(self, sim):
-        self.sim, self.truths = sim, {}
-
-    def read(self):
-        index, render = self.sim.capture()
-        self.truths = render.truths
-        return Frame(render.image_bgr, self.sim.t_s, index)
-
-
-class Looker:
-    """ByteTrack on the true boxes, each track's true heading beside it (or none)."""
-
-    def __init__(self, eye, headings=True):
-        self.eye, self.headings = eye, headings
-        self.tracker = MultiRobotTracker(TrackerConfig(), FPS)
-        self.truth_of_track = {}
-
-    def __call__(self, frame):
-        truths = [t for t in self.eye.truths.values() if t.box is not None]
-        tracks = self.tracker.update([Detection(t.box, 0.9) for t in truths])
-        seen = {}
-        for track in tracks:
-            truth = truths[track.detection]
-            self.truth_of_track[track.track_id] = truth
-            seen[track.track_id] = Seen(track.box, truth.phi_image_rad if self.headings else None)
-        return seen
 
 
 class Recording(RobotLink):
@@ -89,13 +56,13 @@ def links_of(sim, dead=()):
 def assert_each_track_is_its_robot(found, looker, eye):
     """The track each robot got shows that robot's own true box in the last frame."""
     for name, track_id in found.tracks.items():
-        assert looker.truth_of_track[track_id].box == eye.truths[name].box, name
+        assert looker.truth_of_track[track_id] == (name, eye.truths[name]), name
 
 
 def test_identical_robots_are_told_apart_by_their_turning_headings(make_sim):
     sim = fleet(make_sim)
     eye = TruthEye(sim)
-    looker = Looker(eye)
+    looker = TruthLook(eye)
     links = links_of(sim)
     found = identify(eye, looker, links, CFG)
     assert sorted(found.tracks) == ["robot1", "robot2", "robot3"] and not found.unidentified
@@ -110,7 +77,7 @@ def test_identical_robots_are_told_apart_by_their_turning_headings(make_sim):
 def test_long_robots_answer_with_their_boxes_alone(make_sim):
     sim = fleet(make_sim, robot="longbot")
     eye = TruthEye(sim)
-    looker = Looker(eye, headings=False)
+    looker = TruthLook(eye, headings=False)
     found = identify(eye, looker, links_of(sim), CFG)
     assert sorted(found.tracks) == ["robot1", "robot2", "robot3"]
     assert_each_track_is_its_robot(found, looker, eye)
@@ -120,7 +87,7 @@ def test_only_the_probed_robot_is_told_to_move(make_sim):
     sim = fleet(make_sim)
     eye = TruthEye(sim)
     links = links_of(sim)
-    identify(eye, Looker(eye), links, CFG, names=["robot2"])
+    identify(eye, TruthLook(eye), links, CFG, names=["robot2"])
     assert any(not t.is_zero for t in links["robot2"].sent)
     assert all(t.is_zero for t in links["robot1"].sent + links["robot3"].sent)
 
@@ -128,7 +95,7 @@ def test_only_the_probed_robot_is_told_to_move(make_sim):
 def test_a_robot_that_does_not_turn_is_left_unidentified_and_stopped(make_sim):
     sim = fleet(make_sim)
     eye = TruthEye(sim)
-    looker = Looker(eye)
+    looker = TruthLook(eye)
     links = links_of(sim, dead=("robot3",))  # its commands go nowhere
     found = identify(eye, looker, links, IdentifyConfig(attempts=1))
     assert found.unidentified == ["robot3"]
@@ -140,7 +107,7 @@ def test_a_robot_that_does_not_turn_is_left_unidentified_and_stopped(make_sim):
 def test_a_stop_request_ends_it_with_every_robot_stopped(make_sim):
     sim = fleet(make_sim)
     eye = TruthEye(sim)
-    stop, looker = StopRequest(), Looker(eye)
+    stop, looker = StopRequest(), TruthLook(eye)
 
     def look_then_stop(frame):
         if frame.index == 12:  # mid-turn of the first robot

@@ -35,10 +35,12 @@ ANSWER_QUANTILE = 0.75
 
 @dataclass(frozen=True)
 class Seen:
-    """One track in one frame: its box and, where a heading network serves, its heading."""
+    """One track in one frame: its box, its detection score and, where a heading network
+    serves and is sure, its heading."""
 
     box: Box
     phi_rad: float | None = None
+    score: float = 1.0
 
 
 Look = Callable[[Frame], dict[int, Seen]]
@@ -147,14 +149,16 @@ def identify(
     names: list[str] | None = None,
     events: EventSink = ignore,
     stop: StopRequest | None = None,
+    taken: frozenset[int] = frozenset(),
 ) -> Identification:
     """Probe each named robot (all by default) in turn until a track answers it, at most
-    cfg.attempts times; a track answers one robot at most. Every robot stops at the end."""
+    cfg.attempts times; a track answers one robot at most, and none of taken (the tracks
+    of robots known already). Every robot stops at the end."""
     result = Identification()
     todo = list(names if names is not None else links)
     try:
         for name in todo:
-            track_id = _identify_one(camera, look, links, name, cfg, result, events, stop)
+            track_id = _identify_one(camera, look, links, name, cfg, result, events, stop, taken)
             if track_id is None:
                 result.unidentified.append(name)
             else:
@@ -178,14 +182,15 @@ def _identify_one(
     result: Identification,
     events: EventSink,
     stop: StopRequest | None,
+    taken: frozenset[int],
 ) -> int | None:
     """Probe one robot until a track not yet taken answers, at most cfg.attempts times."""
     for attempt in range(cfg.attempts):
         responses = probe(camera, look, links, name, cfg, stop)
         if responses is None:
             return None
-        for taken in result.tracks.values():
-            responses.pop(taken, None)
+        for track_id in {*taken, *result.tracks.values()}:
+            responses.pop(track_id, None)
         result.responses[name] = responses
         track_id = answer(responses, cfg)
         if track_id is not None:

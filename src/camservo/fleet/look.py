@@ -28,9 +28,9 @@ class TrackLook:
     def __call__(self, frame: Frame) -> dict[int, Seen]:
         tracks = self.tracker.update(self.detector.detect(frame))
         if self.estimator is None or not tracks:
-            return {t.track_id: Seen(t.box) for t in tracks}
+            return {t.track_id: Seen(t.box, score=t.score) for t in tracks}
         headings = self.estimator.estimate_batch(frame, [t.box for t in tracks])
         return {
-            t.track_id: Seen(t.box, phi if confidence >= self.min_confidence else None)
+            t.track_id: Seen(t.box, phi if confidence >= self.min_confidence else None, t.score)
             for t, (phi, confidence) in zip(tracks, headings, strict=True)
         }

@@ -45,19 +45,36 @@ def yaw_towards(a: Point, b: Point) -> float:
 
 
 def path_from_taped_corners(
-    sim: Simulation, camera: FrameSource, detector: Detector, corners_m: list[Point], point: str
+    sim: Simulation,
+    camera: FrameSource,
+    detector: Detector,
+    corners_m: list[Point],
+    point: str,
+    robot: str | None = None,
 ) -> ImagePath:
     """The robot put on each corner and its detected box read: facing along the segment
     it arrives by, and at the inner corners also facing the one it leaves by (the box
     moves when the robot turns on the spot; ImagePath.leaving_px). The path keeps the
-    mean box size of these readings (the plain controller's one scale) as robot_size_px."""
+    mean box size of these readings (the plain controller's one scale) as robot_size_px.
+
+    robot: which of several robots (by name; the first by default). The person who
+    carried it knows which box is theirs: the one on its true box (camera: a SimCamera)."""
     sizes: list[float] = []
 
     def read(k: int, towards: Point, away_from: Point) -> tuple[float, float]:
         corner = corners_m[k]
-        sim.place_robot(corner[0], corner[1], yaw_towards(away_from, towards))
+        sim.place_robot(corner[0], corner[1], yaw_towards(away_from, towards), robot)
         frame: Frame = camera.read()
-        chosen = RobotTracker().choose(detector.detect(frame))
+        detections = detector.detect(frame)
+        if robot is None:
+            chosen = RobotTracker().choose(detections)
+        else:
+            true_box = camera.last_truths_for_evaluation[robot].box
+            chosen = max(
+                (d for d in detections if true_box is not None and d.box.iou(true_box) >= 0.5),
+                key=lambda d: d.box.iou(true_box),
+                default=None,
+            )
         if chosen is None:
             raise CamservoError(f"the detector does not see the robot on taped corner {k} {corner}")
         sizes.append(box_size_px(chosen.box))
