@@ -199,7 +199,7 @@ class CrossingWatch:
                 continue
             self.commands += 1
             own = truths[name].box
-            self.wrong_commands += own is None or pose.box.iou(own) < IOU
+            self.wrong_commands += int(own is None or pose.box.iou(own) < IOU)
 
 
 def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
