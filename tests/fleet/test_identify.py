@@ -59,6 +59,7 @@ def assert_each_track_is_its_robot(found, looker, eye):
         assert looker.truth_of_track[track_id] == (name, eye.truths[name]), name
 
 
+@pytest.mark.slow
 def test_identical_robots_are_told_apart_by_their_turning_headings(make_sim):
     sim = fleet(make_sim)
     eye = TruthEye(sim)
@@ -74,6 +75,7 @@ def test_identical_robots_are_told_apart_by_their_turning_headings(make_sim):
         assert sim.body(name).state.yaw_rad == pytest.approx(math.radians(yaw), abs=0.15)
 
 
+@pytest.mark.slow
 def test_long_robots_answer_with_their_boxes_alone(make_sim):
     sim = fleet(make_sim, robot="longbot")
     eye = TruthEye(sim)
@@ -92,6 +94,7 @@ def test_only_the_probed_robot_is_told_to_move(make_sim):
     assert all(t.is_zero for t in links["robot1"].sent + links["robot3"].sent)
 
 
+@pytest.mark.slow
 def test_a_robot_that_does_not_turn_is_left_unidentified_and_stopped(make_sim):
     sim = fleet(make_sim)
     eye = TruthEye(sim)

@@ -105,6 +105,7 @@ class Dead(SimRobot):
         return twist
 
 
+@pytest.mark.slow
 def test_a_robot_that_never_answers_gets_only_stop_and_the_run_gives_up(make_sim):
     sim, eye, paths = crossing(make_sim)
     dead = Dead(sim, "robot2")

@@ -67,6 +67,7 @@ def test_the_truth_names_each_robots_own_box(make_sim):
     assert render.truths["robot2"].box.area_px2 < render.truths["robot1"].box.area_px2
 
 
+@pytest.mark.slow
 def test_the_first_robot_is_what_it_was_alone(make_sim):
     """The seeded streams of one robot alone stay its own when others join."""
     alone = two_robots(make_sim, others=[])
@@ -77,6 +78,7 @@ def test_the_first_robot_is_what_it_was_alone(make_sim):
     assert (a.x_m, a.y_m, a.yaw_rad) == (b.x_m, b.y_m, b.yaw_rad)
 
 
+@pytest.mark.slow
 def test_a_robot_driven_into_another_stops_at_its_bumper(make_sim):
     sim = two_robots(make_sim, start_yaw_deg=180.0)  # robot1 faces robot2, 2.5 m away
     closest = []
