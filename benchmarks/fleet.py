@@ -115,7 +115,6 @@ def detect_part(base, detector, prof: dict) -> dict:
 
 
 def identify_run(base, detector, estimator, prof: dict, run: int) -> dict:
-    from camservo.control.config import SafetyConfig
     from camservo.fleet.config import IdentifyConfig
     from camservo.fleet.identify import identify
     from camservo.fleet.look import TrackLook
@@ -127,7 +126,7 @@ def identify_run(base, detector, estimator, prof: dict, run: int) -> dict:
     with open_sim_devices(scene_config(base, spots, 100 + run)) as devices:
         sim, camera = devices.sim, devices.camera
         tracker = MultiRobotTracker(TrackerConfig(), base.camera.fps)
-        look = TrackLook(detector, tracker, estimator, SafetyConfig().min_heading_confidence)
+        look = TrackLook(detector, tracker, estimator)
         links = {name: SimRobot(sim, name) for name in sim.robot_names}
         t0_s, wall0 = sim.t_s, time.monotonic()
         found = identify(camera, look, links, IdentifyConfig())
@@ -232,7 +231,7 @@ def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
             for n, p in paths.items()
         ]
         tracker = MultiRobotTracker(TrackerConfig(), base.camera.fps)
-        look = TrackLook(detector, tracker, estimator, deploy_cfg.safety.min_heading_confidence)
+        look = TrackLook(detector, tracker, estimator)
         watch = CrossingWatch(sim, camera)
         wall0 = time.monotonic()
         summary = run_fleet(

@@ -1,4 +1,4 @@
-"""TrackLook: the tracks of a frame's boxes, each with its heading where it is sure."""
+"""TrackLook: the tracks of a frame's boxes, each with its heading and its confidence."""
 
 import numpy as np
 
@@ -17,7 +17,7 @@ class Fixed(Detector):
 
 
 class Headings:
-    """The first box is seen sure at 1.0 rad, the second unsure."""
+    """The first box is seen sure at 1.0 rad, the second unsure at 2.0."""
 
     def estimate_batch(self, frame, boxes):
         return [(1.0, 0.9) if b == BOXES[0] else (2.0, 0.1) for b in boxes]
@@ -27,11 +27,11 @@ def frame(k):
     return Frame(np.zeros((120, 160, 3), np.uint8), 0.1 * k, k)
 
 
-def test_an_unsure_heading_is_left_out():
-    look = TrackLook(Fixed(), MultiRobotTracker(TrackerConfig(), 10.0), Headings(), 0.5)
+def test_each_track_has_its_heading_and_confidence():
+    look = TrackLook(Fixed(), MultiRobotTracker(TrackerConfig(), 10.0), Headings())
     seen = look(frame(0))
-    by_box = {s.box: s.phi_rad for s in seen.values()}
-    assert by_box == {BOXES[0]: 1.0, BOXES[1]: None}
+    by_box = {s.box: (s.phi_rad, s.confidence) for s in seen.values()}
+    assert by_box == {BOXES[0]: (1.0, 0.9), BOXES[1]: (2.0, 0.1)}
     assert set(look(frame(1))) == set(seen)  # the same tracks on the next frame
 
 

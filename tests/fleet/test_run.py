@@ -115,7 +115,7 @@ def test_a_robot_that_never_answers_gets_only_stop_and_the_run_gives_up(make_sim
         eye, fleet_of(sim, paths, links), TruthLook(eye), FleetConfig(), safety, 60.0
     )
     assert not summary.completed
-    assert summary.fault.startswith("robot2: gave up") and "not identified" in summary.fault
+    assert summary.fault == "robot2: not identified: no track answered 3 rounds"
     # Only its probes' turns were asked of it; nothing of its path.
     assert all(t.v_mps == 0.0 for t in dead.sent) and dead.sent[-1] == STOP
 

@@ -30,6 +30,13 @@ class IdentifyConfig(ConfigModel):
     heading_change_rad: float = Field(
         0.12, gt=0, le=3.2, description="a heading that turns by this much answers"
     )
+    # Lower than the controller's bar (safety.min_heading_confidence): a probe watches
+    # the heading change, and a heading right but unsure turns with the robot too (in
+    # office_1 a turtlebot2 side-on at the room's middle was read within 6 degrees at
+    # a confidence of 0.36 to 0.39).
+    min_heading_confidence: float = Field(
+        0.2, ge=0, le=1, description="headings at least this sure answer a probe"
+    )
     margin: float = Field(
         2.0, ge=1, le=100, description="the answer must be this many times the runner-up's"
     )
@@ -72,6 +79,12 @@ class FleetConfig(ConfigModel):
         gt=0,
         le=30,
         description="a robot whose track is unseen this long is no longer identified",
+    )
+    identify_rounds: int = Field(
+        3,
+        ge=1,
+        le=100,
+        description="rounds of probes that leave a robot unidentified before the run ends",
     )
     touch_iou: float = Field(
         0.0,

@@ -36,11 +36,12 @@ ANSWER_QUANTILE = 0.75
 @dataclass(frozen=True)
 class Seen:
     """One track in one frame: its box, its detection score and, where a heading network
-    serves and is sure, its heading."""
+    serves, its heading and the network's confidence in it."""
 
     box: Box
     phi_rad: float | None = None
     score: float = 1.0
+    confidence: float = 1.0
 
 
 Look = Callable[[Frame], dict[int, Seen]]
@@ -73,13 +74,21 @@ def response(reference: list[Seen], moving: list[Seen | None], cfg: IdentifyConf
     box = [_box_change(ref_box, s.box) for s in seen]
     box += [0.0] * (len(moving) - len(seen))  # a frame without the track shows no change
     out = float(np.quantile(box, ANSWER_QUANTILE)) / cfg.box_change
-    ref_phis = [s.phi_rad for s in reference if s.phi_rad is not None]
+    ref_phis = [s.phi_rad for s in reference if _heading(s, cfg) is not None]
     if ref_phis:
         ref_phi = math.atan2(np.mean(np.sin(ref_phis)), np.mean(np.cos(ref_phis)))
-        turned = [abs(float(wrap_pi(s.phi_rad - ref_phi))) for s in seen if s.phi_rad is not None]
+        turned = [
+            abs(float(wrap_pi(s.phi_rad - ref_phi))) for s in seen if _heading(s, cfg) is not None
+        ]
         turned += [0.0] * (len(moving) - len(turned))
         out = max(out, float(np.quantile(turned, ANSWER_QUANTILE)) / cfg.heading_change_rad)
     return out
+
+
+def _heading(seen: Seen, cfg: IdentifyConfig) -> float | None:
+    """The heading, where the network is sure enough of it to watch it turn."""
+    ok = seen.phi_rad is not None and seen.confidence >= cfg.min_heading_confidence
+    return seen.phi_rad if ok else None
 
 
 def answer(responses: dict[int, float], cfg: IdentifyConfig) -> int | None:

@@ -12,18 +12,15 @@ from camservo.types import Frame
 
 class TrackLook:
     """A `Look` (camservo.fleet.identify): detect, track, and estimate each track's
-    heading in one batch. A heading below min_confidence is left out: an unsure heading
-    must not answer a probe, nor hide an answer."""
+    heading in one batch, with the network's confidence (each user has its own bar)."""
 
     def __init__(
         self,
         detector: Detector,
         tracker: MultiRobotTracker,
         estimator: OrientationEstimator | None = None,
-        min_confidence: float = 0.5,
     ) -> None:
         self.detector, self.tracker, self.estimator = detector, tracker, estimator
-        self.min_confidence = min_confidence
 
     def __call__(self, frame: Frame) -> dict[int, Seen]:
         tracks = self.tracker.update(self.detector.detect(frame))
@@ -31,6 +28,6 @@ class TrackLook:
             return {t.track_id: Seen(t.box, score=t.score) for t in tracks}
         headings = self.estimator.estimate_batch(frame, [t.box for t in tracks])
         return {
-            t.track_id: Seen(t.box, phi if confidence >= self.min_confidence else None, t.score)
+            t.track_id: Seen(t.box, phi, t.score, confidence)
             for t, (phi, confidence) in zip(tracks, headings, strict=True)
         }

@@ -50,6 +50,7 @@ class _Member:
     last_seen_s: float | None = None
     sent: Twist = STOP
     faulted_since_s: float | None = None
+    failed_rounds: int = 0  # identification rounds that left it unidentified
 
     @property
     def name(self) -> str:
@@ -119,9 +120,10 @@ def run_fleet(
                 fault = _drive(members, poses, now_s, frame, cfg, safety_cfg, on_step)
                 summary.frames += frame is not None
                 if fault is None and _free_track_to_probe(members, seen, cfg):
-                    summary.identifications += _identify_unknown(
+                    found, fault = _identify_unknown(
                         camera, look, links, members, cfg, events, stop
                     )
+                    summary.identifications += found
                 summary.seconds = now_s - t0_s
                 if fault is not None:
                     summary.fault = fault
@@ -157,20 +159,28 @@ def _identify_unknown(
     cfg: FleetConfig,
     events: EventSink,
     stop: StopRequest,
-) -> int:
-    """Probe the robots without a track, every robot held still; the number identified."""
+) -> tuple[int, str | None]:
+    """Probe the robots without a track, every robot held still: the number identified,
+    and the fault when a robot has stayed unidentified for cfg.identify_rounds rounds.
+    The time spent probing does not count towards a robot's safety.give_up_s."""
     unknown = [m for m in members if m.track_id is None]
     owned = frozenset(m.track_id for m in members if m.track_id is not None)
     found = identify(
         camera, look, links, cfg.identify, [m.name for m in unknown], events, stop, owned
     )
+    fault = None
     for m in members:
         m.sent = STOP  # identify() stopped every robot
         m.limiter.limit(camera.now_s(), STOP)
         if m.name in found.tracks:
             m.track_id, m.last_seen_s = found.tracks[m.name], camera.now_s()
-            m.faulted_since_s = None
-    return len(found.tracks)
+            m.faulted_since_s, m.failed_rounds = None, 0
+        elif m.name in found.unidentified:
+            m.failed_rounds += 1
+            m.faulted_since_s = camera.now_s()
+            if m.failed_rounds >= cfg.identify_rounds and fault is None:
+                fault = f"{m.name}: not identified: no track answered {m.failed_rounds} rounds"
+    return len(found.tracks), fault
 
 
 def _free_track_to_probe(members: list[_Member], seen: dict[int, Seen], cfg: FleetConfig) -> bool:
@@ -205,14 +215,14 @@ def _lose_identities(
 
 
 def _poses(members: list[_Member], seen: dict[int, Seen], t_s: float) -> dict[str, RobotPose]:
-    """Each known robot's pose this frame; an unsure heading is a pose with confidence 0."""
+    """Each known robot's pose this frame; no heading network: a heading of confidence 0."""
     poses = {}
     for m in members:
         s = seen.get(m.track_id) if m.track_id is not None else None
         if s is None:
             continue
         u, v = s.box.centre_px
-        phi, confidence = (s.phi_rad, 1.0) if s.phi_rad is not None else (0.0, 0.0)
+        phi, confidence = (s.phi_rad, s.confidence) if s.phi_rad is not None else (0.0, 0.0)
         poses[m.name] = RobotPose(u, v, phi, s.box, t_s, s.score, confidence)
     return poses
 
