@@ -109,15 +109,18 @@ def run_fleet(
     try:
         with stop_on_signals() as signals:
             stop = _AnyStop([r for r in (signals, stop_request) if r is not None])
-            t0_s = None
+            t0_s = last_frame_t_s = None
             while not stop.requested:
                 frame = camera.read_within(safety_cfg.frame_timeout_s)
+                if frame is not None and frame.t_s == last_frame_t_s:
+                    frame = None  # a live source's newest frame, handed out again
+                last_frame_t_s = frame.t_s if frame is not None else last_frame_t_s
                 now_s = camera.now_s()
                 t0_s = now_s if t0_s is None else t0_s
                 seen = look(frame) if frame is not None else {}
                 _lose_identities(members, seen, now_s, cfg)
                 poses = _poses(members, seen, frame.t_s if frame is not None else now_s)
-                fault = _drive(members, poses, now_s, frame, cfg, safety_cfg, on_step)
+                fault = _drive(members, poses, now_s, last_frame_t_s, cfg, safety_cfg, on_step)
                 summary.frames += frame is not None
                 if fault is None and _free_track_to_probe(members, seen, cfg):
                     found, fault = _identify_unknown(
@@ -237,14 +240,14 @@ def _drive(
     members: list[_Member],
     poses: dict[str, RobotPose],
     now_s: float,
-    frame,
+    frame_t_s: float | None,
     cfg: FleetConfig,
     safety_cfg: SafetyConfig,
     on_step: Callable[[FleetStep], None] | None,
 ) -> str | None:
-    """One command to every robot; the fault that ends the run, if any."""
+    """One command to every robot (frame_t_s: the newest frame's time, None before the
+    first); the fault that ends the run, if any."""
     gives = give_way({n: p.box for n, p in poses.items()}, _ranked(members), cfg.separation)
-    frame_t_s = frame.t_s if frame is not None else None
     reasons: dict[str, str | None] = {}
     fault = None
     for m in members:
