@@ -9,11 +9,12 @@ import pytest
 from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.control.follower import PathFollower
 from camservo.fleet.config import FleetConfig
+from camservo.fleet.identify import Seen
 from camservo.fleet.run import FleetRobot, run_fleet
 from camservo.interrupt import StopRequest
 from camservo.sim.config import CameraConfig, OtherRobotConfig
 from camservo.sim.devices import SimRobot
-from camservo.types import STOP
+from camservo.types import STOP, Twist
 from fleetkit import TruthEye, TruthLook, truth_path
 
 FPS = 10.0
@@ -135,3 +136,34 @@ def test_a_stop_request_stops_every_robot(make_sim):
     assert summary.interrupted and not summary.completed
     for robot in robots:
         assert robot.link.last_sent == STOP
+
+
+class UnsureOf(TruthLook):
+    """The perfect eye, unsure of one robot's heading: sure enough for a probe (0.2), not
+    for the controller (safety.min_heading_confidence, 0.5)."""
+
+    def __init__(self, eye, name):
+        super().__init__(eye)
+        self.name = name
+
+    def __call__(self, frame):
+        seen = super().__call__(frame)
+        for track_id, s in seen.items():
+            if self.truth_of_track[track_id][0] == self.name:
+                seen[track_id] = Seen(s.box, s.phi_rad, s.score, confidence=0.3)
+        return seen
+
+
+def test_a_robot_unsure_of_its_heading_turns_slowly_on_the_spot_as_one_robot_does(make_sim):
+    sim, eye, paths = crossing(make_sim)
+    safety = SafetyConfig()
+    commands = []
+    summary = run_fleet(
+        eye, fleet_of(sim, paths), UnsureOf(eye, "robot2"), FleetConfig(), safety, 12.0,
+        lambda step: commands.append((step.commands, step.reasons)),
+    )  # fmt: skip
+    assert summary.identifications == 2  # a probe watches headings from 0.2 on
+    unsure = [c["robot2"] for c, r in commands if (r["robot2"] or "").startswith("low heading")]
+    assert Twist(0.0, safety.unsure_turn_omega_radps) in unsure
+    assert all(t.v_mps == 0.0 for t in unsure)
+    assert any(c["robot1"].v_mps > 0 for c, _ in commands)  # the other drives on

@@ -17,7 +17,7 @@ from camservo.control.config import SafetyConfig
 from camservo.control.flip_gate import FlipGate
 from camservo.control.follower import PathFollower
 from camservo.control.heading_filter import HeadingFilter
-from camservo.control.safety import CommandLimiter, SafetyMonitor
+from camservo.control.safety import CommandLimiter, SafetyMonitor, standstill
 from camservo.errors import CamservoError
 from camservo.geometry import check_drawing
 from camservo.interrupt import StopRequest, stop_on_signals
@@ -107,7 +107,7 @@ def run_follow(
                     fault_s += 0.0 if last_now is None else now - last_now
                     clean_since = None
                     command = limiter.limit(
-                        now, _standstill(reason, now - faulted_since, safety_cfg)
+                        now, standstill(reason, now - faulted_since, safety_cfg)
                     )
                 elif safety.usable(pose):
                     command = limiter.limit(now, follower.step(pose))
@@ -172,14 +172,6 @@ def run_follow(
             recorder.close()
     summary.stops = dict(safety.stops)
     return summary
-
-
-def _standstill(reason: str, stopped_s: float, cfg: SafetyConfig) -> Twist:
-    """Zero, except a slow turn on the spot once a stop for an unclear heading has lasted."""
-    unsure = reason.startswith("low heading confidence")
-    if unsure and cfg.unsure_turn_omega_radps > 0 and stopped_s >= cfg.unsure_turn_after_s:
-        return Twist(0.0, cfg.unsure_turn_omega_radps)
-    return STOP
 
 
 def _stop_quietly(robot: RobotLink, recorder: Recorder | None, camera: FrameSource) -> None:

@@ -124,3 +124,11 @@ def _towards(current: float, target: float, step: float) -> float:
     if math.isclose(current, target) or abs(target - current) <= step:
         return target
     return current + math.copysign(step, target - current)
+
+
+def standstill(reason: str, stopped_s: float, cfg: SafetyConfig) -> Twist:
+    """Zero, except a slow turn on the spot once a stop for an unclear heading has lasted."""
+    unsure = reason.startswith("low heading confidence")
+    if unsure and cfg.unsure_turn_omega_radps > 0 and stopped_s >= cfg.unsure_turn_after_s:
+        return Twist(0.0, cfg.unsure_turn_omega_radps)
+    return STOP

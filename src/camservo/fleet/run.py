@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 from camservo.control.config import SafetyConfig
 from camservo.control.follower import PathFollower
-from camservo.control.safety import CommandLimiter, SafetyMonitor
+from camservo.control.safety import CommandLimiter, SafetyMonitor, standstill
 from camservo.errors import CamservoError
 from camservo.events import EventSink, ignore
 from camservo.fleet.config import FleetConfig
@@ -298,7 +298,8 @@ def _command(
         return m.limiter.limit(now_s, twist), reason
     if reason is not None:
         m.faulted_since_s = now_s if m.faulted_since_s is None else m.faulted_since_s
-        return m.limiter.limit(now_s, STOP), reason
+        still = standstill(reason, now_s - m.faulted_since_s, m.safety.cfg)
+        return m.limiter.limit(now_s, still), reason
     m.faulted_since_s = None
     if m.safety.usable(pose):
         return m.limiter.limit(now_s, m.robot.follower.step(pose)), None
