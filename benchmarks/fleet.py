@@ -53,9 +53,7 @@ IOU = 0.5
 
 def places(room: str, n: int, rng: np.random.Generator) -> list[tuple[float, float, float]]:
     """n seeded (x_m, y_m, yaw_deg) in the room's drive area, MIN_APART_M apart."""
-    from camservo.sim.rooms import get_room
-
-    x_lo, y_lo, x_hi, y_hi = get_room(room).drive_area
+    x_lo, y_lo, x_hi, y_hi = _drive_area(room)
     out: list[tuple[float, float, float]] = []
     while len(out) < n:
         x, y = float(rng.uniform(x_lo, x_hi)), float(rng.uniform(y_lo, y_hi))
@@ -162,9 +160,7 @@ def identify_part(base, detector, estimator, prof: dict) -> dict:
 
 def crossing_tracks(room: str, rng: np.random.Generator) -> dict[str, list[tuple[float, float]]]:
     """Two straight tracks that cross in their middles, inside the room's drive area."""
-    from camservo.sim.rooms import get_room
-
-    x_lo, y_lo, x_hi, y_hi = get_room(room).drive_area
+    x_lo, y_lo, x_hi, y_hi = _drive_area(room)
     while True:
         cx, cy = float(rng.uniform(x_lo, x_hi)), float(rng.uniform(y_lo, y_hi))
         a = float(rng.uniform(-math.pi, math.pi))

@@ -1,5 +1,6 @@
-"""Test code for several robots: a perfect eye on the simulator's truth, and paths read
-from the true boxes (as the simulated operator would draw them)."""
+"""Test code for several robots: a perfect eye on the simulator's truth (a SimCamera's
+every robot's truth), and paths read from the true boxes (as the simulated operator
+would draw them)."""
 
 import math
 
@@ -7,25 +8,8 @@ from camservo.control.path import ImagePath
 from camservo.detect.detector import Detection
 from camservo.fleet.identify import Seen
 from camservo.geometry import box_size_px
-from camservo.io.base import FrameSource
 from camservo.perception.config import TrackerConfig
 from camservo.perception.robot_tracks import MultiRobotTracker
-from camservo.types import Frame
-
-
-class TruthEye(FrameSource):
-    """The simulator's frames, keeping every robot's truth of the last one."""
-
-    def __init__(self, sim):
-        self.sim, self.truths = sim, {}
-
-    def read(self):
-        index, render = self.sim.capture()
-        self.truths = render.truths
-        return Frame(render.image_bgr, self.sim.t_s, index)
-
-    def now_s(self):
-        return self.sim.now_s()
 
 
 class TruthLook:
@@ -37,7 +21,9 @@ class TruthLook:
         self.truth_of_track = {}
 
     def __call__(self, frame):
-        named = [(n, t) for n, t in self.eye.truths.items() if t.box is not None]
+        named = [
+            (n, t) for n, t in self.eye.last_truths_for_evaluation.items() if t.box is not None
+        ]
         tracks = self.tracker.update([Detection(t.box, 0.9) for _, t in named])
         seen = {}
         for track in tracks:
@@ -57,7 +43,7 @@ def truth_path(sim, eye, name, corners_m):
         yaw = math.atan2(ny - py, nx - px)
         sim.place_robot(x, y, yaw, name)
         eye.read()
-        box = eye.truths[name].box
+        box = eye.last_truths_for_evaluation[name].box
         points.append(box.centre_px)
         sizes.append(box_size_px(box))
     w, h = sim.camera.width_px, sim.camera.height_px

@@ -11,9 +11,9 @@ from camservo.fleet.identify import Seen, answer, identify, response
 from camservo.interrupt import StopRequest
 from camservo.io.base import RobotLink
 from camservo.sim.config import CameraConfig, OtherRobotConfig
-from camservo.sim.devices import SimRobot
+from camservo.sim.devices import SimCamera, SimRobot
 from camservo.types import STOP, Box, Twist
-from fleetkit import TruthEye, TruthLook
+from fleetkit import TruthLook
 
 FPS = 10.0
 CFG = IdentifyConfig()
@@ -56,13 +56,13 @@ def links_of(sim, dead=()):
 def assert_each_track_is_its_robot(found, looker, eye):
     """The track each robot got shows that robot's own true box in the last frame."""
     for name, track_id in found.tracks.items():
-        assert looker.truth_of_track[track_id] == (name, eye.truths[name]), name
+        assert looker.truth_of_track[track_id] == (name, eye.last_truths_for_evaluation[name]), name
 
 
 @pytest.mark.slow
 def test_identical_robots_are_told_apart_by_their_turning_headings(make_sim):
     sim = fleet(make_sim)
-    eye = TruthEye(sim)
+    eye = SimCamera(sim)
     looker = TruthLook(eye)
     links = links_of(sim)
     found = identify(eye, looker, links, CFG)
@@ -78,7 +78,7 @@ def test_identical_robots_are_told_apart_by_their_turning_headings(make_sim):
 @pytest.mark.slow
 def test_long_robots_answer_with_their_boxes_alone(make_sim):
     sim = fleet(make_sim, robot="longbot")
-    eye = TruthEye(sim)
+    eye = SimCamera(sim)
     looker = TruthLook(eye, headings=False)
     found = identify(eye, looker, links_of(sim), CFG)
     assert sorted(found.tracks) == ["robot1", "robot2", "robot3"]
@@ -87,7 +87,7 @@ def test_long_robots_answer_with_their_boxes_alone(make_sim):
 
 def test_only_the_probed_robot_is_told_to_move(make_sim):
     sim = fleet(make_sim)
-    eye = TruthEye(sim)
+    eye = SimCamera(sim)
     links = links_of(sim)
     identify(eye, TruthLook(eye), links, CFG, names=["robot2"])
     assert any(not t.is_zero for t in links["robot2"].sent)
@@ -97,7 +97,7 @@ def test_only_the_probed_robot_is_told_to_move(make_sim):
 @pytest.mark.slow
 def test_a_robot_that_does_not_turn_is_left_unidentified_and_stopped(make_sim):
     sim = fleet(make_sim)
-    eye = TruthEye(sim)
+    eye = SimCamera(sim)
     looker = TruthLook(eye)
     links = links_of(sim, dead=("robot3",))  # its commands go nowhere
     found = identify(eye, looker, links, IdentifyConfig(attempts=1))
@@ -109,7 +109,7 @@ def test_a_robot_that_does_not_turn_is_left_unidentified_and_stopped(make_sim):
 
 def test_a_stop_request_ends_it_with_every_robot_stopped(make_sim):
     sim = fleet(make_sim)
-    eye = TruthEye(sim)
+    eye = SimCamera(sim)
     stop, looker = StopRequest(), TruthLook(eye)
 
     def look_then_stop(frame):

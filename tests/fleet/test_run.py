@@ -13,9 +13,9 @@ from camservo.fleet.identify import Seen
 from camservo.fleet.run import FleetRobot, run_fleet
 from camservo.interrupt import StopRequest
 from camservo.sim.config import CameraConfig, OtherRobotConfig
-from camservo.sim.devices import SimRobot
+from camservo.sim.devices import SimCamera, SimRobot
 from camservo.types import STOP, Twist
-from fleetkit import TruthEye, TruthLook, truth_path
+from fleetkit import TruthLook, truth_path
 
 FPS = 10.0
 # Two straight tracks across office_1's floor that cross in the middle.
@@ -32,7 +32,7 @@ def crossing(make_sim):
         camera=CameraConfig(width_px=320, height_px=240, fps=FPS),
         others=[OtherRobotConfig(name="robot2", start_xy_m=(5.5, 6.5))],
     )
-    eye = TruthEye(sim)
+    eye = SimCamera(sim)
     paths = {name: truth_path(sim, eye, name, corners) for name, corners in TRACKS.items()}
     for name, corners in TRACKS.items():
         (x0, y0), (x1, y1) = corners
@@ -63,7 +63,7 @@ class Watch:
         for name, pose in step.poses.items():
             if pose is None or step.commands[name].is_zero:
                 continue
-            if pose.box.iou(self.eye.truths[name].box) < 0.5:
+            if pose.box.iou(self.eye.last_truths_for_evaluation[name].box) < 0.5:
                 self.wrong += 1
         self.reasons.append(step.reasons)
 

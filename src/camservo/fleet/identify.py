@@ -74,12 +74,11 @@ def response(reference: list[Seen], moving: list[Seen | None], cfg: IdentifyConf
     box = [_box_change(ref_box, s.box) for s in seen]
     box += [0.0] * (len(moving) - len(seen))  # a frame without the track shows no change
     out = float(np.quantile(box, ANSWER_QUANTILE)) / cfg.box_change
-    ref_phis = [s.phi_rad for s in reference if _heading(s, cfg) is not None]
+    ref_phis = [phi for s in reference if (phi := _heading(s, cfg)) is not None]
     if ref_phis:
         ref_phi = math.atan2(np.mean(np.sin(ref_phis)), np.mean(np.cos(ref_phis)))
-        turned = [
-            abs(float(wrap_pi(s.phi_rad - ref_phi))) for s in seen if _heading(s, cfg) is not None
-        ]
+        phis = [phi for s in seen if (phi := _heading(s, cfg)) is not None]
+        turned = [abs(float(wrap_pi(phi - ref_phi))) for phi in phis]
         turned += [0.0] * (len(moving) - len(turned))
         out = max(out, float(np.quantile(turned, ANSWER_QUANTILE)) / cfg.heading_change_rad)
     return out

@@ -133,7 +133,6 @@ class Simulation(ClosedOnExit):
         )
         for o in cfg.others:
             self._add_body(o.name, o.robot, o.start_xy_m, o.start_yaw_deg, o.pivot_x_m)
-        self.robot = self.bodies[0].main
         cam = self.camera
         self._view = as_gl_list(cam.view)
         self._projection = as_gl_list(cam.projection)
@@ -197,10 +196,6 @@ class Simulation(ClosedOnExit):
     def state(self) -> UnicycleState:
         """The first robot's ground state (others: body(name).state)."""
         return self.bodies[0].state
-
-    @property
-    def pivot_x_m(self) -> float:
-        return self.bodies[0].pivot_x_m
 
     def closest_gap_m(self) -> float | None:
         """The smallest distance between two robots' footprints now; None with one robot."""
