@@ -69,10 +69,11 @@ def test_identical_robots_are_told_apart_by_their_turning_headings(make_sim):
     assert sorted(found.tracks) == ["robot1", "robot2", "robot3"] and not found.unidentified
     assert len(set(found.tracks.values())) == 3
     assert_each_track_is_its_robot(found, looker, eye)
-    for name, link in links.items():  # back where it faced, and stopped
+    for name, link in links.items():  # turned a little, left, and stopped
         assert link.sent[-1] == STOP
         yaw = {"robot1": 90.0, "robot2": 0.0, "robot3": -60.0}[name]
-        assert sim.body(name).state.yaw_rad == pytest.approx(math.radians(yaw), abs=0.15)
+        turned = sim.body(name).state.yaw_rad - math.radians(yaw)
+        assert 0.5 * CFG.turn_rad < turned < CFG.turn_rad + 0.05, name
 
 
 @pytest.mark.slow
@@ -113,7 +114,7 @@ def test_a_stop_request_ends_it_with_every_robot_stopped(make_sim):
     stop, looker = StopRequest(), TruthLook(eye)
 
     def look_then_stop(frame):
-        if frame.index == 12:  # mid-turn of the first robot
+        if frame.index == 6:  # mid-turn of the first robot
             stop.request()
         return looker(frame)
 
@@ -121,7 +122,7 @@ def test_a_stop_request_ends_it_with_every_robot_stopped(make_sim):
     found = identify(eye, look_then_stop, links, CFG, stop=stop)
     assert found.tracks == {} and found.unidentified == ["robot1", "robot2", "robot3"]
     assert all(link.sent[-1] == STOP for link in links.values())
-    assert sum(len(link.sent) for link in links.values()) < 3 * 20  # it did not go on
+    assert sum(len(link.sent) for link in links.values()) < 3 * 10  # it did not go on
 
 
 BOX = Box(100.0, 100.0, 140.0, 130.0)
@@ -151,11 +152,33 @@ def test_the_answer_must_be_clearly_the_strongest():
     assert answer({}, CFG) is None
 
 
-def test_a_probe_is_a_turn_out_and_back():
-    from camservo.fleet.identify import _probe_twist
+def test_a_probe_is_one_short_turn_held_and_a_second_probe_turns_back():
+    from camservo.fleet.identify import _probe_twist, probe_s
 
     turn_s = CFG.turn_rad / CFG.omega_radps
+    assert probe_s(CFG) == pytest.approx(CFG.settle_s + turn_s + CFG.watch_s)
+    assert probe_s(CFG) <= 1.5  # two probes of one robot stay under the 3 s
     assert _probe_twist(0.0, CFG) == STOP
     assert _probe_twist(CFG.settle_s + 0.1, CFG) == Twist(0.0, CFG.omega_radps)
-    assert _probe_twist(CFG.settle_s + turn_s + 0.1, CFG) == Twist(0.0, -CFG.omega_radps)
-    assert _probe_twist(CFG.settle_s + 2 * turn_s + 0.1, CFG) == STOP
+    assert _probe_twist(CFG.settle_s + 0.1, CFG, -1.0) == Twist(0.0, -CFG.omega_radps)
+    assert _probe_twist(CFG.settle_s + turn_s + 0.1, CFG) == STOP
+
+
+def test_identification_picks_the_right_box_when_two_boxes_overlap(make_sim):
+    others = [OtherRobotConfig(name="robot2", start_xy_m=(3.75, 3.7), start_yaw_deg=180.0)]
+    sim = make_sim(
+        room="office_1",
+        actors=False,
+        camera=CameraConfig(width_px=320, height_px=240, fps=FPS),
+        start_xy_m=(3.5, 3.1),  # in front of robot2, seen from the camera
+        start_yaw_deg=90.0,
+        others=others,
+    )
+    eye = SimCamera(sim)
+    eye.read()
+    truths = eye.last_truths_for_evaluation
+    assert truths["robot1"].box.iou(truths["robot2"].box) > 0.05  # they overlap
+    looker = TruthLook(eye)
+    found = identify(eye, looker, links_of(sim), CFG)
+    assert sorted(found.tracks) == ["robot1", "robot2"] and not found.unidentified
+    assert_each_track_is_its_robot(found, looker, eye)

@@ -2,8 +2,8 @@
 
 Identical robots look the same, and marker-free trackers swap them when they cross.
 camservo commands every robot it sees, so it can ask: each robot in turn is given a small,
-safe motion (a turn on the spot, one way and back to where it faced) while every other
-robot is held still, and the track that answers is that robot. A track answers with its
+safe motion (a short turn on the spot; a second probe turns it back) while every
+other robot is held still, and the track that answers is that robot. A track answers with its
 box (a long robot's outline swings about its axle, any robot's box shifts a little) and,
 where a heading network serves the robots, with its heading, which turns with the robot.
 
@@ -100,13 +100,15 @@ def answer(responses: dict[int, float], cfg: IdentifyConfig) -> int | None:
     return ranked[0][0] if ranked[0][1] >= cfg.margin * runner_up else None
 
 
-def _probe_twist(t_s: float, cfg: IdentifyConfig) -> Twist:
-    """The probe's command t_s into it: still, turn one way, turn back, still."""
-    turn_s = cfg.turn_rad / cfg.omega_radps
-    if cfg.settle_s <= t_s < cfg.settle_s + turn_s:
-        return Twist(0.0, cfg.omega_radps)
-    if cfg.settle_s + turn_s <= t_s < cfg.settle_s + 2.0 * turn_s:
-        return Twist(0.0, -cfg.omega_radps)
+def probe_s(cfg: IdentifyConfig) -> float:
+    """How long one probe lasts."""
+    return cfg.settle_s + cfg.turn_rad / cfg.omega_radps + cfg.watch_s
+
+
+def _probe_twist(t_s: float, cfg: IdentifyConfig, direction: float = 1.0) -> Twist:
+    """The probe's command t_s into it: still, turn (direction: +1 left, -1 right), still."""
+    if cfg.settle_s <= t_s < cfg.settle_s + cfg.turn_rad / cfg.omega_radps:
+        return Twist(0.0, math.copysign(cfg.omega_radps, direction))
     return STOP
 
 
@@ -117,11 +119,11 @@ def probe(
     name: str,
     cfg: IdentifyConfig,
     stop: StopRequest | None = None,
+    direction: float = 1.0,
 ) -> dict[int, float] | None:
     """Probe one robot, every other held still: each track's response; None when a stop
     was requested before the probe ended (half a probe decides nothing)."""
-    turn_s = cfg.turn_rad / cfg.omega_radps
-    end_s = 2.0 * (cfg.settle_s + turn_s)
+    end_s = probe_s(cfg)
     reference: dict[int, list[Seen]] = {}
     moving: list[dict[int, Seen]] = []
     t0_s: float | None = None
@@ -142,7 +144,7 @@ def probe(
             moving.append(seen)
         if t_s >= end_s:
             break
-        twist = _probe_twist(t_s, cfg)
+        twist = _probe_twist(t_s, cfg, direction)
     return {
         track_id: response(ref, [m.get(track_id) for m in moving], cfg)
         for track_id, ref in reference.items()
@@ -194,7 +196,8 @@ def _identify_one(
 ) -> int | None:
     """Probe one robot until a track not yet taken answers, at most cfg.attempts times."""
     for attempt in range(cfg.attempts):
-        responses = probe(camera, look, links, name, cfg, stop)
+        direction = 1.0 if attempt % 2 == 0 else -1.0  # the second turns it back
+        responses = probe(camera, look, links, name, cfg, stop, direction)
         if responses is None:
             return None
         for track_id in {*taken, *result.tracks.values()}:
