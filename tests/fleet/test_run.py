@@ -11,6 +11,7 @@ from camservo.control.follower import PathFollower
 from camservo.fleet.config import FleetConfig
 from camservo.fleet.identify import Seen
 from camservo.fleet.run import FleetRobot, run_fleet
+from camservo.fleet.tasks import FollowTask
 from camservo.interrupt import StopRequest
 from camservo.sim.config import CameraConfig, OtherRobotConfig
 from camservo.sim.devices import SimCamera, SimRobot
@@ -40,10 +41,14 @@ def crossing(make_sim):
     return sim, eye, paths
 
 
+def follower(path):
+    return PathFollower(path, FollowerConfig(), path.robot_size_px)
+
+
 def fleet_of(sim, paths, links=None):
     links = links or {name: SimRobot(sim, name) for name in paths}
     return [
-        FleetRobot(name, links[name], PathFollower(path, FollowerConfig(), path.robot_size_px))
+        FleetRobot(name, links[name], FollowTask(follower(path), SafetyConfig()))
         for name, path in paths.items()
     ]
 

@@ -58,3 +58,10 @@ def test_a_robot_not_seen_is_left_out():
 def test_stop_must_be_within_yield():
     with pytest.raises(ValueError, match=r"stop_sizes \(3\) must be below yield_sizes \(2\)"):
         SeparationConfig(yield_sizes=2.0, stop_sizes=3.0)
+
+
+def test_a_wanderer_turns_away_before_a_lower_robot_must_stand_for_it():
+    with pytest.raises(
+        ValueError, match=r"keep_sizes \(2\) must be above wander_yield_sizes \(2\)"
+    ):
+        SeparationConfig(keep_sizes=2.0)

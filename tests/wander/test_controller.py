@@ -162,3 +162,41 @@ def test_a_far_slow_box_still_tells_the_heading():
         ctl.step(0.1 * i, box_at(300.0, 250.0 - 0.3 * i, size=12))
     heading, _ = ctl._motion()
     assert heading == pytest.approx(math.pi / 2)
+
+
+def drive_right(ctl, t=0.0, u=250.0, steps=12):
+    """Straight ahead to the right (image heading 0), inside the fence."""
+    for _ in range(steps):
+        ctl.step(t, box_at(u, 250))
+        t, u = t + 0.1, u + 5.0
+    return t, u
+
+
+def test_turn_away_aims_inside_the_fence_and_well_away_from_every_robot_near():
+    from camservo.angles import angle_diff, image_heading
+
+    for seed in range(5):
+        ctl = WanderController(FENCE, ROTATION, WanderConfig(seed=seed, grace_s=0.0))
+        t, u = drive_right(ctl)
+        assert ctl.heading_from_motion() == pytest.approx(0.0, abs=1e-6)
+        other, aside = box_at(u + 40, 250), box_at(u + 15, 224)  # ahead; ahead, aside
+        cmd = ctl.turn_away(t, box_at(u, 250), [other, aside], 0.0)
+        assert cmd.v_mps == 0.0 and ctl.mode == "turn"
+        turned = math.copysign((ctl.turn.until_s - t) / ROTATION.s_per_rad, cmd.omega_radps)
+        for o in (other, aside):  # well away from both
+            toward = image_heading(u, 250, *o.bottom_centre_px)
+            assert abs(float(angle_diff(turned, toward))) >= math.radians(120) - 1e-6
+        # The new heading points at a place inside: a few box sizes along it is inside.
+        assert FENCE.contains(u + 60 * math.cos(turned), 250 + 60 * math.sin(turned))
+
+
+def test_restart_forgets_the_motion_before_a_hold_and_a_stall_stays():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(grace_s=2.0))
+    t, _ = drive_right(ctl)
+    ctl.restart(t + 5.0)
+    assert ctl.heading_from_motion() is None and ctl.mode == "straight"
+    # At the fence it may turn at once, without driving grace_s out of it first.
+    assert ctl.step(t + 5.1, box_at(535, 250)).omega_radps != 0.0
+    ctl.mode = "stalled"
+    ctl.restart(t + 9.0)
+    assert ctl.mode == "stalled"

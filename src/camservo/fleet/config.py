@@ -8,16 +8,23 @@ from camservo.config import ConfigModel
 
 
 class IdentifyConfig(ConfigModel):
-    """The probe each robot in turn is given: a turn on the spot, one way and back, while
-    every other robot is held still; and how clearly a track must answer it."""
+    """The probe each robot in turn is given: a short turn on the spot while every other
+    robot is held still, watched while it holds; and how clearly a track must answer it.
 
+    A probe does not turn back: the robot's task turns it where it needs. The second
+    probe of one robot turns the other way, back to where it faced. A probe lasts
+    settle_s + turn_rad / omega_radps + watch_s (1.3 s by default)."""
+
+    # 0.6 rad stays an answer seen from afar: in office_1 a turn by the far wall shows
+    # foreshortened to 0.3 of itself, still above heading_change_rad.
     turn_rad: float = Field(
-        0.8, gt=0, le=3.2, description="how far it turns each way, radians (0.8: 46 degrees)"
+        0.6, gt=0, le=3.2, description="how far it turns, radians (0.6: 34 degrees)"
     )
-    omega_radps: float = Field(0.8, gt=0, le=3.0, description="how fast it turns")
+    omega_radps: float = Field(1.0, gt=0, le=3.0, description="how fast it turns")
     settle_s: float = Field(
-        0.6, gt=0, le=10, description="held still before (the reference) and after the turn"
+        0.3, gt=0, le=10, description="held still before the turn: the reference"
     )
+    watch_s: float = Field(0.4, gt=0, le=10, description="held still after the turn, watched")
     box_change: float = Field(
         0.15,
         gt=0,
@@ -46,27 +53,67 @@ class IdentifyConfig(ConfigModel):
 class SeparationConfig(ConfigModel):
     """How robots keep apart in the picture, in robot sizes between their points.
 
-    Priority is strict, in the order the robots are listed, and a robot at its last
-    corner drops below every robot still driving. A robot within yield_sizes of a robot
+    Priority is strict, in the order the robots are listed, and a robot done with its
+    task drops below every robot still at work. A robot within yield_sizes of a robot
     above it stops; within stop_sizes it backs away, straight back along its heading,
     and the robot above stops too, until the one below has backed out of stop_sizes.
     The robot with the highest priority thus stops only while a robot below is clearing
     its way, so it always gets through unless the one below cannot back away (a wall
-    behind it): then both stand, and the run ends in a fault after safety.give_up_s."""
+    behind it): then both stand, and the run ends in a fault after safety.give_up_s.
+
+    A wandering robot (camservo.fleet.tasks.WanderTask) turns away from a robot it
+    drives toward within keep_sizes, and where the rule asks it to stand or back it
+    turns away and drives off instead: it only ever moves away from the other. Between
+    two wanderers the distances are wander_yield_sizes and wander_stop_sizes."""
 
     yield_sizes: float = Field(3.0, gt=0, le=50, description="a lower robot within this stops")
     stop_sizes: float = Field(
         1.8, gt=0, le=50, description="within this the lower backs away and the higher stops"
     )
     back_v_mps: float = Field(0.08, gt=0, le=0.5, description="the backing robot's speed")
+    # Two wanderers only ever move away from each other, so they may come nearer than a
+    # robot on its path may to another. Robot sizes in the picture are squeezed along
+    # its depth: in office_1 one size is 0.47 m across the picture and 0.9 m along it, and
+    # the whole drive area is 4.5 by 3 sizes, too small for three robots 3 sizes apart.
+    wander_yield_sizes: float = Field(
+        2.0, gt=0, le=50, description="yield_sizes between two wandering robots"
+    )
+    wander_stop_sizes: float = Field(
+        1.2, gt=0, le=50, description="stop_sizes between two wandering robots"
+    )
+    # Beyond wander_yield_sizes, so that a wandering robot turns away before a robot
+    # below it has to give way to it.
+    keep_sizes: float = Field(
+        2.5,
+        gt=0,
+        le=50,
+        description="a wandering robot driving toward another within this turns away from it",
+    )
 
     @model_validator(mode="after")
     def _stop_within_yield(self) -> SeparationConfig:
-        if self.stop_sizes >= self.yield_sizes:
+        for stop, within, names in (
+            (self.stop_sizes, self.yield_sizes, ("stop_sizes", "yield_sizes")),
+            (
+                self.wander_stop_sizes,
+                self.wander_yield_sizes,
+                ("wander_stop_sizes", "wander_yield_sizes"),
+            ),
+        ):
+            if stop >= within:
+                raise ValueError(f"{names[0]} ({stop:g}) must be below {names[1]} ({within:g})")
+        if self.keep_sizes <= self.wander_yield_sizes:
             raise ValueError(
-                f"stop_sizes ({self.stop_sizes:g}) must be below yield_sizes ({self.yield_sizes:g})"
+                f"keep_sizes ({self.keep_sizes:g}) must be above wander_yield_sizes "
+                f"({self.wander_yield_sizes:g})"
             )
         return self
+
+    def sizes(self, both_wander: bool) -> tuple[float, float]:
+        """(yield, stop) sizes between two robots."""
+        if both_wander:
+            return self.wander_yield_sizes, self.wander_stop_sizes
+        return self.yield_sizes, self.stop_sizes
 
 
 class FleetConfig(ConfigModel):
@@ -85,6 +132,13 @@ class FleetConfig(ConfigModel):
         ge=1,
         le=100,
         description="rounds of probes that leave a robot unidentified before the run ends",
+    )
+    camera_fps: float = Field(
+        30.0,
+        gt=0,
+        le=240,
+        description="a real camera's frame rate: the tracker counts a lost track's time in "
+        "frames (the simulator's is its own)",
     )
     touch_iou: float = Field(
         0.0,

@@ -27,11 +27,17 @@ def apart_sizes(a: Box, b: Box) -> float:
     return math.hypot(au - bu, av - bv) / size
 
 
-def give_way(boxes: dict[str, Box], ranked: list[str], cfg: SeparationConfig) -> dict[str, Give]:
+def give_way(
+    boxes: dict[str, Box],
+    ranked: list[str],
+    cfg: SeparationConfig,
+    wanderers: frozenset[str] = frozenset(),
+) -> dict[str, Give]:
     """Per robot seen (boxes, by name), what it must do for the robots above it.
 
     ranked: every robot, highest priority first. A robot above another that must back
-    away from it stands too while the other backs."""
+    away from it stands too while the other backs. Between two of the wanderers the
+    distances are the wanderers'."""
     out = {name: Give() for name in boxes}
     for i, low in enumerate(ranked):
         if low not in boxes:
@@ -40,12 +46,13 @@ def give_way(boxes: dict[str, Box], ranked: list[str], cfg: SeparationConfig) ->
             if high not in boxes:
                 continue
             apart = apart_sizes(boxes[low], boxes[high])
-            if apart < cfg.stop_sizes:
+            yield_sizes, stop_sizes = cfg.sizes(low in wanderers and high in wanderers)
+            if apart < stop_sizes:
                 out[low] = Give("back", high)
                 if out[high].action is None:
                     out[high] = Give("yield", low)
                 break
-            if apart < cfg.yield_sizes and out[low].action is None:
+            if apart < yield_sizes and out[low].action is None:
                 out[low] = Give("yield", high)
     return out
 

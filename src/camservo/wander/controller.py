@@ -33,7 +33,7 @@ from camservo.config import Seed
 from camservo.spin.schema import RotationCalibration
 from camservo.stall import StillBoxWatch
 from camservo.types import STOP, Box, Twist
-from camservo.wander.coverage import CoverageMemory
+from camservo.wander.coverage import SAMPLES, CoverageMemory
 from camservo.wander.geofence import Geofence
 
 
@@ -94,6 +94,7 @@ class WanderConfig(BaseModel):
 # The image-to-floor ratio of turn angles a corrective turn trusts; outside it the last
 # turn's change was lost in noise.
 MIN_GAIN, MAX_GAIN = 0.2, 5.0
+AWAY_RAD = math.radians(120.0)  # turn_away's least angle from the other robot
 
 
 @dataclass
@@ -140,6 +141,40 @@ class WanderController:
         self.mode, self.straight_since_s = mode, t_s
         self.still.reset()
         return Twist(self.cfg.v_mps, 0.0)
+
+    def heading_from_motion(self) -> float | None:
+        """The image heading of its recent straight motion, where it moved enough to tell."""
+        return self._motion()[0]
+
+    def restart(self, t_s: float) -> None:
+        """Go on after the robot was held still or moved by someone else: what it saw
+        before is stale. A stall stays (only a box somewhere else ends it); at the fence
+        it may turn at once."""
+        if self.mode != "stalled":
+            self.mode, self.turn, self.aim = "straight", None, None
+        self.straight_since_s = t_s - self.cfg.grace_s
+        self.track.clear()
+        self.still.reset()
+
+    def turn_away(self, t_s: float, box: Box, others: list[Box], heading_rad: float) -> Twist:
+        """Turn on the spot from heading_rad away from the others (robots near it), to a
+        point inside the fence in a direction at least 120 degrees from every one of
+        theirs where there is one (else the farthest from them), then go on."""
+        u, v = box.bottom_centre_px
+        toward = [image_heading(u, v, *o.bottom_centre_px) for o in others]
+        margin_px = self.cfg.boundary_margin * box.width_px
+        polygon = np.asarray(self.fence.polygon_px, dtype=float)
+        best, best_off, away = toward[0] + math.pi, 0.0, []
+        for pu, pv in self.rng.uniform(polygon.min(axis=0), polygon.max(axis=0), (SAMPLES, 2)):
+            if self.fence.signed_distance_px(pu, pv) < margin_px:
+                continue
+            direction = image_heading(u, v, pu, pv)
+            off = min(abs(float(angle_diff(direction, t))) for t in toward)
+            away += [direction] if off >= AWAY_RAD else []
+            best, best_off = (direction, off) if off > best_off else (best, best_off)
+        target = away[int(self.rng.integers(len(away)))] if away else best
+        self.aim = None
+        return self._start_turn(t_s, float(angle_diff(target, heading_rad)), "straight")
 
     def _motion(self) -> tuple[float | None, bool]:
         """(image heading from recent straight motion, whether it leads out of the fence)."""
