@@ -14,11 +14,13 @@ from camservo.config import ConfigModel, check_numbers, load_config, write_confi
 from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.detect.config import DetectorTrainConfig
 from camservo.errors import CamservoError
+from camservo.fleet.config import FleetConfig
 from camservo.gui.config import GuiConfig
 from camservo.io.devices import DevicesConfig
 from camservo.orient.config import LiveTrainConfig, OrientLabelConfig, OrientTrainConfig
 from camservo.orient.live import HeadingTraining
 from camservo.paths import DeploymentPaths
+from camservo.perception.config import TrackerConfig
 from camservo.sim.config import SimConfig
 from camservo.spin.config import SpinConfig
 from camservo.wander.controller import WanderConfig
@@ -35,6 +37,8 @@ class DeploymentConfig(ConfigModel):
     orient_live: LiveTrainConfig = LiveTrainConfig()
     follow: FollowerConfig = FollowerConfig()
     safety: SafetyConfig = SafetyConfig()
+    fleet: FleetConfig = FleetConfig()
+    tracker: TrackerConfig = TrackerConfig()
     gui: GuiConfig = GuiConfig()
 
     @model_validator(mode="before")

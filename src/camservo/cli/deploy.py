@@ -332,6 +332,36 @@ def train_orientation(
     deploy.save_config(cfg.model_copy(update={"orient": orient}))
 
 
+def robot_paths(args: list[str]) -> dict[str, Path]:
+    """--path NAME=FILE options by robot name; one line for a malformed or repeated one."""
+    from camservo.errors import CamservoError
+
+    out: dict[str, Path] = {}
+    for arg in args:
+        name, sep, file = arg.partition("=")
+        if not sep or not name or not file:
+            raise CamservoError(f"--path {arg!r}: give NAME=FILE, e.g. robot1=path1.json")
+        if name in out:
+            raise CamservoError(f"--path: robot {name!r} is given two paths")
+        out[name] = Path(file)
+    return out
+
+
+def _follow_fleet(deploy, cfg: DeploymentConfig, files: dict[str, Path], max_seconds, sink):
+    """Several robots, each along its own path (camservo.fleet.step)."""
+    from camservo.deploy.devices import open_devices
+    from camservo.fleet.step import FleetFollowOptions, deployment_look, follow_fleet, load_paths
+
+    paths = load_paths(files)
+    options = FleetFollowOptions(
+        follow=cfg.follow, safety=cfg.safety, fleet=cfg.fleet, max_seconds=max_seconds
+    )
+    fps = cfg.sim.camera.fps if cfg.devices.kind != "real" else cfg.fleet.camera_fps
+    look = deployment_look(deploy, fps, cfg.tracker)
+    with open_devices(cfg, sink) as opened:
+        return follow_fleet(deploy, opened, paths, options, look, sink)
+
+
 def refuse_footage(deployment: Path, camera: str | None, cfg: DeploymentConfig) -> None:
     """One line, before anything moves, when follow's camera is footage: a recorded
     picture does not answer the robot's moves, and a file ends mid-path."""
@@ -363,11 +393,18 @@ def follow(
     max_seconds: Annotated[
         float, typer.Option(callback=number(gt=0, le=7200), help="give up after this long")
     ] = 600.0,
+    path: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--path", help="NAME=FILE: that robot's own path; once per robot (several robots)"
+        ),
+    ] = None,
     zenoh_settings: dict[str, Any] | None = None,
 ) -> None:
-    """Follow the path (follow/path.json) with the trained detector and orientation model.
+    """Follow the path (follow/path.json) with the trained detector and orientation model;
+    with --path NAME=FILE once per robot, several robots each along its own path.
 
-    Exits with 3 when the robot stopped for a fault before the last corner (a safety stop
+    Exits with 3 when a robot stopped for a fault before the last corner (a safety stop
     that latched or did not clear within safety.give_up_s, the robot link failing, or
     --max-seconds passing)."""
     from camservo.control.step import FollowOptions
@@ -380,10 +417,14 @@ def follow(
     cfg = cfg.model_copy(update={"sim": _updated(cfg.sim, seed=seed)})
     message = message_fields(msg_type, wire, ros_domain_id)
     cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings, message)
-    options = _updated(FollowOptions(follow=cfg.follow, safety=cfg.safety), max_seconds=max_seconds)
     sink = make_sink(console)
-    with open_devices(cfg, sink) as opened:
-        summary = follow_step(deploy, opened, options, sink)
+    if path:
+        summary = _follow_fleet(deploy, cfg, robot_paths(path), max_seconds, sink)
+    else:
+        options = FollowOptions(follow=cfg.follow, safety=cfg.safety)
+        options = _updated(options, max_seconds=max_seconds)
+        with open_devices(cfg, sink) as opened:
+            summary = follow_step(deploy, opened, options, sink)
     code = follow_exit_code(summary)
     if code:
         raise typer.Exit(code)

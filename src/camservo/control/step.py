@@ -9,6 +9,7 @@ follow/recording (a new numbered folder per run) unless told not to.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Protocol
 
 from pydantic import Field
 
@@ -97,13 +98,21 @@ def follow(
     return summary
 
 
-def describe(summary: FollowSummary) -> str:
+class Ended(Protocol):
+    completed: bool
+    interrupted: bool
+    fault: str | None
+
+
+def ending(summary: Ended, done: str = "reached the last corner") -> str:
+    """How a run ended, in words."""
     if summary.completed:
-        state = "reached the last corner"
-    elif summary.interrupted:
-        state = "stopped on request"
-    else:
-        state = f"stopped: {summary.fault}"
+        return done
+    return "stopped on request" if summary.interrupted else f"stopped: {summary.fault}"
+
+
+def describe(summary: FollowSummary) -> str:
+    state = ending(summary)
     stops = ", ".join(f"{n} x {k}" for k, n in summary.stops.items()) or "none"
     line = f"{state} after {summary.seconds:.1f} s ({summary.frames} frames); safety stops: {stops}"
     m = summary.measured

@@ -26,7 +26,14 @@ from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, ignore
 from camservo.io.base import RobotLink
 from camservo.io.camera import CameraConfig, OpenCvCamera
-from camservo.io.devices import ConsoleOperator, DeviceKind, Devices, DevicesConfig, Operator
+from camservo.io.devices import (
+    ConsoleOperator,
+    DeviceKind,
+    Devices,
+    DevicesConfig,
+    Operator,
+    RobotEntry,
+)
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, ZenohRobotLink
 from camservo.sim.config import SimConfig
 from camservo.sim.devices import open_sim_devices
@@ -146,7 +153,9 @@ class ServiceDevices(Devices):
     """A real-world pair of devices on a simulator service, which ends with them."""
 
     def __init__(self, devices: Devices, service: SimService) -> None:
-        super().__init__(devices.camera, devices.robot, devices.operator)
+        super().__init__(
+            devices.camera, devices.robot, devices.operator, devices.robot_name, devices.others
+        )
         self.service = service
 
     def close(self) -> None:
@@ -156,12 +165,26 @@ class ServiceDevices(Devices):
             self.service.close()
 
 
-def open_real(camera: CameraConfig, link: ZenohLinkConfig, operator: Operator) -> Devices:
-    """A camera and a robot link, opened together: neither is left open if the other fails."""
+def open_real(
+    camera: CameraConfig,
+    link: ZenohLinkConfig,
+    operator: Operator,
+    robots: list[RobotEntry] | None = None,
+) -> Devices:
+    """A camera and a robot link per robot (one Zenoh session for all), opened together:
+    nothing is left open if any fails. robots: none or empty: one robot on link.key."""
     source = OpenCvCamera(camera)
+    opened: list[ZenohRobotLink] = []
     try:
-        return Devices(source, ZenohRobotLink(link), operator)
+        entries = robots or [RobotEntry(name="robot1", key=link.key)]
+        for entry in entries:
+            session = opened[0].session if opened else None
+            opened.append(ZenohRobotLink(link.model_copy(update={"key": entry.key}), session))
+        others = {e.name: k for e, k in zip(entries[1:], opened[1:], strict=True)}
+        return Devices(source, opened[0], operator, entries[0].name, others)
     except BaseException:
+        for k in reversed(opened):  # the first owns the session: closed last
+            k.close()
         source.close()
         raise
 
@@ -220,20 +243,33 @@ def open_devices(
         devices = open_sim_devices(cfg.sim, **settings)
         if operator is not None:
             devices.operator = operator
+        _check_sim_robots(cfg, devices.sim.robot_names, devices)
         return devices
     operator = operator if operator is not None else ConsoleOperator(cfg.spin.turns, events)
     link = cfg.devices.robot
     if kind == "real":
         assert cfg.devices.camera is not None  # DevicesConfig checks it
-        devices = open_real(cfg.devices.camera, link, operator)
+        devices = open_real(cfg.devices.camera, link, operator, cfg.devices.robots)
     else:
         devices = _open_service(cfg.sim, link, operator)
+        _check_sim_robots(cfg, list(devices.links), devices)
     try:
         warn_if_nobody_listens(devices.robot, link_of(devices, link), events)
     except BaseException:
         devices.close()
         raise
     return devices
+
+
+def _check_sim_robots(cfg: DeploymentConfig, names: list[str], devices: Devices) -> None:
+    """A devices.robots list with the simulator must name the simulator's robots."""
+    listed = [r.name for r in cfg.devices.robots]
+    if listed and listed != names:
+        devices.close()
+        raise CamservoError(
+            f"devices.robots names {listed}, but the simulator's robots are {names} "
+            "(sim.robot_name and sim.others)"
+        )
 
 
 def link_of(devices: Devices, link: ZenohLinkConfig) -> ZenohLinkConfig:
@@ -246,7 +282,9 @@ def _open_service(sim: SimConfig, link: ZenohLinkConfig, operator: Operator) -> 
     try:
         zenoh = ZenohConfig(connect=[service.zenoh_endpoint], listen=[])
         link = link.model_copy(update={"zenoh": zenoh})
-        devices = open_real(CameraConfig(source=service.camera_url), link, operator)
+        robots = [RobotEntry(name=sim.robot_name, key=link.key)]
+        robots += [RobotEntry(name=o.name, model=o.robot, key=o.cmd_key) for o in sim.others]
+        devices = open_real(CameraConfig(source=service.camera_url), link, operator, robots)
     except BaseException:
         service.close()
         raise

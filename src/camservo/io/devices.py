@@ -13,7 +13,7 @@ import abc
 import queue
 import sys
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -23,11 +23,25 @@ from camservo.events import EventSink, Message, ignore
 from camservo.interrupt import stopping
 from camservo.io.base import ClosedOnExit, FrameSource, RobotLink
 from camservo.io.camera import CameraConfig
-from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig
+from camservo.io.zenoh_link import ZenohConfig, ZenohKey, ZenohLinkConfig
 from camservo.paths import DeploymentPaths
 
 DeviceKind = Literal["sim", "sim_service", "real"]
 POLL_S = 0.1  # how often a wait for the operator looks for a stop signal
+
+
+MAX_ROBOTS = 4
+
+
+class RobotEntry(BaseModel):
+    """One robot of several in the picture: its name, its model and its cmd_vel key."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$", description="e.g. robot2")
+    model: str = Field(
+        "", max_length=64, description="its model, the detector's class; empty: the only one"
+    )
+    key: ZenohKey = Field(description="its cmd_vel key, e.g. robot2/cmd_vel")
 
 
 class DevicesConfig(BaseModel):
@@ -36,7 +50,11 @@ class DevicesConfig(BaseModel):
     sim: the in-process lockstep simulator of the deployment's `sim:` block;
     sim_service: that simulator as `camservo sim serve` in a child process, real time,
     reached through its MJPEG stream and Zenoh exactly as a real robot;
-    real: `camera` (any OpenCV source) and `robot` (ROS 2 cmd_vel over Zenoh)."""
+    real: `camera` (any OpenCV source) and `robot` (ROS 2 cmd_vel over Zenoh).
+
+    robots: several robots in the picture (camservo.fleet), each on its own key over
+    the `robot:` link's settings; empty: one robot on `robot.key`. The simulator's robots
+    are its `sim:` block's (robot_name and others)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
     kind: DeviceKind = "sim"
@@ -47,11 +65,19 @@ class DevicesConfig(BaseModel):
     robot: ZenohLinkConfig = ZenohLinkConfig(
         zenoh=ZenohConfig(mode="client", connect=["tcp/127.0.0.1:7447"], listen=[])
     )
+    robots: list[RobotEntry] = Field(
+        [], max_length=MAX_ROBOTS, description="several robots: name, model, key each"
+    )
 
     @model_validator(mode="after")
     def _real_needs_a_camera(self) -> DevicesConfig:
         if self.kind == "real" and self.camera is None:
             raise ValueError("kind real needs camera.source (a USB index, URL or video file)")
+        for what in ("name", "key"):
+            values = [getattr(r, what) for r in self.robots]
+            twice = sorted({v for v in values if values.count(v) > 1})
+            if twice:
+                raise ValueError(f"robots: {what} {twice[0]!r} is listed twice")
         return self
 
 
@@ -183,14 +209,31 @@ class TimedOperator(Operator):
 
 @dataclass
 class Devices(ClosedOnExit):
-    """A camera, a robot link and an operator; closing stops the robot first, always."""
+    """A camera, a robot link and an operator; closing stops the robot first, always.
+
+    With several robots, `robot` is the first one's link, `robot_name` its name, and
+    `others` the links of the rest by name."""
 
     camera: FrameSource
     robot: RobotLink
     operator: Operator
+    robot_name: str = "robot1"
+    others: dict[str, RobotLink] = field(default_factory=dict)
+
+    @property
+    def links(self) -> dict[str, RobotLink]:
+        """Every robot's link by name, the first robot's first."""
+        return {self.robot_name: self.robot, **self.others}
 
     def close(self) -> None:
+        errors: list[Exception] = []
         try:
-            self.robot.close()  # sends zero
+            for link in [*self.others.values(), self.robot]:
+                try:
+                    link.close()  # sends zero
+                except Exception as err:  # every link is closed before the first error
+                    errors.append(err)
         finally:
             self.camera.close()
+        if errors:
+            raise errors[0]

@@ -72,7 +72,9 @@ class SimDevices(Devices):
     """The in-process simulator's camera, robot and operator; closing ends the simulator."""
 
     def __init__(self, sim: Simulation, camera: SimCamera, operator: Operator) -> None:
-        super().__init__(camera, SimRobot(sim), operator)
+        first, *rest = sim.robot_names
+        others = {name: SimRobot(sim, name) for name in rest}
+        super().__init__(camera, SimRobot(sim, first), operator, first, others)
         self.sim = sim
 
     def close(self) -> None:

@@ -1,0 +1,125 @@
+"""`follow` for several robots: each along its own path, from one camera.
+
+The robots are the devices' (the deployment's `devices.robots`, or the simulator's);
+each robot with a path is identified by a probe, then follows it
+(`camservo.fleet.run.run_fleet`), and every robot is left stopped. A robot without a
+path is not driven. The detector runs on whole frames (several robots), the deployment's
+heading network serves every robot of its model.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field
+
+from camservo.config import ConfigModel, load_json
+from camservo.control.config import FollowerConfig, SafetyConfig
+from camservo.control.follower import PathFollower
+from camservo.control.path import ImagePath
+from camservo.control.step import ending
+from camservo.detect.steps import load_whole_frame_detector
+from camservo.errors import CamservoError
+from camservo.events import EventSink, Message, Result, ignore
+from camservo.fleet.config import FleetConfig
+from camservo.fleet.identify import Look
+from camservo.fleet.look import TrackLook
+from camservo.fleet.run import FleetRobot, FleetSummary, run_fleet
+from camservo.fleet.tasks import FollowTask
+from camservo.geometry import check_drawing_on_camera
+from camservo.interrupt import StopRequest
+from camservo.io.devices import Devices
+from camservo.paths import DeploymentPaths
+from camservo.perception.config import TrackerConfig
+from camservo.perception.load import ORIENT_MODEL_NAME, load_estimator
+from camservo.perception.robot_tracks import MultiRobotTracker
+
+STEP = "follow"
+
+
+class FleetFollowOptions(ConfigModel):
+    follow: FollowerConfig = FollowerConfig()
+    safety: SafetyConfig = SafetyConfig()
+    fleet: FleetConfig = FleetConfig()
+    max_seconds: float = Field(600.0, gt=0, le=7200, description="give up after this long")
+
+
+def load_paths(files: dict[str, Path]) -> dict[str, ImagePath]:
+    """Each robot's path file (as the page writes follow/path.json), by robot name."""
+    return {name: load_json(Path(f), ImagePath, f"path of {name}") for name, f in files.items()}
+
+
+def deployment_look(deploy: DeploymentPaths, fps: float, tracker: TrackerConfig) -> Look:
+    """The deployment's whole-frame detector, tracked, with its heading network."""
+    model = deploy.require(deploy.orient_dir / ORIENT_MODEL_NAME, "camservo train orientation")
+    detector = load_whole_frame_detector(deploy)
+    return TrackLook(detector, MultiRobotTracker(tracker, fps), load_estimator(model))
+
+
+def follow_fleet(
+    deploy: DeploymentPaths,
+    devices: Devices,
+    paths: dict[str, ImagePath],
+    options: FleetFollowOptions,
+    look: Look,
+    events: EventSink = ignore,
+    stop_request: StopRequest | None = None,
+) -> FleetSummary:
+    """Each robot with a path along it to its last corner; every robot is left stopped."""
+    links = devices.links
+    unknown = sorted(set(paths) - set(links))
+    if unknown:
+        raise CamservoError(
+            f"a path for {unknown[0]!r}, but the robots are {sorted(links)} (devices.robots)"
+        )
+    for name, path in paths.items():
+        points = [*path.corners_px, *(path.leaving_px or [])]
+        check_drawing_on_camera(
+            f"path of {name}", "--path", path.image_wh, points, devices.camera, links[name]
+        )
+    idle = [n for n in links if n not in paths]
+    if idle:
+        events(Message(STEP, f"no path for {', '.join(idle)}: not driven", "warn"))
+    robots = [
+        FleetRobot(
+            name,
+            links[name],
+            FollowTask(PathFollower(path, options.follow, path.robot_size_px), options.safety),
+        )
+        for name, path in paths.items()
+    ]
+    summary = run_fleet(
+        devices.camera,
+        robots,
+        look,
+        options.fleet,
+        options.safety,
+        options.max_seconds,
+        stop_request=stop_request,
+        events=events,
+    )
+    for link in links.values():
+        link.stop()
+    events(Result(STEP, _figures(summary), describe(summary)))
+    return summary
+
+
+def describe(summary: FleetSummary) -> str:
+    state = ending(summary, "every robot reached its last corner")
+    done = ", ".join(summary.completed_robots) or "none"
+    return (
+        f"{state} after {summary.seconds:.1f} s ({summary.frames} frames); at the end: "
+        f"{done}; {summary.identifications} identifications"
+    )
+
+
+def _figures(summary: FleetSummary) -> dict[str, object]:
+    return {
+        "completed": summary.completed,
+        "frames": summary.frames,
+        "seconds": summary.seconds,
+        "fault": summary.fault,
+        "completed_robots": summary.completed_robots,
+        "identifications": summary.identifications,
+        "identify_s_per_robot": summary.identify_s_per_robot,
+    }
