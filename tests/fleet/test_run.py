@@ -172,3 +172,30 @@ def test_a_robot_unsure_of_its_heading_turns_slowly_on_the_spot_as_one_robot_doe
     assert Twist(0.0, safety.unsure_turn_omega_radps) in unsure
     assert all(t.v_mps == 0.0 for t in unsure)
     assert any(c["robot1"].v_mps > 0 for c, _ in commands)  # the other drives on
+
+
+class Finished:
+    """A task at its end whose robot stood for a fault a while ago."""
+
+    moves_away = False
+    done = True
+    latched = None
+
+    def limits(self):
+        return 0.3, 1.0
+
+    def check(self, now_s, frame_t_s, pose, v_mps, linked):
+        return None
+
+
+def test_a_robot_at_its_end_never_gives_up_for_a_stop_before_it():
+    from camservo.control.safety import CommandLimiter
+    from camservo.fleet.run import _command, _Member, _Step
+    from camservo.fleet.separation import Give
+
+    link = type("Reachable", (), {"reachable": True})()
+    m = _Member(FleetRobot("robot1", link, Finished()), CommandLimiter(SafetyConfig(), 0.3, 1.0))
+    m.track_id, m.faulted_since_s = 1, 0.0  # stopped for something 100 s ago
+    twist, reason = _command(m, {}, Give(), _Step(100.0, 100.0, False), FleetConfig())
+    assert twist == STOP and reason is None
+    assert m.faulted_since_s is None

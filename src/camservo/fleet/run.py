@@ -314,6 +314,7 @@ def _command(
     reason = m.task.check(now_s, step.frame_t_s, pose, m.sent.v_mps, linked)
     reason = FROZEN if step.frozen_picture else reason
     if reason is None and m.task.done:
+        m.faulted_since_s = None  # at its end it stands for nobody: no give-up
         return m.limiter.limit(now_s, STOP), None
     if reason is None and give.action is not None:
         m.faulted_since_s = None  # giving way is no fault: the other drives on
