@@ -7,7 +7,7 @@ import time
 import pytest
 
 from camservo.deploy import devices
-from camservo.events import Message
+from camservo.events import Message, ignore
 from camservo.io.base import FrameSource
 from camservo.io.devices import DevicesConfig, Operator
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, open_session
@@ -145,3 +145,24 @@ def test_the_simulator_service_decodes_what_the_link_sends(msg_type, wire):
     assert said == []  # its robot listens on the link's key
     (served,) = [line for line in service.lines if line.startswith("served")]
     assert " 0 malformed" in served and " 0 commands" not in served, served
+
+
+@pytest.mark.slow  # the simulator starts in its own process
+def test_the_simulator_service_gives_each_of_its_robots_a_link_on_its_own_key():
+    from camservo.deployment import DeploymentConfig
+    from camservo.sim.config import OtherRobotConfig
+
+    others = [OtherRobotConfig(name="robot2", start_xy_m=(2.5, 4.5))]
+    sim = SimConfig(
+        camera={"width_px": 64, "height_px": 48, "fps": 10}, actors=False, others=others
+    )
+    cfg = DeploymentConfig(devices=DevicesConfig(kind="sim_service"), sim=sim)
+    with devices.open_devices(cfg, ignore, Nobody()) as opened:
+        assert list(opened.links) == ["robot1", "robot2"]
+        link = opened.links["robot2"]
+        assert link.cfg.key == "robot2/cmd_vel"
+        assert link.session is opened.robot.session
+        deadline = time.monotonic() + 5.0
+        while not link.reachable and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert link.reachable  # the service listens on robot2's own key
