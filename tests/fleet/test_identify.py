@@ -73,7 +73,7 @@ def test_identical_robots_are_told_apart_by_their_turning_headings(make_sim):
         assert link.sent[-1] == STOP
         yaw = {"robot1": 90.0, "robot2": 0.0, "robot3": -60.0}[name]
         turned = sim.body(name).state.yaw_rad - math.radians(yaw)
-        assert 0.5 * CFG.turn_rad < turned < CFG.turn_rad + 0.05, name
+        assert 0.5 * CFG.turn_rad < turned < 1.2 * CFG.turn_rad, name  # at 10 fps, with lag
 
 
 @pytest.mark.slow

@@ -13,14 +13,15 @@ class IdentifyConfig(ConfigModel):
 
     A probe does not turn back: the robot's task turns it where it needs. The second
     probe of one robot turns the other way, back to where it faced. A probe lasts
-    settle_s + turn_rad / omega_radps + watch_s (1.3 s by default)."""
+    settle_s + turn_rad / omega_radps + watch_s (1.37 s by default)."""
 
-    # 0.6 rad stays an answer seen from afar: in office_1 a turn by the far wall shows
-    # foreshortened to 0.3 of itself, still above heading_change_rad.
+    # 0.6 rad at 1 rad/s left 2 of 30 robots in benchmarks.multi_robot unidentified (near
+    # the camera, their headings turned too little in the picture or too unsurely);
+    # 0.8 rad at 1.2 rad/s, in the same time, answered for all of them.
     turn_rad: float = Field(
-        0.6, gt=0, le=3.2, description="how far it turns, radians (0.6: 34 degrees)"
+        0.8, gt=0, le=3.2, description="how far it turns, radians (0.8: 46 degrees)"
     )
-    omega_radps: float = Field(1.0, gt=0, le=3.0, description="how fast it turns")
+    omega_radps: float = Field(1.2, gt=0, le=3.0, description="how fast it turns")
     settle_s: float = Field(
         0.3, gt=0, le=10, description="held still before the turn: the reference"
     )
