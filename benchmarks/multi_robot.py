@@ -1,5 +1,5 @@
-"""Several robots in one picture (issue 29): the detector on robots of its model, and
-active identification.
+"""Several robots in one picture (issue 29): the detector on robots of its model, active
+identification, crossings and wandering together.
 
 - detect: scenes of the deployment's room with 2 to 4 robots of its model, at seeded
   places (at least 1 m apart) and headings; the deployment's whole-frame detector on 5
@@ -17,14 +17,18 @@ active identification.
   corners. Per run: whether both reached their last corners, the commands sent to a
   robot while its pose was another robot's box (IoU under 0.5 with its own true box),
   and the closest distance between the robots' middles (truth).
+- wander: runs of 3 robots wandering in one geofence together for 10 minutes of
+  simulated time (benchmarks/multi_robot_wander.py says what is measured).
+- identify_s: the time of each round of identification over the robots it probed, in
+  every part: at the start and after each ambiguity (a track lost or two boxes touching).
 
 The detector and heading network are a deployment's: orientation's office_1 default
 model, or `--deployment DIR` (a `camservo demo` folder, for instance).
 
-    .venv/bin/python -m benchmarks.fleet --deployment runs/demo-X
-    .venv/bin/python -m benchmarks.fleet --profile tiny
+    .venv/bin/python -m benchmarks.multi_robot --deployment runs/demo-X
+    .venv/bin/python -m benchmarks.multi_robot --profile tiny
 
-Writes benchmarks/results/fleet.json.
+Writes benchmarks/results/multi_robot.json; parts run apart (--parts) merge into it.
 """
 
 from __future__ import annotations
@@ -40,12 +44,18 @@ import numpy as np
 from benchmarks.common import add_profile_args, orient_work, results_file
 from benchmarks.heading_trust import source_deployment
 
+WANDER = {"wander_runs": 1, "wander_robots": 3, "wander_minutes": 10.0}
 PROFILES = {
-    "full": {"scenes": 12, "frames": 5, "runs": 10, "robots": 3, "crossings": 20, "max_s": 150},
-    "quick": {"scenes": 4, "frames": 3, "runs": 3, "robots": 3, "crossings": 3, "max_s": 150},
-    "tiny": {"scenes": 1, "frames": 2, "runs": 1, "robots": 2, "crossings": 1, "max_s": 3},
+    "full": {"scenes": 12, "frames": 5, "runs": 10, "robots": 3, "crossings": 20, "max_s": 150}
+    | WANDER,
+    "quick": {"scenes": 4, "frames": 3, "runs": 3, "robots": 3, "crossings": 3, "max_s": 150}
+    | WANDER
+    | {"wander_minutes": 2.0},
+    "tiny": {"scenes": 1, "frames": 2, "runs": 1, "robots": 2, "crossings": 1, "max_s": 3}
+    | WANDER
+    | {"wander_robots": 2, "wander_minutes": 0.05},
 }
-PARTS = ("detect", "identify", "crossings")
+PARTS = ("detect", "identify", "crossings", "wander")
 HALF_TRACK_M = 1.7
 MIN_APART_M = 1.0
 IOU = 0.5
@@ -128,6 +138,7 @@ def identify_run(base, detector, estimator, prof: dict, run: int) -> dict:
         links = {name: SimRobot(sim, name) for name in sim.robot_names}
         t0_s, wall0 = sim.t_s, time.monotonic()
         found = identify(camera, look, links, IdentifyConfig())
+        identify_s = sim.t_s - t0_s
         seen = look(camera.read())
         truths = camera.last_truths_for_evaluation
     right = wrong = 0
@@ -141,7 +152,7 @@ def identify_run(base, detector, estimator, prof: dict, run: int) -> dict:
         "right": int(right),
         "wrong": int(wrong),
         "unidentified": len(found.unidentified),
-        "sim_s": round(sim.t_s - t0_s, 2),
+        "sim_s": round(identify_s, 2),
         "wall_s": round(time.monotonic() - wall0, 1),
     }
 
@@ -154,6 +165,7 @@ def identify_part(base, detector, estimator, prof: dict) -> dict:
         "robots": robots,
         **{k: sum(r[k] for r in runs) for k in ("right", "wrong", "unidentified")},
         "sim_s_per_robot": round(sum(r["sim_s"] for r in runs) / max(1, robots), 2),
+        "identify_s_per_robot": [round(r["sim_s"] / r["robots"], 2) for r in runs],
         "per_run": runs,
     }
 
@@ -202,6 +214,7 @@ def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
     from camservo.fleet.config import FleetConfig
     from camservo.fleet.look import TrackLook
     from camservo.fleet.run import FleetRobot, run_fleet
+    from camservo.fleet.tasks import FollowTask
     from camservo.perception.config import TrackerConfig
     from camservo.perception.robot_tracks import MultiRobotTracker
     from camservo.sim.config import OtherRobotConfig
@@ -214,6 +227,10 @@ def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
     # robot2 waits in a corner of the drive area while robot1's path is read.
     spare = OtherRobotConfig(name="robot2", robot=base.robot, start_xy_m=(x_lo, y_lo))
     sim_cfg = base.model_copy(update={"seed": 200 + run, "others": [spare]})
+
+    def follow(path):
+        return PathFollower(path, deploy_cfg.follow, path.robot_size_px)
+
     with open_sim_devices(sim_cfg) as devices:
         sim, camera = devices.sim, devices.camera
         paths = {
@@ -223,12 +240,13 @@ def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
         for name, (start, end) in tracks.items():
             sim.place_robot(*start, yaw_towards(start, end), name)
         robots = [
-            FleetRobot(n, SimRobot(sim, n), PathFollower(p, deploy_cfg.follow, p.robot_size_px))
+            FleetRobot(n, SimRobot(sim, n), FollowTask(follow(p), deploy_cfg.safety))
             for n, p in paths.items()
         ]
         tracker = MultiRobotTracker(TrackerConfig(), base.camera.fps)
         look = TrackLook(detector, tracker, estimator)
         watch = CrossingWatch(sim, camera)
+        size_m = max(2.0 * b.footprint.radius_m for b in sim.bodies)
         wall0 = time.monotonic()
         summary = run_fleet(
             camera, robots, look, FleetConfig(), deploy_cfg.safety, prof["max_s"], watch
@@ -239,7 +257,9 @@ def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
         "wrong_commands": watch.wrong_commands,
         "commands": watch.commands,
         "closest_m": round(watch.closest_m, 3),
+        "robot_size_m": round(size_m, 3),
         "identifications": summary.identifications,
+        "identify_s_per_robot": [round(s, 2) for s in summary.identify_s_per_robot],
         "sim_s": round(summary.seconds, 1),
         "wall_s": round(time.monotonic() - wall0, 1),
     }
@@ -257,12 +277,31 @@ def crossings_part(deploy_cfg, detector, estimator, prof: dict) -> dict:
         runs.append(crossing_run(deploy_cfg, detector, estimator, prof, run))
         print(f"crossing {run}: {runs[-1]}", flush=True)
     return {
+        "robots": 2,
+        "crossings": len(runs),  # one per run: the tracks cross once
         "runs": len(runs),
         "completed": sum(r["completed"] for r in runs),
-        "wrong_commands": sum(r["wrong_commands"] for r in runs),
+        "wrong_robot_commands": sum(r["wrong_commands"] for r in runs),
         "commands": sum(r["commands"] for r in runs),
-        "closest_m": min(r["closest_m"] for r in runs),
+        "collisions": sum(r["closest_m"] < r["robot_size_m"] for r in runs),
+        "min_separation_m": min(r["closest_m"] for r in runs),
         "per_run": runs,
+    }
+
+
+def identify_distribution(results: dict) -> dict:
+    """Each round of identification's time over the robots it probed, in every part."""
+    times = list(results.get("identify", {}).get("identify_s_per_robot", []))
+    for part in ("crossing", "wander3"):
+        for run in results.get(part, {}).get("per_run", []):
+            times += run["identify_s_per_robot"]
+    if not times:
+        return {}
+    return {
+        "rounds": len(times),
+        "p50": round(float(np.median(times)), 2),
+        "p90": round(float(np.quantile(times, 0.9)), 2),
+        "max": round(float(max(times)), 2),
     }
 
 
@@ -285,19 +324,28 @@ def main(argv: list[str] | None = None) -> int:
     base = deploy_cfg.sim.model_copy(update={"clock": "lockstep"})
     detector = load_whole_frame_detector(deploy)
     estimator = load_estimator(model)
-    out = results_file(args, "fleet")
-    results = json.loads(out.read_text()) if out.exists() else {}
-    results |= {"room": base.room, "robot": base.robot, "deployment": str(source)}
+    out = results_file(args, "multi_robot")
+    parts: dict = {"room": base.room, "robot": base.robot, "deployment": str(source)}
     if "detect" in args.parts:
-        results["detect"] = detect_part(base, detector, prof)
+        parts["detect"] = detect_part(base, detector, prof)
     if "identify" in args.parts:
-        results["identify"] = identify_part(base, detector, estimator, prof)
+        parts["identify"] = identify_part(base, detector, estimator, prof)
     if "crossings" in args.parts:
-        results["crossings"] = crossings_part(deploy_cfg, detector, estimator, prof)
-    results["command"] = "python -m benchmarks.fleet"
+        parts["crossing"] = crossings_part(deploy_cfg, detector, estimator, prof)
+    if "wander" in args.parts:
+        from benchmarks.multi_robot_wander import wander_part
+        from camservo.wander.step import load_rotation
+
+        rotation = load_rotation(deploy)
+        parts["wander3"] = wander_part(deploy_cfg, rotation, detector, estimator, prof)
+    # Read again just before writing: parts may run in processes of their own.
+    results = json.loads(out.read_text()) if out.exists() else {}
+    results |= parts
+    results["identify_s"] = identify_distribution(results)
+    results["command"] = "python -m benchmarks.multi_robot"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
-    for part in PARTS:
+    for part in ("detect", "identify", "crossing", "wander3", "identify_s"):
         if part in results:
             print(part, json.dumps({k: v for k, v in results[part].items() if k != "per_run"}))
     return 0

@@ -305,12 +305,12 @@ BENCHMARKS: dict[str, Benchmark] = {
             reads="the simulator",
         ),
         Benchmark(
-            "fleet",
+            "multi_robot",
             "issue 29: several robots of the deployment's model in one room: the detector "
-            "on all of them, and active identification (each probed with a turn while "
-            "the others hold still)",
-            ("fleet.json",),
-            ("detect", "identify", "command"),
+            "on all of them, active identification (each probed with a turn while the "
+            "others hold still), crossing paths, and three robots wandering in one geofence",
+            ("multi_robot.json",),
+            ("detect", "identify", "crossing", "wander3", "identify_s", "command"),
             _orient,
             deps=("orientation",),
             reads="orientation's office_1 deployment, or --deployment (a camservo demo folder)",

@@ -24,6 +24,7 @@ HELPERS |= {
     "sim_truth",  # the simulator's truth for tests and benchmarks; measures nothing
     "any_robot_heading",  # parts of any_robot
     "heading_calibration",  # a part of heading_trust
+    "multi_robot_wander",  # a part of multi_robot
 }
 
 
