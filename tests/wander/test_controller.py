@@ -200,3 +200,13 @@ def test_restart_forgets_the_motion_before_a_hold_and_a_stall_stays():
     ctl.mode = "stalled"
     ctl.restart(t + 9.0)
     assert ctl.mode == "stalled"
+
+
+def test_outside_the_fence_and_heading_out_it_turns_back_toward_the_middle():
+    ctl = WanderController(FENCE, ROTATION, WanderConfig(seed=1))
+    outside = box_at(560, 250)  # right of the fence, u = 540
+    assert ctl.leaving(outside, 0.0)  # heading right: out
+    assert not ctl.leaving(outside, math.pi)  # heading left: back in
+    assert not ctl.leaving(box_at(300, 250), 0.0)  # inside
+    cmd = ctl.come_back(0.0, outside, 0.0)
+    assert ctl.mode == "turn" and cmd.v_mps == 0.0 and ctl.turn.then == "returning"

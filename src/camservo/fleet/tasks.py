@@ -137,6 +137,11 @@ class WanderTask:
 
     def step(self, now_s, pose, others):
         if pose is not None and self.controller.mode in ("straight", "returning"):
+            # Turns away from robots leave it little straight motion to see itself
+            # leave the fence by: outside, the sure heading network turns it back.
+            heading = self._heading(pose)
+            if heading is not None and self.controller.leaving(pose.box, heading):
+                return self.controller.come_back(now_s, pose.box, heading)
             near = [o for o in others if apart_sizes(pose.box, o.box) < self.keep_sizes]
             turn = self._away_from(now_s, pose, near)
             if turn is not None:

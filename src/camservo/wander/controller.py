@@ -176,6 +176,19 @@ class WanderController:
         self.aim = None
         return self._start_turn(t_s, float(angle_diff(target, heading_rad)), "straight")
 
+    def leaving(self, box: Box, heading_rad: float) -> bool:
+        """Whether the box's ground point is outside the fence, heading away from its middle."""
+        u, v = box.bottom_centre_px
+        if self.fence.signed_distance_px(u, v) >= 0:
+            return False
+        home = image_heading(u, v, *self.fence.centroid_px)
+        return abs(float(angle_diff(home, heading_rad))) > math.pi / 2
+
+    def come_back(self, t_s: float, box: Box, heading_rad: float) -> Twist:
+        """Turn toward the fence's middle from heading_rad, then drive back in."""
+        u, v = box.bottom_centre_px
+        return self._come_back(t_s, u, v, heading_rad)
+
     def _motion(self) -> tuple[float | None, bool]:
         """(image heading from recent straight motion, whether it leads out of the fence)."""
         if len(self.track) < 2:
