@@ -15,8 +15,9 @@ identification, crossings and wandering together.
   at once, driven by `camservo.fleet.run.run_fleet` with the deployment's follower and
   safety settings; each path read from the detector's box on the robot put on its
   corners. Per run: whether both reached their last corners, the commands sent to a
-  robot while its pose was another robot's box (IoU under 0.5 with its own true box),
-  and the closest distance between the robots' middles (truth).
+  robot while its pose was another robot's box or no robot's (the true box it overlaps
+  most), those sent while its pose's box was loose on its own (IoU under 0.5 with its
+  true box), and the closest distance between the robots' middles (truth).
 - wander: runs of 3 robots wandering in one geofence together for 10 minutes of
   simulated time (benchmarks/multi_robot_wander.py says what is measured).
 - identify_s: the time of each round of identification over the robots it probed, in
@@ -189,13 +190,23 @@ def crossing_tracks(room: str, rng: np.random.Generator) -> dict[str, list[tuple
             return tracks
 
 
+def whose_box(box, truths: dict) -> str | None:
+    """The robot whose true box the pose's box overlaps most, None where it overlaps none."""
+    ious = {n: box.iou(t.box) for n, t in truths.items() if t.box is not None}
+    best = max(ious, key=ious.get, default=None)
+    return best if best is not None and ious[best] > 0.0 else None
+
+
 class CrossingWatch:
-    """Per loop step: the closest distance between the robots' middles, and the commands
-    sent to a robot while its pose was not its own box (truth)."""
+    """Per loop step: the closest distance between the robots' middles, the commands
+    sent to a robot while its pose was another robot's box or no robot's (the box it
+    overlaps most, truth), and those sent while its pose's box was loose on its own
+    (IoU under 0.5 with its true box: half hidden, for one)."""
 
     def __init__(self, sim, camera) -> None:
         self.sim, self.camera = sim, camera
-        self.closest_m, self.wrong_commands, self.commands = math.inf, 0, 0
+        self.closest_m, self.commands = math.inf, 0
+        self.wrong_commands = self.loose_commands = 0
 
     def __call__(self, step) -> None:
         a, b = (self.sim.body(n).state for n in self.sim.robot_names)
@@ -206,7 +217,8 @@ class CrossingWatch:
                 continue
             self.commands += 1
             own = truths[name].box
-            self.wrong_commands += int(own is None or pose.box.iou(own) < IOU)
+            self.wrong_commands += int(whose_box(pose.box, truths) != name)
+            self.loose_commands += int(own is None or pose.box.iou(own) < IOU)
 
 
 def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
@@ -255,6 +267,7 @@ def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
         "completed": summary.completed,
         "fault": summary.fault,
         "wrong_commands": watch.wrong_commands,
+        "loose_commands": watch.loose_commands,
         "commands": watch.commands,
         "closest_m": round(watch.closest_m, 3),
         "robot_size_m": round(size_m, 3),
@@ -282,6 +295,7 @@ def crossings_part(deploy_cfg, detector, estimator, prof: dict) -> dict:
         "runs": len(runs),
         "completed": sum(r["completed"] for r in runs),
         "wrong_robot_commands": sum(r["wrong_commands"] for r in runs),
+        "loose_box_commands": sum(r.get("loose_commands", 0) for r in runs),
         "commands": sum(r["commands"] for r in runs),
         "collisions": sum(r["closest_m"] < r["robot_size_m"] for r in runs),
         "min_separation_m": min(r["closest_m"] for r in runs),
