@@ -18,6 +18,15 @@ from camservo.geometry import box_size_px
 from camservo.stall import StillBoxWatch
 from camservo.types import STOP, RobotPose, Twist
 
+LINK_DOWN = "robot link down: nothing receives the commands"
+
+
+def stale_frame(now_s: float, frame_t_s: float | None, timeout_s: float) -> str | None:
+    """Why a robot must stand for want of a fresh frame (frame_t_s: the newest's time)."""
+    if frame_t_s is None or now_s - frame_t_s > timeout_s:
+        return f"stale frame: no frame for more than {timeout_s:g} s"
+    return None
+
 
 class SafetyMonitor:
     def __init__(self, cfg: SafetyConfig, path: ImagePath) -> None:
@@ -55,7 +64,7 @@ class SafetyMonitor:
             if frozen_picture
             else None
         )
-        down = None if linked else "robot link down: nothing receives the commands"
+        down = None if linked else LINK_DOWN
         reason = self.latched or down or frozen or self._reason(now_s, frame_t_s, pose)
         if reason is not None:
             key = reason.split(":")[0]
@@ -68,8 +77,9 @@ class SafetyMonitor:
 
     def _reason(self, now_s: float, frame_t_s: float | None, pose: RobotPose | None) -> str | None:
         c = self.cfg
-        if frame_t_s is None or now_s - frame_t_s > c.frame_timeout_s:
-            return f"stale frame: no frame for more than {c.frame_timeout_s:g} s"
+        stale = stale_frame(now_s, frame_t_s, c.frame_timeout_s)
+        if stale is not None:
+            return stale
         if pose is None:
             if self.last_seen_s is None or now_s - self.last_seen_s > c.lost_timeout_s:
                 return f"robot lost: not detected for more than {c.lost_timeout_s:g} s"

@@ -11,7 +11,7 @@ from typing import Protocol
 from camservo.angles import angle_diff, image_heading
 from camservo.control.config import SafetyConfig
 from camservo.control.follower import PathFollower
-from camservo.control.safety import SafetyMonitor
+from camservo.control.safety import LINK_DOWN, SafetyMonitor, stale_frame
 from camservo.fleet.separation import apart_sizes
 from camservo.types import RobotPose, Twist
 from camservo.wander.controller import WanderController
@@ -128,12 +128,9 @@ class WanderTask:
     def check(self, now_s, frame_t_s, pose, v_mps, linked):
         self.now_s = now_s
         self.started_s = now_s if self.started_s is None else self.started_s
-        timeout_s = self.safety_cfg.frame_timeout_s
         if not linked:
-            return "robot link down: nothing receives the commands"
-        if frame_t_s is None or now_s - frame_t_s > timeout_s:
-            return f"stale frame: no frame for more than {timeout_s:g} s"
-        return None
+            return LINK_DOWN
+        return stale_frame(now_s, frame_t_s, self.safety_cfg.frame_timeout_s)
 
     def step(self, now_s, pose, others):
         if pose is not None and self.controller.mode in ("straight", "returning"):
