@@ -209,8 +209,10 @@ def test_stop_answers_at_once_while_heavy_requests_run(deployment):
     lines = _lines_of(server)
     try:
         host = _next_line(lines, 30, "the GUI did not start").removeprefix("http://")
-        answers_s = _stops_under_load(host, lines, cpu=2, sleeping=48, stops=50)
-        server.stdin.close()
+        answers_s, load = _stops_under_load(host, lines, cpu=2, sleeping=48, stops=50)
+        server.stdin.close()  # which ends the heavy requests
+        for t in load:
+            t.join(timeout=30)
         report = json.loads(_next_line(lines, 20, "the GUI did not end"))
         assert server.wait(timeout=20) == 0
     finally:
@@ -225,7 +227,8 @@ def test_stop_answers_at_once_while_heavy_requests_run(deployment):
 
 
 def _stops_under_load(host, server_lines, cpu, sleeping, stops):
-    """Seconds each stop took to answer, one after another, with the heavy requests out."""
+    """Seconds each stop took to answer, one after another, with the heavy requests out,
+    and the threads that sent those requests (they end when the server is told to end)."""
 
     def post_boxes(last_frame):
         conn = http.client.HTTPConnection(host, timeout=30)
@@ -249,9 +252,7 @@ def _stops_under_load(host, server_lines, cpu, sleeping, stops):
         answers_s.append(time.perf_counter() - t0)
         time.sleep(0.01)
     conn.close()
-    for t in threads:
-        t.join(timeout=30)
-    return answers_s
+    return answers_s, threads
 
 
 def _lines_of(proc):
