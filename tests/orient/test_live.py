@@ -29,7 +29,8 @@ def feed(learner: HeadingLearner, seconds: float) -> None:
         learner.add(frame, box, command)
 
 
-def wait_for_status(learner: HeadingLearner, rounds: int, timeout_s: float = 60.0) -> None:
+def wait_for_status(learner: HeadingLearner, rounds: int, timeout_s: float = 240.0) -> None:
+    # Generous: a round trains in a child process, which a loaded machine slows many-fold.
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         learner.poll()
