@@ -17,6 +17,8 @@ SEED_MAX = 2**32 - 1
 # np.random.seed, which Ultralytics and the simulator's textures call, takes 0..2**32 - 1;
 # anything else is a traceback deep inside a step.
 Seed = Annotated[int, Field(ge=0, le=SEED_MAX, description="random seed, 0 to 2**32 - 1")]
+# A robot's name: a file name (its drawn path) and a word in a Zenoh key alike.
+ROBOT_NAME = r"^[A-Za-z][A-Za-z0-9_]{0,31}$"
 
 
 class ConfigModel(BaseModel):

@@ -49,6 +49,11 @@ class DeploymentConfig(ConfigModel):
         check_numbers(data)
         return data
 
+    def tracker_fps(self) -> float:
+        """The frame rate the tracker assumes: the simulator's, or fleet.camera_fps for a
+        real camera (which says its rate only once it streams)."""
+        return self.sim.camera.fps if self.devices.kind != "real" else self.fleet.camera_fps
+
     def heading_training(self) -> HeadingTraining:
         """The sections the wander's background trainer reads."""
         return HeadingTraining(self.orient, self.orient_labels, self.orient_live)

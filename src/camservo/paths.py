@@ -12,7 +12,8 @@ DEPLOY/
   detector/                  dataset/, train/, detector.pt, its ONNX exports, metrics.json
   wander/                    geofence.json, recording/, orientation_labels.npz
   orient/<model>/            the orientation network, its ONNX export and metrics.json
-  follow/                    path.json, recording/ of each run
+  follow/                    path.json, recording/ of each run,
+                             paths/<robot>.json: a path per robot (several robots)
 """
 
 from __future__ import annotations
@@ -82,6 +83,10 @@ class DeploymentPaths:
     @property
     def follow_dir(self) -> Path:
         return self.root / "follow"
+
+    def robot_path_file(self, robot: str) -> Path:
+        """The path drawn for one robot of several (`camservo follow --path NAME`)."""
+        return self.root / "follow" / "paths" / f"{robot}.json"
 
     def section(self, name: str, model: type[M]) -> M:
         """The deployment.yaml section `name` as `model`; its defaults where the file or

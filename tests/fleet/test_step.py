@@ -48,14 +48,21 @@ def test_a_robot_list_names_each_robot_once():
         RobotEntry(name="a", key="/cmd_vel")
 
 
-def test_path_options_are_name_equals_file():
-    assert robot_paths(["robot1=a.json", "robot2=b/c.json"]) == {
+def test_path_options_are_name_equals_file_or_a_name_for_its_drawn_path(tmp_path):
+    deploy = open_deployment(tmp_path / "d", create=True)
+    assert robot_paths(["robot1=a.json", "robot2=b/c.json", "robot3"], deploy) == {
         "robot1": Path("a.json"),
         "robot2": Path("b/c.json"),
+        "robot3": tmp_path / "d" / "follow" / "paths" / "robot3.json",
     }
-    for bad, says in ((["a.json"], "give NAME=FILE"), (["r=a", "r=b"], "two paths")):
+    for bad, says in (
+        (["a.json"], "give NAME=FILE"),
+        (["=a.json"], "give NAME=FILE"),
+        (["r=a", "r=b"], "two paths"),
+        (["r", "r=b"], "two paths"),
+    ):
         with pytest.raises(CamservoError, match=says):
-            robot_paths(bad)
+            robot_paths(bad, deploy)
 
 
 def test_the_simulator_opens_a_link_per_robot_and_refuses_a_list_that_is_not_its_own():

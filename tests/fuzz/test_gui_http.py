@@ -49,6 +49,7 @@ VALID_BODIES = {
     "/api/teleop": {"v_mps": 0.1, "omega_radps": 0.2},
     "/api/geofence": {"polygon_px": [[20, 100], [140, 100], [120, 30], [40, 30]]},
     "/api/path": {"corners_px": [[30, 60], [130, 60], [130, 100]]},
+    "/api/robots/{name}/path": {"corners_px": [[30, 60], [130, 60]]},
     "/api/spins/annotations": {"spins": SPIN_ANNOTATIONS["spins"]},
     "/api/spins/boxes": SPIN_ANNOTATIONS["spins"][0],
     "/api/steps/{name}": {"minutes": 1.0, "max_seconds": 10.0, "epochs": 1},
@@ -136,8 +137,8 @@ def bodies(template: str):
 
 
 def path_value(name: str):
-    if name == "name":
-        return st.sampled_from(sorted(STEP_NAMES)) | st.text(max_size=12)
+    if name == "name":  # a step's or a robot's
+        return st.sampled_from([*sorted(STEP_NAMES), "robot1"]) | st.text(max_size=12)
     if name == "button":
         return st.sampled_from(["placed", "spin_done"]) | st.text(max_size=12)
     return st.text(max_size=12)

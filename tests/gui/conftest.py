@@ -9,7 +9,7 @@ from fastapi.testclient import TestClient
 
 from camservo.gui.server import ServerThread, open_session
 from gui.kit import LOCAL, FakeCamera, FakeRobot, StillPerception, wait_for
-from gui.truth import SimTruth, TruthPerception
+from gui.truth import ServedTruthLook, SimTruth, TruthPerception
 
 
 @pytest.fixture
@@ -69,15 +69,17 @@ def served(fake_session):
         server.close()
 
 
-@pytest.fixture
-def sim_session(deployment):
-    """The GUI in sim mode: it starts `camservo sim serve` itself; truth for the test."""
-    (deployment / "deployment.yaml").write_text(
-        "sim: {room: empty_room, actors: false, lighting_drift: false, seed: 3,\n"
-        "      camera: {width_px: 320, height_px: 240, fps: 10}}\n"
-    )
+def _sim_gui(deployment, sim_yaml, **session_kw):
+    """The GUI in sim mode on sim_yaml: it starts `camservo sim serve` itself; yields
+    (URL, session, truth): the truth serves the test and the perfect eye of the steps."""
+    (deployment / "deployment.yaml").write_text(sim_yaml)
     holder = {}
-    session = open_session(deployment, perception=lambda d: TruthPerception(holder["truth"]))
+    session = open_session(
+        deployment,
+        perception=lambda d: TruthPerception(holder["truth"]),
+        look=lambda d: ServedTruthLook(holder["truth"]),
+        **session_kw,
+    )
     truth = holder["truth"] = SimTruth(session.devices.service.zenoh_endpoint)
     server = ServerThread(session.app)
     try:
@@ -88,3 +90,24 @@ def sim_session(deployment):
         truth.close()
         session.close()
     assert session.devices.service.proc.poll() is not None  # the simulator ended with the session
+
+
+@pytest.fixture
+def sim_session(deployment):
+    yield from _sim_gui(
+        deployment,
+        "sim: {room: empty_room, actors: false, lighting_drift: false, seed: 3,\n"
+        "      camera: {width_px: 320, height_px: 240, fps: 10}}\n",
+    )
+
+
+@pytest.fixture
+def fleet_sim_session(deployment):
+    """Two robots of the same model in office_1, facing apart."""
+    yield from _sim_gui(
+        deployment,
+        "sim: {room: office_1, actors: false, lighting_drift: false, seed: 3,\n"
+        "      camera: {width_px: 320, height_px: 240, fps: 10},\n"
+        "      start_xy_m: [2.6, 3.0], start_yaw_deg: 0,\n"
+        "      others: [{name: robot2, start_xy_m: [3.6, 4.6], start_yaw_deg: -90}]}\n",
+    )

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from camservo.config import write_json
+from camservo.fleet.identify import Seen
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.recording import Recorder
 from camservo.spin.schema import SPINS_FILE, SpinSession, SpinSpan
@@ -120,6 +121,13 @@ def screenshot(page, name):
 # --- the page, driven with the mouse (Playwright) ---
 
 
+def open_tab(page, url, tab):
+    """The page at url once its live view shows, on one of its tabs."""
+    page.goto(url + "/")
+    page.wait_for_function("window.camservoView.frames >= 3", timeout=20000)
+    page.click(f'.tabs button[data-tab="{tab}"]')
+
+
 def to_screen(page, selector, u, v, wh):
     bb = page.locator(selector).bounding_box()
     return bb["x"] + u * bb["width"] / wh[0], bb["y"] + v * bb["height"] / wh[1]
@@ -147,3 +155,39 @@ def write_wanted_box_labels(root: Path, frame: int) -> None:
         "wanted_boxes": [{"spin": 0, "frame": frame}],
     }
     (root / "spin" / "labels.json").write_text(json.dumps(labels))
+
+
+class FakeFleet:
+    """Robots that move as they are told, for the page's fleet step: each robot's link
+    turns its commands into motion in the picture (PX_PER_M pixels a metre), and look()
+    sees every robot's box and image heading under a track id of its own."""
+
+    PX_PER_M = 100.0
+    HALF_PX = 6.0
+
+    def __init__(self, poses):  # name -> (u_px, v_px, phi_rad)
+        self.poses = {n: list(p) for n, p in poses.items()}
+        self.links = {n: FakeRobot() for n in poses}
+        self.track_of = {n: 10 + 7 * k for k, n in enumerate(reversed(list(poses)))}
+        self.t_s = time.monotonic()
+        self.lock = threading.Lock()
+
+    def _move(self):
+        now = time.monotonic()
+        dt, self.t_s = now - self.t_s, now
+        for name, pose in self.poses.items():
+            twist = self.links[name].last()
+            if twist is None:
+                continue
+            pose[2] += twist.omega_radps * dt
+            pose[0] += twist.v_mps * dt * self.PX_PER_M * math.cos(pose[2])
+            pose[1] -= twist.v_mps * dt * self.PX_PER_M * math.sin(pose[2])
+
+    def look(self, frame):
+        with self.lock:
+            self._move()
+            seen = {}
+            for name, (u, v, phi) in self.poses.items():
+                box = Box(u - self.HALF_PX, v - self.HALF_PX, u + self.HALF_PX, v + self.HALF_PX)
+                seen[self.track_of[name]] = Seen(box, phi % math.tau, 0.9, 0.95)
+            return seen

@@ -19,8 +19,10 @@ from gui.kit import (
     W,
     click_at,
     drag,
+    open_tab,
     screenshot,
     to_screen,
+    wait_for,
     write_spin_recording,
     write_wanted_box_labels,
 )
@@ -227,9 +229,7 @@ def _path_from(d, wh, length_px=70.0, margin_px=20.0):
 def test_follow_a_path_drawn_with_the_mouse_and_escape_stops_it(sim_session, page, deployment):
     url, session, truth = sim_session
     wh = session.hub.image_wh
-    page.goto(url + "/")
-    page.wait_for_function("window.camservoView.frames >= 3", timeout=20000)
-    page.click('.tabs button[data-tab="draw"]')
+    open_tab(page, url, "draw")
     page.click("#draw-edit")
     fence = [(10, 10), (wh[0] - 10, 10), (wh[0] - 10, wh[1] - 10), (10, wh[1] - 10)]
     click_at(page, "#overlay", wh, fence)
@@ -271,6 +271,8 @@ def test_follow_a_path_drawn_with_the_mouse_and_escape_stops_it(sim_session, pag
     assert max(math.dist(after[0], p) for p in after) < 0.10
     still = [(d["x_m"], d["y_m"]) for d in truth.since(t_escape + 1.0)]
     assert max(math.dist(still[0], p) for p in still) < 0.01
+    # The step then writes its plot and ends; a loaded machine takes seconds for that.
+    assert wait_for(lambda: "follow" in session.runner.status()["finished"], 15.0)
     state = session.runner.status()["finished"]["follow"]
     assert state["state"] == "stopped" and session.hub.overlay.command.is_zero
     page.wait_for_selector("#result-follow img", timeout=10000)

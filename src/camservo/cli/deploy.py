@@ -29,6 +29,7 @@ from camservo.cli.sim import ConfigOpt, RobotOpt, RoomOpt, SeedOpt, resolve_conf
 
 if TYPE_CHECKING:
     from camservo.deployment import Deployment, DeploymentConfig
+    from camservo.paths import DeploymentPaths
 
 DeployOpt = Annotated[Path, typer.Option("--deployment", "-d", help="the deployment's folder")]
 DevicesOpt = Annotated[
@@ -332,18 +333,26 @@ def train_orientation(
     deploy.save_config(cfg.model_copy(update={"orient": orient}))
 
 
-def robot_paths(args: list[str]) -> dict[str, Path]:
-    """--path NAME=FILE options by robot name; one line for a malformed or repeated one."""
+def robot_paths(args: list[str], deploy: DeploymentPaths) -> dict[str, Path]:
+    """--path NAME=FILE (or NAME: the path drawn for it on the page) by robot name; one
+    line for a malformed or repeated one."""
+    import re
+
+    from camservo.config import ROBOT_NAME
     from camservo.errors import CamservoError
 
     out: dict[str, Path] = {}
     for arg in args:
         name, sep, file = arg.partition("=")
-        if not sep or not name or not file:
-            raise CamservoError(f"--path {arg!r}: give NAME=FILE, e.g. robot1=path1.json")
+        well_formed = bool(name and file) if sep else re.fullmatch(ROBOT_NAME, arg) is not None
+        if not well_formed:
+            raise CamservoError(
+                f"--path {arg!r}: give NAME=FILE (e.g. robot1=path1.json) or a robot's NAME "
+                "(the path drawn for it on the page)"
+            )
         if name in out:
             raise CamservoError(f"--path: robot {name!r} is given two paths")
-        out[name] = Path(file)
+        out[name] = Path(file) if sep else deploy.robot_path_file(name)
     return out
 
 
@@ -356,8 +365,7 @@ def _follow_fleet(deploy, cfg: DeploymentConfig, files: dict[str, Path], max_sec
     options = FleetFollowOptions(
         follow=cfg.follow, safety=cfg.safety, fleet=cfg.fleet, max_seconds=max_seconds
     )
-    fps = cfg.sim.camera.fps if cfg.devices.kind != "real" else cfg.fleet.camera_fps
-    look = deployment_look(deploy, fps, cfg.tracker)
+    look = deployment_look(deploy, cfg.tracker_fps(), cfg.tracker)
     with open_devices(cfg, sink) as opened:
         return follow_fleet(deploy, opened, paths, options, look, sink)
 
@@ -396,7 +404,9 @@ def follow(
     path: Annotated[
         list[str] | None,
         typer.Option(
-            "--path", help="NAME=FILE: that robot's own path; once per robot (several robots)"
+            "--path",
+            help="NAME=FILE, or NAME for the path drawn for it on the page: that robot's own "
+            "path; once per robot (several robots)",
         ),
     ] = None,
     zenoh_settings: dict[str, Any] | None = None,
@@ -419,7 +429,7 @@ def follow(
     cfg = with_devices(deploy, cfg, devices, camera, zenoh_connect, key, zenoh_settings, message)
     sink = make_sink(console)
     if path:
-        summary = _follow_fleet(deploy, cfg, robot_paths(path), max_seconds, sink)
+        summary = _follow_fleet(deploy, cfg, robot_paths(path, deploy), max_seconds, sink)
     else:
         options = FollowOptions(follow=cfg.follow, safety=cfg.safety)
         options = _updated(options, max_seconds=max_seconds)

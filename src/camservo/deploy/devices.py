@@ -261,6 +261,27 @@ def open_devices(
     return devices
 
 
+def sim_robots(sim: SimConfig, first_key: str) -> list[RobotEntry]:
+    """The simulator's robots, the first on first_key (the deployment's robot link's)."""
+    robots = [RobotEntry(name=sim.robot_name, model=_model_of(sim.robot), key=first_key)]
+    others = [RobotEntry(name=o.name, model=_model_of(o.robot), key=o.cmd_key) for o in sim.others]
+    return robots + others
+
+
+def _model_of(robot: str) -> str:
+    """A built-in robot's name, or a URDF file's name without its folder and suffix."""
+    return Path(robot).stem[:64]
+
+
+def robot_entries(cfg: DeploymentConfig) -> list[RobotEntry]:
+    """The deployment's robots, as listed or as its simulator has them; else one."""
+    if cfg.devices.robots:
+        return list(cfg.devices.robots)
+    if cfg.devices.kind != "real":
+        return sim_robots(cfg.sim, cfg.devices.robot.key)
+    return [RobotEntry(name="robot1", key=cfg.devices.robot.key)]
+
+
 def _check_sim_robots(cfg: DeploymentConfig, names: list[str], devices: Devices) -> None:
     """A devices.robots list with the simulator must name the simulator's robots."""
     listed = [r.name for r in cfg.devices.robots]
@@ -282,8 +303,7 @@ def _open_service(sim: SimConfig, link: ZenohLinkConfig, operator: Operator) -> 
     try:
         zenoh = ZenohConfig(connect=[service.zenoh_endpoint], listen=[])
         link = link.model_copy(update={"zenoh": zenoh})
-        robots = [RobotEntry(name=sim.robot_name, key=link.key)]
-        robots += [RobotEntry(name=o.name, model=o.robot, key=o.cmd_key) for o in sim.others]
+        robots = sim_robots(sim, link.key)
         devices = open_real(CameraConfig(source=service.camera_url), link, operator, robots)
     except BaseException:
         service.close()

@@ -66,13 +66,15 @@ class _Member:
 
 @dataclass(frozen=True)
 class FleetStep:
-    """One pass of the loop: per robot, its track, pose, command and why it stood."""
+    """One pass of the loop: per robot, its track, pose, command and why it stood, and
+    the robots whose task is done."""
 
     t_s: float
     tracks: dict[str, int | None]
     poses: dict[str, RobotPose | None]
     commands: dict[str, Twist]
     reasons: dict[str, str | None]
+    done: frozenset[str] = frozenset()
 
 
 @dataclass
@@ -293,6 +295,7 @@ def _drive(
                 {m.name: poses.get(m.name) for m in members},
                 {m.name: m.sent for m in members},
                 reasons,
+                frozenset(m.name for m in members if m.task.done),
             )
         )
     return fault

@@ -9,6 +9,7 @@ heading network serves every robot of its model.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from pydantic import Field
@@ -24,7 +25,7 @@ from camservo.events import EventSink, Message, Result, ignore
 from camservo.fleet.config import FleetConfig
 from camservo.fleet.identify import Look
 from camservo.fleet.look import TrackLook
-from camservo.fleet.run import FleetRobot, FleetSummary, run_fleet
+from camservo.fleet.run import FleetRobot, FleetStep, FleetSummary, run_fleet
 from camservo.fleet.tasks import FollowTask
 from camservo.geometry import check_drawing_on_camera
 from camservo.interrupt import StopRequest
@@ -64,8 +65,10 @@ def follow_fleet(
     look: Look,
     events: EventSink = ignore,
     stop_request: StopRequest | None = None,
+    on_step: Callable[[FleetStep], None] | None = None,
 ) -> FleetSummary:
-    """Each robot with a path along it to its last corner; every robot is left stopped."""
+    """Each robot with a path along it to its last corner; every robot is left stopped.
+    on_step: each pass of the loop (the operator's page shows it)."""
     links = devices.links
     unknown = sorted(set(paths) - set(links))
     if unknown:
@@ -95,6 +98,7 @@ def follow_fleet(
         options.fleet,
         options.safety,
         options.max_seconds,
+        on_step=on_step,
         stop_request=stop_request,
         events=events,
     )

@@ -44,7 +44,9 @@ from camservo.deployment import Deployment
 from camservo.errors import CamservoError
 from camservo.gui.drawn import DrawnError, SpinFrames, load_drawn, save_geofence, save_path
 from camservo.gui.hub import ConflictError, Hub
+from camservo.gui.robots import robot_listing
 from camservo.gui.steps import StepName, StepOptions, StepRunner
+from camservo.io.devices import RobotEntry
 
 STATIC = Path(__file__).parent / "static"
 COOKIE = "camservo_token"
@@ -247,8 +249,15 @@ def _handle_errors(app: FastAPI) -> None:
         return _error(500, f"{request.url.path}: internal error ({type(err).__name__})")
 
 
-def create_app(hub: Hub, runner: StepRunner, deploy: Deployment, token: str | None) -> FastAPI:
-    """The GUI's app; token None: no token asked (loopback only, see server.py)."""
+def create_app(
+    hub: Hub,
+    runner: StepRunner,
+    deploy: Deployment,
+    token: str | None,
+    robots: list[RobotEntry] | None = None,
+) -> FastAPI:
+    """The GUI's app; token None: no token asked (loopback only, see server.py).
+    robots: what the deployment says of each robot (model, key)."""
     app = FastAPI(title="camservo", docs_url=None, redoc_url=None, openapi_url=None)
     app.add_middleware(TokenGate, token=token)
     _handle_errors(app)
@@ -324,6 +333,7 @@ def create_app(hub: Hub, runner: StepRunner, deploy: Deployment, token: str | No
         return Response(jpeg, media_type="image/jpeg", headers={"Cache-Control": "no-store"})
 
     _drawn_routes(app, hub, deploy)
+    _robot_routes(app, hub, deploy, robots or [])
 
     @app.post("/api/teleop")
     def teleop(request: Request, command: TeleopIn) -> dict:
@@ -390,6 +400,30 @@ def _drawn_routes(app: FastAPI, hub: Hub, deploy: Deployment) -> None:
         if not found:
             return missing
         return FileResponse(path, headers={"Cache-Control": "no-store"})
+
+
+def _robot_routes(app: FastAPI, hub: Hub, deploy: Deployment, robots: list[RobotEntry]) -> None:
+    """Each robot of several: its model and key, and the path drawn for it."""
+
+    def known(name: str) -> str:
+        if name not in hub.links:
+            raise HTTPException(404, f"no robot {name!r}; the robots are {list(hub.links)}")
+        return name
+
+    @app.get("/api/robots")
+    def list_robots() -> dict:
+        listing = robot_listing(list(hub.links), robots)
+        return {"robots": [{**r, "path": load_drawn(deploy, "path", r["name"])} for r in listing]}
+
+    @app.put("/api/robots/{name}/path")
+    def put_robot_path(name: str, data: JsonBody) -> dict:
+        path = save_path(deploy, data, hub.require_image_wh(), hub.cfg.max_points, known(name))
+        return {"path": path.model_dump(mode="json", by_alias=True)}
+
+    @app.delete("/api/robots/{name}/path")
+    def delete_robot_path(name: str) -> dict:
+        deploy.robot_path_file(known(name)).unlink(missing_ok=True)
+        return {"path": None}
 
 
 def _spin_routes(app: FastAPI, spins: SpinFrames, deploy: Deployment) -> None:

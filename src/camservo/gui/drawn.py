@@ -72,18 +72,29 @@ def save_geofence(
 
 
 def save_path(
-    deploy: Deployment, body: object, image_wh: tuple[int, int], max_points: int
+    deploy: Deployment,
+    body: object,
+    image_wh: tuple[int, int],
+    max_points: int,
+    robot: str | None = None,
 ) -> ImagePath:
-    path = _validated(ImagePath, "path", "corners_px", body, image_wh, max_points)
-    write_json(path, deploy.path_file)
+    """The path (robot: that robot's, of several), checked, then written."""
+    what = "path" if robot is None else f"path of {robot}"
+    path = _validated(ImagePath, what, "corners_px", body, image_wh, max_points)
+    write_json(path, deploy.path_file if robot is None else deploy.robot_path_file(robot))
     return path  # type: ignore[return-value]
 
 
-def load_drawn(deploy: Deployment, what: str) -> dict | None:
-    """The saved geofence or path as JSON, or None when there is none yet."""
-    file, model = (
-        (deploy.geofence, Geofence) if what == "geofence" else (deploy.path_file, ImagePath)
-    )
+def load_drawn(deploy: Deployment, what: str, robot: str | None = None) -> dict | None:
+    """The saved geofence or path (robot: that robot's path) as JSON, or None when there
+    is none yet."""
+    if what == "geofence":
+        file, model = deploy.geofence, Geofence
+    else:
+        file, model = (
+            (deploy.path_file if robot is None else deploy.robot_path_file(robot)),
+            ImagePath,
+        )
     if not file.exists():
         return None
     return load_json(file, model, what).model_dump(mode="json", by_alias=True)

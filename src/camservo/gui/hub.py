@@ -1,10 +1,10 @@
-"""The GUI session's one camera and one robot, shared by the live view, teleop and steps.
+"""The GUI session's one camera and its robots, shared by the live view, teleop and steps.
 
 One thread pumps the camera and keeps only its newest frame; the live view and a running
 step each take the newest frame from here, so a slow browser never holds up the control
-loop (it skips frames instead). Every command to the robot goes through one lock, so
-`stop_all` is final: once it returns, the running step's link sends only zero and teleop
-is off, whatever was running.
+loop (it skips frames instead). Every command to a robot goes through one lock, so
+`stop_all` is final: once it returns, the running step's links send only zero to every
+robot and teleop is off, whatever was running. Teleop drives the first robot.
 """
 
 from __future__ import annotations
@@ -89,8 +89,16 @@ def _rate_hz(times: deque[float], now: float) -> float:
 
 
 class Hub:
-    def __init__(self, camera: FrameSource, robot: RobotLink, cfg: GuiConfig) -> None:
+    def __init__(
+        self,
+        camera: FrameSource,
+        robot: RobotLink,
+        cfg: GuiConfig,
+        others: dict[str, RobotLink] | None = None,
+        robot_name: str = "robot1",
+    ) -> None:
         self.camera, self.robot, self.cfg = camera, robot, cfg
+        self.robot_name, self.others = robot_name, dict(others or {})
         self.control = ControlLock(cfg.control_idle_s)
         self._frame_cond = threading.Condition()
         self._frame: Frame | None = None
@@ -101,11 +109,12 @@ class Hub:
         self.camera_error: str | None = None
         self._closed = threading.Event()
         self.robot_lock = threading.Lock()
-        self._step_link: HubRobot | None = None
+        self._step_links: list[HubRobot] = []
         self.teleop_allowed = True  # False while a step drives the robot itself
         self._teleop_last_s: float | None = None
         self.deadman_stops = 0
         self.overlay = Overlay()
+        self.fleet: dict[str, dict] = {}  # per robot, the fleet loop's last pass
         self._overlay_lock = threading.Lock()
         self._threads = [
             threading.Thread(target=self._pump, name="gui-camera", daemon=True),
@@ -171,24 +180,37 @@ class Hub:
     def closed(self) -> bool:
         return self._closed.is_set()
 
-    # --- the robot ----------------------------------------------------------------------
+    # --- the robots ---------------------------------------------------------------------
+
+    @property
+    def links(self) -> dict[str, RobotLink]:
+        """Every robot's own link by name, the first robot's first."""
+        return {self.robot_name: self.robot, **self.others}
 
     def step_link(self, owner: str) -> HubRobot:
-        """A RobotLink for a step; it drives until stop_all or its own close."""
-        link = HubRobot(self, owner)
+        """A RobotLink to the first robot for a step; it drives until stop_all or its
+        own close."""
+        return self.step_links(owner, [self.robot_name])[self.robot_name]
+
+    def step_links(self, owner: str, names: list[str] | None = None) -> dict[str, HubRobot]:
+        """A step's RobotLink to each robot named (all by default), as step_link."""
+        links = self.links
+        made = {n: HubRobot(self, owner, links[n]) for n in (names or list(links))}
         with self.robot_lock:
-            self._step_link = link
+            self._step_links = list(made.values())
             self.teleop_allowed = False
             self._teleop_last_s = None
-        return link
+        with self._overlay_lock:
+            self.fleet = {}
+        return made
 
     def step_camera(self, link: HubRobot, end_on_halt: bool = True) -> HubCamera:
         return HubCamera(self, link, end_on_halt)
 
     def release_step(self, link: HubRobot) -> None:
         with self.robot_lock:
-            if self._step_link is link:
-                self._step_link = None
+            if link in self._step_links:
+                self._step_links = []
                 self.teleop_allowed = True
         self.set_mode("idle", None)
 
@@ -229,13 +251,23 @@ class Hub:
         self.note_command(STOP, None)
 
     def stop_all(self) -> Twist:
-        """Zero velocity now: the running step's link turns to zero, teleop ends."""
+        """Zero velocity now to every robot: the running step's links turn to zero,
+        teleop ends. Every link is told before the first error is raised."""
+        errors: list[Exception] = []
         with self.robot_lock:
-            if self._step_link is not None:
-                self._step_link.halt()
+            for link in self._step_links:
+                link.halt()
             self._teleop_last_s = None
-            sent = self.robot.stop()
+            sent = STOP
+            for name, link in self.links.items():
+                try:
+                    stopped = link.stop()
+                    sent = stopped if name == self.robot_name else sent
+                except (CamservoError, OSError) as err:
+                    errors.append(err)
         self.note_command(sent, None)
+        if errors:
+            raise errors[0]
         return sent
 
     def close(self) -> None:
@@ -289,6 +321,22 @@ class Hub:
             while o.latencies_s and o.latencies_s[0][0] < now - RATE_WINDOW_S:
                 o.latencies_s.popleft()
 
+    def note_robots(self, seen: dict[str, dict]) -> None:
+        """One pass of a loop that drives several robots: each robot's view (its track,
+        box, heading, command, state), as `camservo.gui.robots.robot_views` makes them."""
+        now = time.monotonic()
+        with self._overlay_lock:
+            self.fleet = seen
+            self.overlay.mode = "fleet"
+            self.overlay.loop_times.append(now)
+            self.overlay.updated_s = now
+
+    def robots(self) -> list[dict]:
+        """Every robot by name, with what the running (or last) fleet loop saw of it."""
+        with self._overlay_lock:
+            fleet = self.fleet
+        return [{"name": n, **fleet.get(n, {})} for n in self.links]
+
     def state(self) -> dict:
         now = time.monotonic()
         with self._frame_cond:
@@ -321,15 +369,18 @@ class Hub:
             "deadman_s": self.cfg.deadman_s,
             "deadman_stops": self.deadman_stops,
         }
+        state["robots"] = self.robots()
         return state
 
 
 class HubRobot(RobotLink):
-    """A step's robot: the hub's link, until stop_all halts it; closing never closes the
-    hub's link (the next step and teleop still need it), it only stops the robot."""
+    """A step's link to one of the hub's robots (the first by default), until stop_all
+    halts it; closing never closes the robot's link (the next step and teleop still need
+    it), it only stops the robot."""
 
-    def __init__(self, hub: Hub, owner: str) -> None:
+    def __init__(self, hub: Hub, owner: str, target: RobotLink | None = None) -> None:
         self.hub, self.owner = hub, owner
+        self.target = target if target is not None else hub.robot
         self.halted = threading.Event()
         self.on_sent: Callable[[Twist], None] | None = None
 
@@ -341,33 +392,34 @@ class HubRobot(RobotLink):
         with self.hub.robot_lock:
             if self.halted.is_set():
                 twist = STOP
-            sent = self.hub.robot.send(twist)
-        self.hub.note_command(sent, None)
+            sent = self.target.send(twist)
+        if self.target is self.hub.robot:
+            self.hub.note_command(sent, None)
         if self.on_sent is not None:
             self.on_sent(sent)
         return sent
 
     @property
     def reachable(self) -> bool:
-        return self.hub.robot.reachable
+        return self.target.reachable
 
-    # A step's recorder listens to the hub's own link: what it publishes, its repeats and
-    # watchdog zeros included, is what reached the robot.
+    # A step's recorder listens to the robot's own link: what it publishes, its repeats
+    # and watchdog zeros included, is what reached the robot.
     @property  # type: ignore[override]
     def published_listener(self):
-        return self.hub.robot.published_listener
+        return self.target.published_listener
 
     @published_listener.setter
     def published_listener(self, listener) -> None:
-        self.hub.robot.published_listener = listener
+        self.target.published_listener = listener
 
     @property  # type: ignore[override]
     def sim_time(self) -> bool:
-        return self.hub.robot.sim_time
+        return self.target.sim_time
 
     def close(self) -> None:
         with self.hub.robot_lock:
-            self.hub.robot.stop()
+            self.target.stop()
 
 
 class HubCamera(FrameSource):

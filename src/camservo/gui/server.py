@@ -28,13 +28,13 @@ from types import FrameType
 
 import uvicorn
 
-from camservo.deploy.devices import open_devices, override_devices
+from camservo.deploy.devices import open_devices, override_devices, robot_entries
 from camservo.deployment import Deployment, open_deployment
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, ignore
 from camservo.gui.app import create_app, is_loopback
 from camservo.gui.hub import Hub
-from camservo.gui.steps import PerceptionFactory, StepRunner
+from camservo.gui.steps import LookFactory, PerceptionFactory, StepRunner, deployment_look_of
 from camservo.io.base import FrameSource, RobotLink
 from camservo.io.devices import AbsentOperator, Devices
 
@@ -48,6 +48,10 @@ def resolve_token(host: str, token: str | None) -> str | None:
     if token:
         return token
     return None if is_loopback(host) else secrets.token_urlsafe(24)
+
+
+# A camera and the first robot's link, and maybe the other robots' links by name.
+GivenDevices = tuple[FrameSource, RobotLink] | tuple[FrameSource, RobotLink, dict[str, RobotLink]]
 
 
 @dataclass
@@ -85,18 +89,22 @@ def open_session(
     key: str | None = None,
     token: str | None = None,
     perception: PerceptionFactory | None = None,
-    devices: tuple[FrameSource, RobotLink] | None = None,
+    devices: GivenDevices | None = None,
     zenoh: dict[str, object] | None = None,
     events: EventSink = ignore,
+    look: LookFactory = deployment_look_of,
 ) -> GuiSession:
-    """A session on the deployment's devices (the flags on top), or on devices given.
+    """A session on the deployment's devices (the flags on top), or on devices given:
+    a camera and a robot link, and the other robots' links by name.
 
     The page needs a live camera: the in-process simulator runs as `camservo sim serve`.
-    events: what opening the devices says (a robot link nobody listens to)."""
+    events: what opening the devices says (a robot link nobody listens to).
+    look: how the fleet step sees several robots (the deployment's detector)."""
     deploy = open_deployment(deployment, create=True)
     cfg = deploy.load_config()
     if devices is not None:
-        opened = Devices(devices[0], devices[1], AbsentOperator())
+        camera_given, robot_given, *others = devices
+        opened = Devices(camera_given, robot_given, AbsentOperator(), others=dict(*others))
     else:
         chosen = override_devices(cfg.devices, None, camera, zenoh_connect, key, zenoh=zenoh)
         if chosen.kind == "sim":
@@ -105,9 +113,9 @@ def open_session(
         cfg = deploy.load_config()
         opened = open_devices(cfg, events, operator=AbsentOperator())
     try:
-        hub = Hub(opened.camera, opened.robot, cfg.gui)
-        runner = StepRunner(hub, deploy, perception)
-        app = create_app(hub, runner, deploy, token)
+        hub = Hub(opened.camera, opened.robot, cfg.gui, opened.others, opened.robot_name)
+        runner = StepRunner(hub, deploy, perception, look)
+        app = create_app(hub, runner, deploy, token, robot_entries(cfg))
     except BaseException:
         opened.close()
         raise

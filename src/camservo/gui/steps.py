@@ -1,8 +1,9 @@
 """The deployment's steps, started from the page: one at a time, watched, stoppable.
 
 Each is the library's own step function, the one the CLI and the demo run. Steps that
-move the robot (spin, wander, follow) run in this process on the hub's camera and robot
-with the page as the operator, so the stop button reaches their link at once. The others
+move the robot (spin, wander, follow, and follow_fleet: every robot along the path
+drawn for it) run in this process on the hub's camera and robots with the page as the
+operator, so the stop button reaches their links at once. The others
 (labelling and training) only read and write files and load the CPU: they run as
 `camservo --events json` commands in a child process, so they never hold up the live
 view or a control loop, and the page reads their events back line by line.
@@ -30,8 +31,12 @@ from camservo.control.step import FollowOptions, follow, load_path
 from camservo.deployment import Deployment
 from camservo.errors import CamservoError
 from camservo.events import Event, Loop, Message, Progress, Result, from_json_line
+from camservo.fleet.identify import Look
+from camservo.fleet.run import FleetStep
+from camservo.fleet.step import FleetFollowOptions, deployment_look, follow_fleet, load_paths
 from camservo.gui.hub import ConflictError, Hub, HubRobot
 from camservo.gui.plots import plot_detector_training, plot_loop_run
+from camservo.gui.robots import robot_views
 from camservo.interrupt import StopRequest
 from camservo.io.devices import Devices, Operator
 from camservo.perception.pose import Perception, PerceptionDetector
@@ -47,8 +52,10 @@ StepName = Literal[
     "label_orientation",
     "train_orientation",
     "follow",
+    "follow_fleet",
 ]
-ROBOT_STEPS = ("spin", "wander", "follow")
+ROBOT_STEPS = ("spin", "wander", "follow", "follow_fleet")
+OWN_STOP_STEPS = ("follow", "follow_fleet")  # they end cleanly on their stop request
 CLI_ARGS: dict[str, list[str]] = {
     "label_spins": ["label", "spins"],
     "train_detector": ["train", "detector"],
@@ -59,6 +66,13 @@ CLI = "from camservo.cli.main import main; main()"
 PLOTS_DIR = "gui"  # plots of finished steps, under the deployment
 
 PerceptionFactory = Callable[[Deployment], Perception]
+LookFactory = Callable[[Deployment], Look]
+
+
+def deployment_look_of(deploy: Deployment) -> Look:
+    """The deployment's detector, tracker and heading network, for several robots."""
+    cfg = deploy.load_config()
+    return deployment_look(deploy, cfg.tracker_fps(), cfg.tracker)
 
 
 class StepOptions(BaseModel):
@@ -85,7 +99,8 @@ class StepRun:
     log: deque[str] = field(default_factory=lambda: deque(maxlen=200))
     ended_s: float | None = None
     stop: StopRequest = field(default_factory=StopRequest)
-    link: HubRobot | None = None
+    link: HubRobot | None = None  # the first robot's
+    links: dict[str, HubRobot] = field(default_factory=dict)  # every robot's it drives
     proc: subprocess.Popen | None = None
     placed: threading.Event = field(default_factory=threading.Event)
     spin_done: threading.Event = field(default_factory=threading.Event)
@@ -110,10 +125,14 @@ class StepRun:
 
 class StepRunner:
     def __init__(
-        self, hub: Hub, deploy: Deployment, perception: PerceptionFactory | None = None
+        self,
+        hub: Hub,
+        deploy: Deployment,
+        perception: PerceptionFactory | None = None,
+        look: LookFactory = deployment_look_of,
     ) -> None:
         self.hub, self.deploy = hub, deploy
-        self.perception_factory = perception
+        self.perception_factory, self.look_factory = perception, look
         self.current: StepRun | None = None
         self.finished: dict[str, StepRun] = {}
         self._lock = threading.Lock()
@@ -128,7 +147,9 @@ class StepRunner:
             self.current = run
             if name in ROBOT_STEPS:
                 self.hub.control.pinned = True
-                run.link = self.hub.step_link(name)
+                names = None if name == "follow_fleet" else [self.hub.robot_name]
+                run.links = self.hub.step_links(name, names)
+                run.link = run.links[self.hub.robot_name]
                 target = self._robot_step
             else:
                 target = self._cli_step
@@ -199,14 +220,21 @@ class StepRunner:
     def _robot_step(self, run: StepRun, options: StepOptions) -> None:
         assert run.link is not None
         # follow has a stop request of its own: it ends cleanly, with its results.
-        camera = self.hub.step_camera(run.link, end_on_halt=run.name != "follow")
+        camera = self.hub.step_camera(run.link, end_on_halt=run.name not in OWN_STOP_STEPS)
         turns = self.deploy.load_config().spin.turns
-        devices = Devices(camera, run.link, PageOperator(run, self.hub, turns))
+        first = self.hub.robot_name
+        others = {n: link for n, link in run.links.items() if n != first}
+        operator = PageOperator(run, self.hub, turns)
+        devices = Devices(camera, run.link, operator, first, others)  # type: ignore[arg-type]
         state, message = "done", ""
+        steps = {
+            "spin": self._spin,
+            "wander": self._wander,
+            "follow": self._follow,
+            "follow_fleet": self._follow_fleet,
+        }
         try:
-            {"spin": self._spin, "wander": self._wander, "follow": self._follow}[run.name](
-                run, devices, options
-            )
+            steps[run.name](run, devices, options)
             if run.stop.requested or run.link.halted.is_set():
                 state, message = "stopped", "stopped on request"
         except StopIteration:
@@ -251,6 +279,26 @@ class StepRunner:
         events = RunEvents(run, self.hub)
         follow(self.deploy, devices, chosen, events, self._perception(), run.stop)
         self._plot(run, "follow", path_px=load_path(self.deploy).corners_px)
+
+    def _follow_fleet(self, run: StepRun, devices: Devices, options: StepOptions) -> None:
+        cfg = self.deploy.load_config()
+        files = {n: self.deploy.robot_path_file(n) for n in devices.links}
+        paths = load_paths({n: f for n, f in files.items() if f.exists()})
+        if not paths:
+            raise CamservoError(
+                "follow_fleet: no robot has a path yet; draw one for each robot to drive "
+                "(Geofence & path, path for ...)"
+            )
+        chosen = FleetFollowOptions(
+            follow=cfg.follow, safety=cfg.safety, fleet=cfg.fleet, max_seconds=options.max_seconds
+        )
+        look = self.look_factory(self.deploy)
+
+        def seen(step: FleetStep) -> None:
+            self.hub.note_robots(robot_views(step, list(devices.links)))
+
+        events = RunEvents(run, self.hub)
+        follow_fleet(self.deploy, devices, paths, chosen, look, events, run.stop, seen)
 
     def _plot(self, run: StepRun, title: str, **drawn) -> None:
         out = self.deploy.root / PLOTS_DIR / f"{title}.png"

@@ -18,6 +18,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from camservo.config import ROBOT_NAME
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, ignore
 from camservo.interrupt import stopping
@@ -37,7 +38,7 @@ class RobotEntry(BaseModel):
     """One robot of several in the picture: its name, its model and its cmd_vel key."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$", description="e.g. robot2")
+    name: str = Field(pattern=ROBOT_NAME, description="e.g. robot2")
     model: str = Field(
         "", max_length=64, description="its model, the detector's class; empty: the only one"
     )

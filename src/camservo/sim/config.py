@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from camservo.config import ConfigModel, Seed
+from camservo.config import ROBOT_NAME, ConfigModel, Seed
 from camservo.errors import CamservoError
 from camservo.sim.robots import get_robot
 from camservo.sim.rooms import ROOMS, WALL_CLEARANCE_M
@@ -86,7 +86,7 @@ class OtherRobotConfig(_Strict):
     """One more robot in the room, beside the first: its own body, motion and command
     channel. It is driven by whoever sends to its key, and stands still otherwise."""
 
-    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$", description="e.g. robot2")
+    name: str = Field(pattern=ROBOT_NAME, description="e.g. robot2")
     robot: str = Field("turtlebot2", description="a built-in robot or a path to a URDF")
     start_xy_m: tuple[float, float] = Field(description="where it stands, on the floor")
     start_yaw_deg: float | None = Field(None, description="random (seeded) if unset")
@@ -115,7 +115,7 @@ class SimConfig(_Strict):
     )
     robot_name: str = Field(
         "robot1",
-        pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$",
+        pattern=ROBOT_NAME,
         description="the first robot's name in the ground truth",
     )
     others: list[OtherRobotConfig] = Field(

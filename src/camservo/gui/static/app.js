@@ -8,9 +8,11 @@ const CS = (window.CS = {
   imageWh: [640, 480],
   state: null,
   view: { frames: 0, fps: 0 }, // frames of the live view this page received
-  saved: { geofence: null, path: null },
+  saved: { geofence: null, path: null, robotPaths: {} }, // robotPaths: by robot name
+  robots: [], // name, model, key of each robot (several: robots.js)
   editing: null, // set by draw.js while a shape is edited
   onState: [], // callbacks with each new state
+  overlayHooks: [], // more to draw on the overlay: f(svg, state)
 });
 window.camservoView = CS.view; // read by the browser tests and the viewer benchmark
 
@@ -171,6 +173,7 @@ CS.drawOverlay = function () {
     const t = CS.svg(svg, "text", { x: 4, y: h - 6 });
     t.textContent = s.mode + (s.reason ? ": " + s.reason : "");
   }
+  for (const f of CS.overlayHooks) f(svg, s);
   if (CS.editing) CS.editing.draw(svg);
 };
 
@@ -206,9 +209,14 @@ async function pollState() {
 }
 
 CS.loadSaved = async function () {
-  const [g, p] = await Promise.all([CS.api("GET", "/api/geofence"), CS.api("GET", "/api/path")]);
+  const [g, p, r] = await Promise.all(
+    ["/api/geofence", "/api/path", "/api/robots"].map((url) => CS.api("GET", url))
+  );
   CS.saved.geofence = g.geofence;
   CS.saved.path = p.path;
+  CS.robots = r.robots;
+  CS.saved.robotPaths = Object.fromEntries(r.robots.map((x) => [x.name, x.path]));
+  for (const f of CS.onRobots || []) f(CS.robots);
   CS.drawOverlay();
 };
 

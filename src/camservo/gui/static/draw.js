@@ -8,10 +8,14 @@
   const FIELD = { geofence: "polygon_px", path: "corners_px" };
 
   const shape = () => document.querySelector('input[name="shape"]:checked').value;
+  // The robot whose path is drawn, of several; null: the geofence or the one-robot path.
+  const robot = () => (shape() === "path" && CS.pathRobot ? CS.pathRobot() : null);
+  const savedOf = (which, name) => (name ? CS.saved.robotPaths[name] : CS.saved[which]);
 
   function startEditing(which, points) {
     const ed = {
       shape: which,
+      robot: which === "path" ? robot() : null,
       points: points.map((p) => [p[0], p[1]]),
       drag: null,
       draw(parent) {
@@ -51,7 +55,8 @@
   function describe() {
     const ed = CS.editing;
     info.textContent = ed
-      ? `editing the ${ed.shape}: ${ed.points.length} points (not saved yet)`
+      ? `editing the ${ed.shape}${ed.robot ? " of " + ed.robot : ""}: ` +
+        `${ed.points.length} points (not saved yet)`
       : "";
   }
 
@@ -77,7 +82,7 @@
 
   document.getElementById("draw-edit").addEventListener("click", () => {
     const which = shape();
-    const saved = CS.saved[which];
+    const saved = savedOf(which, robot());
     startEditing(which, saved ? saved[FIELD[which]] : []);
   });
   document.getElementById("draw-clear").addEventListener("click", () => startEditing(shape(), []));
@@ -91,7 +96,7 @@
     try {
       await CS.loadSaved();
       const which = shape();
-      const saved = CS.saved[which];
+      const saved = savedOf(which, robot());
       startEditing(which, saved ? saved[FIELD[which]] : []);
       CS.say(saved ? `loaded the saved ${which}` : `no ${which} saved yet`, "ok");
     } catch (e) {
@@ -99,14 +104,17 @@
     }
   });
 
-  async function save(which, body) {
+  async function save(which, body, name) {
+    const what = which + (name ? " of " + name : "");
     try {
-      const r = await CS.api("PUT", "/api/" + which, body);
-      CS.saved[which] = r[which];
-      CS.say(`saved the ${which} (${r[which][FIELD[which]].length} points)`, "ok");
+      const url = name ? `/api/robots/${encodeURIComponent(name)}/path` : "/api/" + which;
+      const r = await CS.api("PUT", url, body);
+      if (name) CS.saved.robotPaths[name] = r[which];
+      else CS.saved[which] = r[which];
+      CS.say(`saved the ${what} (${r[which][FIELD[which]].length} points)`, "ok");
       return true;
     } catch (e) {
-      CS.say(`${which} not saved: ${e.message}`, "error");
+      CS.say(`${what} not saved: ${e.message}`, "error");
       return false;
     }
   }
@@ -115,7 +123,7 @@
     const ed = CS.editing;
     if (!ed) { CS.say("press Edit first, then click points on the picture", "error"); return; }
     const round = (p) => [Math.round(p[0] * 10) / 10, Math.round(p[1] * 10) / 10];
-    if (await save(ed.shape, { [FIELD[ed.shape]]: ed.points.map(round) })) {
+    if (await save(ed.shape, { [FIELD[ed.shape]]: ed.points.map(round) }, ed.robot)) {
       CS.editing = null;
       view.classList.remove("editing");
       describe();
@@ -134,7 +142,7 @@
       return;
     }
     const which = body && body.corners_px ? "path" : "geofence";
-    await save(which, body);
+    await save(which, body, which === "path" ? robot() : null);
     CS.drawOverlay();
   });
 })();

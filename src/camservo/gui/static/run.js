@@ -7,12 +7,14 @@
   const LABELS = {
     spin: "Spin", label_spins: "Label spins", train_detector: "Train detector", wander: "Wander",
     label_orientation: "Label orientation", train_orientation: "Train orientation", follow: "Follow path",
+    follow_fleet: "Follow paths, every robot",
   };
 
   function options(name) {
     const num = (id) => { const v = document.getElementById(id).value; return v === "" ? null : Number(v); };
     if (name === "wander") return { minutes: num("opt-minutes") };
     if (name === "follow") return { max_seconds: num("opt-max-seconds") };
+    if (name === "follow_fleet") return { max_seconds: num("opt-fleet-max-seconds") };
     if (name === "train_detector") return num("opt-det-epochs") ? { epochs: num("opt-det-epochs") } : {};
     if (name === "train_orientation") return num("opt-ori-epochs") ? { epochs: num("opt-ori-epochs") } : {};
     return {};
