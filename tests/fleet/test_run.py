@@ -196,6 +196,23 @@ def test_a_robot_at_its_end_never_gives_up_for_a_stop_before_it():
     link = type("Reachable", (), {"reachable": True})()
     m = _Member(FleetRobot("robot1", link, Finished()), CommandLimiter(SafetyConfig(), 0.3, 1.0))
     m.track_id, m.faulted_since_s = 1, 0.0  # stopped for something 100 s ago
-    twist, reason = _command(m, {}, Give(), _Step(100.0, 100.0, False), FleetConfig())
+    twist, reason = _command(m, {}, {}, Give(), _Step(100.0, 100.0, False), FleetConfig())
     assert twist == STOP and reason is None
     assert m.faulted_since_s is None
+
+
+@pytest.mark.slow
+def test_a_robot_that_is_not_driven_is_kept_clear_of(make_sim):
+    """robot2 has no task and stands on robot1's path: robot1 stops short of it."""
+    sim, eye, paths = crossing(make_sim)
+    sim.place_robot(4.2, 3.6, math.pi / 2, "robot2")
+    watch = Watch(sim, eye)
+    only = {"robot1": paths["robot1"]}
+    summary = run_fleet(
+        eye, fleet_of(sim, only), TruthLook(eye), FleetConfig(), SafetyConfig(), 20.0, watch
+    )
+    assert summary.fault == "not every robot finished its task in 20 s"
+    assert watch.closest_m > 0.5  # it never came near
+    assert any((r["robot1"] or "").startswith("giving way to track") for r in watch.reasons)
+    s = sim.body("robot1").state
+    assert s.x_m > 1.9  # it drove up to it first

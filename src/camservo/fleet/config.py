@@ -61,6 +61,9 @@ class SeparationConfig(ConfigModel):
     The robot with the highest priority thus stops only while a robot below is clearing
     its way, so it always gets through unless the one below cannot back away (a wall
     behind it): then both stand, and the run ends in a fault after safety.give_up_s.
+    A box that no robot of the run owns (a robot that is not driven, one whose identity
+    is lost, someone else's) ranks above every robot: they keep clear of it as of a
+    robot above them, and a path that runs through it stops there until it moves.
 
     A wandering robot (camservo.fleet.tasks.WanderTask) turns away from a robot it
     drives toward within keep_sizes, and where the rule asks it to stand or back it

@@ -7,7 +7,7 @@ whose box comes to touch another's, is identified again once a track no robot ow
 seen; until then it gets only STOP. Every other robot is held still while
 one is probed. The known robots do their tasks (camservo.fleet.tasks), each with its
 own safety checks and limits, and keep apart by the priority rule of
-`camservo.fleet.separation`.
+`camservo.fleet.separation`, from each other and from every box no robot owns.
 
 A safety fault of any robot (one that latches, or a stop that lasts beyond give_up_s),
 a link that fails, a frozen picture, a stop request, Ctrl-C, SIGTERM or an exception
@@ -134,9 +134,10 @@ def run_fleet(
                     picture.update(now_s, frame.image_bgr, moving)
                 seen = look(frame) if frame is not None else {}
                 _lose_identities(members, seen, now_s, cfg)
-                poses = _poses(members, seen, frame.t_s if frame is not None else now_s)
+                t_s = frame.t_s if frame is not None else now_s
+                poses, obstacles = _poses(members, seen, t_s), _unowned(members, seen, t_s)
                 step = _Step(now_s, last_frame_t_s, picture.frozen)
-                fault = _drive(members, poses, step, cfg, safety_cfg, on_step)
+                fault = _drive(members, poses, obstacles, step, cfg, safety_cfg, on_step)
                 summary.frames += frame is not None
                 if fault is None and _free_track_to_probe(members, seen):
                     fault = _identify_unknown(
@@ -256,6 +257,17 @@ def _poses(members: list[_Member], seen: dict[int, Seen], t_s: float) -> dict[st
     return poses
 
 
+def _unowned(members: list[_Member], seen: dict[int, Seen], t_s: float) -> dict[str, RobotPose]:
+    """The tracks no robot of the fleet owns, by "track N": a robot that is not driven,
+    one whose identity is lost, anyone else's. Every robot keeps clear of them."""
+    owned = {m.track_id for m in members if m.track_id is not None}
+    return {
+        f"track {track}": RobotPose(*s.box.centre_px, 0.0, s.box, t_s, s.score, 0.0)
+        for track, s in seen.items()
+        if track not in owned
+    }
+
+
 def _ranked(members: list[_Member]) -> list[str]:
     """Highest priority first: the listed order, robots done with their tasks below all."""
     driving = [m.name for m in members if not m.task.done]
@@ -265,19 +277,23 @@ def _ranked(members: list[_Member]) -> list[str]:
 def _drive(
     members: list[_Member],
     poses: dict[str, RobotPose],
+    obstacles: dict[str, RobotPose],
     step: _Step,
     cfg: FleetConfig,
     safety_cfg: SafetyConfig,
     on_step: Callable[[FleetStep], None] | None,
 ) -> str | None:
-    """One command to every robot; the fault that ends the run, if any."""
+    """One command to every robot; the fault that ends the run, if any. The obstacles
+    (tracks no robot owns) rank above every robot: they are not ours to move."""
     wanderers = frozenset(m.name for m in members if m.task.moves_away)
-    boxes = {n: p.box for n, p in poses.items()}
-    gives = give_way(boxes, _ranked(members), cfg.separation, wanderers)
+    everyone = {**obstacles, **poses}
+    boxes = {n: p.box for n, p in everyone.items()}
+    gives = give_way(boxes, [*obstacles, *_ranked(members)], cfg.separation, wanderers)
     reasons: dict[str, str | None] = {}
     fault = None
     for m in members:
-        command, reasons[m.name] = _command(m, poses, gives.get(m.name, Give()), step, cfg)
+        give = gives.get(m.name, Give())
+        command, reasons[m.name] = _command(m, poses, everyone, give, step, cfg)
         try:
             m.sent = m.robot.link.send(command)
         except (CamservoError, OSError) as err:
@@ -305,10 +321,15 @@ FROZEN = "frozen picture: the camera's picture stopped changing while robots wer
 
 
 def _command(
-    m: _Member, poses: dict[str, RobotPose], give: Give, step: _Step, cfg: FleetConfig
+    m: _Member,
+    poses: dict[str, RobotPose],
+    everyone: dict[str, RobotPose],
+    give: Give,
+    step: _Step,
+    cfg: FleetConfig,
 ) -> tuple[Twist, str | None]:
     """A robot's command now and why it stands or what it gives way to (None: it drives
-    on its task)."""
+    on its task). everyone: the robots' poses and the unowned tracks'."""
     now_s, pose = step.now_s, poses.get(m.name)
     if m.track_id is None:
         m.faulted_since_s = now_s if m.faulted_since_s is None else m.faulted_since_s
@@ -323,7 +344,7 @@ def _command(
         m.faulted_since_s = None  # giving way is no fault: the other drives on
         assert pose is not None and give.to is not None  # separation sees only robots seen
         _resume(m, now_s)
-        away = m.task.give_way(now_s, pose, poses[give.to])
+        away = m.task.give_way(now_s, pose, everyone[give.to])
         if away is not None:
             return m.limiter.limit(now_s, away), f"moving away from {give.to}"
         backs = give.action == "back"
@@ -337,7 +358,7 @@ def _command(
         return m.limiter.limit(now_s, still), reason
     m.faulted_since_s = None
     _resume(m, now_s)
-    others = [p for n, p in poses.items() if n != m.name]
+    others = [p for n, p in everyone.items() if n != m.name]
     twist = m.task.step(now_s, pose, others)
     return (m.limiter.last, None) if twist is None else (m.limiter.limit(now_s, twist), None)
 
