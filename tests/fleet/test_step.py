@@ -17,6 +17,7 @@ from camservo.errors import CamservoError
 from camservo.fleet.step import FleetFollowOptions, follow_fleet
 from camservo.io.camera import CameraConfig
 from camservo.io.devices import DevicesConfig, RobotEntry, TimedOperator
+from camservo.io.recording import Recording
 from camservo.io.ros2 import cdr_to_twist
 from camservo.io.zenoh_link import ZenohConfig, ZenohLinkConfig, open_session
 from camservo.sim.config import CameraConfig as SimCameraConfig
@@ -125,6 +126,13 @@ def test_follow_with_a_path_per_robot_brings_each_to_its_last_corner(tmp_path):
             s = sim.body(name).state
             assert math.hypot(s.x_m - corners[-1][0], s.y_m - corners[-1][1]) < 0.2
         assert all(link.last_sent == STOP for link in devices.links.values())
+    recorded = deploy.follow_dir / "recording"
+    with Recording(recorded) as rec:  # every robot's commands, as its link gave them
+        assert len(rec) == summary.frames and len(rec.truths()) == len(rec)
+        for name in TRACKS:
+            assert [p.twist for p in rec.published_commands(name)][-1] == STOP
+            assert max(tw.v_mps for _, tw in rec.commands(name)) > 0.1
+            assert sum(box is not None for _, box, _ in rec.detections(name)) > 0.9 * len(rec)
 
 
 def test_a_path_for_a_robot_that_is_not_there_is_one_line(tmp_path):

@@ -9,6 +9,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from camservo.gui.server import open_session
+from camservo.io.recording import Recording
 from camservo.types import STOP
 from gui.kit import LOCAL, FakeCamera, FakeFleet, wait_for
 
@@ -87,7 +88,9 @@ def _views(client):
     return {r["name"]: r for r in client.get("/api/state").json()["robots"]}
 
 
-def test_the_fleet_step_tells_the_robots_apart_and_brings_each_to_its_last_corner(fleet):
+def test_the_fleet_step_tells_the_robots_apart_and_brings_each_to_its_last_corner(
+    fleet, deployment
+):
     client, session, fake = fleet
     for name, corners in PATHS.items():
         assert client.put(f"/api/robots/{name}/path", json={"corners_px": corners}).is_success
@@ -103,6 +106,12 @@ def test_the_fleet_step_tells_the_robots_apart_and_brings_each_to_its_last_corne
         assert math.dist(fake.poses[name][:2], corners[-1]) < 8.0
         assert fake.links[name].last() == STOP
     assert all(v["state"] == "done" for v in _views(client).values())
+    with Recording(deployment / "follow" / "recording") as rec:  # the run, recorded
+        assert len(rec) == run.result["frames"]
+        for name in PATHS:
+            commands = [tw for _, tw in rec.commands(name)]
+            assert len(commands) == len(rec) and commands[-1] == STOP
+            assert max(tw.v_mps for tw in commands) > 0.05
 
 
 def test_stop_ends_the_fleet_step_and_every_robot_gets_zero(fleet):

@@ -31,7 +31,7 @@ from camservo.fleet.tasks import Task
 from camservo.interrupt import StopRequest, stop_on_signals
 from camservo.io.base import FrameSource, RobotLink
 from camservo.stall import FrozenPictureWatch
-from camservo.types import STOP, RobotPose, Twist
+from camservo.types import STOP, Frame, RobotPose, Twist
 
 
 @dataclass
@@ -75,6 +75,7 @@ class FleetStep:
     commands: dict[str, Twist]
     reasons: dict[str, str | None]
     done: frozenset[str] = frozenset()
+    frame: Frame | None = None  # the frame it answered; None: none came this pass
 
 
 @dataclass
@@ -136,7 +137,7 @@ def run_fleet(
                 _lose_identities(members, seen, now_s, cfg)
                 t_s = frame.t_s if frame is not None else now_s
                 poses, obstacles = _poses(members, seen, t_s), _unowned(members, seen, t_s)
-                step = _Step(now_s, last_frame_t_s, picture.frozen)
+                step = _Step(now_s, last_frame_t_s, picture.frozen, frame)
                 fault = _drive(members, poses, obstacles, step, cfg, safety_cfg, on_step)
                 summary.frames += frame is not None
                 if fault is None and _free_track_to_probe(members, seen):
@@ -167,6 +168,7 @@ class _Step:
     now_s: float
     frame_t_s: float | None  # the newest frame's time, None before the first
     frozen_picture: bool
+    frame: Frame | None = None  # this pass's new frame
 
 
 def _member(robot: FleetRobot, safety_cfg: SafetyConfig) -> _Member:
@@ -312,6 +314,7 @@ def _drive(
                 {m.name: m.sent for m in members},
                 reasons,
                 frozenset(m.name for m in members if m.task.done),
+                step.frame,
             )
         )
     return fault

@@ -3,8 +3,10 @@
 The robots are the devices' (the deployment's `devices.robots`, or the simulator's);
 each robot with a path is identified by a probe, then follows it
 (`camservo.fleet.run.run_fleet`), and every robot is left stopped. A robot without a
-path is not driven. The detector runs on whole frames (several robots), the deployment's
-heading network serves every robot of its model.
+path is not driven (the others keep clear of it). The run is recorded under
+follow/recording (a new numbered folder per run; camservo.io.fleet_recording). The
+detector runs on whole frames (several robots), the deployment's heading network
+serves every robot of its model.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from camservo.config import ConfigModel, load_json
 from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.control.follower import PathFollower
 from camservo.control.path import ImagePath
-from camservo.control.step import ending
+from camservo.control.step import ending, fresh
 from camservo.detect.steps import load_whole_frame_detector
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, Result, ignore
@@ -29,7 +31,9 @@ from camservo.fleet.run import FleetRobot, FleetStep, FleetSummary, run_fleet
 from camservo.fleet.tasks import FollowTask
 from camservo.geometry import check_drawing_on_camera
 from camservo.interrupt import StopRequest
+from camservo.io.base import FrameSource
 from camservo.io.devices import Devices
+from camservo.io.fleet_recording import FleetRecorder
 from camservo.paths import DeploymentPaths
 from camservo.perception.config import TrackerConfig
 from camservo.perception.load import ORIENT_MODEL_NAME, load_estimator
@@ -43,6 +47,7 @@ class FleetFollowOptions(ConfigModel):
     safety: SafetyConfig = SafetyConfig()
     fleet: FleetConfig = FleetConfig()
     max_seconds: float = Field(600.0, gt=0, le=7200, description="give up after this long")
+    record: bool = Field(True, description="record the run under follow/recording")
 
 
 def load_paths(files: dict[str, Path]) -> dict[str, ImagePath]:
@@ -91,21 +96,50 @@ def follow_fleet(
         )
         for name, path in paths.items()
     ]
-    summary = run_fleet(
-        devices.camera,
-        robots,
-        look,
-        options.fleet,
-        options.safety,
-        options.max_seconds,
-        on_step=on_step,
-        stop_request=stop_request,
-        events=events,
-    )
+    recorder = None
+    if options.record:
+        out = fresh(deploy.follow_dir / "recording")
+        drawn = {n: list(p.corners_px) for n, p in paths.items()}
+        recorder = FleetRecorder(out, links, drawn, clock_s=devices.camera.now_s)
+    try:
+        summary = run_fleet(
+            devices.camera,
+            robots,
+            look,
+            options.fleet,
+            options.safety,
+            options.max_seconds,
+            on_step=_recording(recorder, devices.camera, on_step),
+            stop_request=stop_request,
+            events=events,
+        )
+    finally:
+        if recorder is not None:
+            recorder.close()
     for link in links.values():
         link.stop()
     events(Result(STEP, _figures(summary), describe(summary)))
     return summary
+
+
+def _recording(
+    recorder: FleetRecorder | None,
+    camera: FrameSource,
+    on_step: Callable[[FleetStep], None] | None,
+) -> Callable[[FleetStep], None] | None:
+    """on_step, each pass's frame and every robot's pose and command recorded first."""
+    if recorder is None:
+        return on_step
+
+    def recorded(step: FleetStep) -> None:
+        if step.frame is not None:
+            recorder.write_frame(step.frame)
+            camera.write_extras(recorder)
+            recorder.write_robots(step.frame.t_s, step.poses, step.commands)
+        if on_step is not None:
+            on_step(step)
+
+    return recorded
 
 
 def describe(summary: FleetSummary) -> str:

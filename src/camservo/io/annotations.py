@@ -206,6 +206,48 @@ def heading_text(pose: RobotPose) -> str:
 Points = list[tuple[float, float]]
 
 
+def _robot_marks(pose: RobotPose | Box, t_ns: int, label: str | None) -> tuple[list, list]:
+    """One robot's box, and with a heading its arrow; its text: the label (a robot's
+    name, of several) and the heading."""
+    types = _types()
+    box = pose.box if isinstance(pose, RobotPose) else pose
+    u1, v1, u2, v2 = box.xyxy_px
+    points = [_points(t_ns, LINE_LOOP, [(u1, v1), (u2, v1), (u2, v2), (u1, v2)], BOX_RGBA)]
+    words = [label] if label else []
+    if isinstance(pose, RobotPose):
+        points.append(_points(t_ns, LINE_LIST, arrow_px(pose), ARROW_RGBA))
+        words.append(heading_text(pose))
+    if not words:
+        return points, []
+    text = types["foxglove_msgs/msg/TextAnnotation"](
+        timestamp=_time(t_ns),
+        position=types["foxglove_msgs/msg/Point2"](float(u1), float(max(v1 - 4.0, FONT_PX))),
+        text=", ".join(words),
+        font_size=FONT_PX,
+        text_color=_color(TEXT_RGBA),
+        background_color=_color(TEXT_BACKGROUND_RGBA),
+    )
+    return points, [text]
+
+
+def _annotations(
+    robots: list[tuple[RobotPose | Box, str | None]],
+    t_ns: int,
+    geofence_px: Points | None,
+    paths_px: list[Points],
+) -> Any:
+    points, texts = [], []
+    if geofence_px:
+        points.append(_points(t_ns, LINE_LOOP, list(geofence_px), GEOFENCE_RGBA))
+    for path in paths_px:
+        points.append(_points(t_ns, LINE_STRIP, list(path), PATH_RGBA))
+    for pose, label in robots:
+        marks, words = _robot_marks(pose, t_ns, label)
+        points += marks
+        texts += words
+    return _types()[ANNOTATIONS_MSGTYPE](circles=[], points=points, texts=texts)
+
+
 def image_annotations(
     pose: RobotPose | Box | None,
     t_ns: int,
@@ -216,40 +258,23 @@ def image_annotations(
     """The ImageAnnotations message of one frame: the box, with the heading arrow and its
     text when pose is a RobotPose (nothing of the robot when None), and the geofence and
     path when given."""
-    types = _types()
-    points, texts = [], []
-    if geofence_px:
-        points.append(_points(t_ns, LINE_LOOP, list(geofence_px), GEOFENCE_RGBA))
-    if path_px:
-        points.append(_points(t_ns, LINE_STRIP, list(path_px), PATH_RGBA))
-    box = pose.box if isinstance(pose, RobotPose) else pose
-    if box is not None:
-        u1, v1, u2, v2 = box.xyxy_px
-        points.append(_points(t_ns, LINE_LOOP, [(u1, v1), (u2, v1), (u2, v2), (u1, v2)], BOX_RGBA))
-    if isinstance(pose, RobotPose):
-        u1, v1 = pose.box.xyxy_px[:2]
-        points.append(_points(t_ns, LINE_LIST, arrow_px(pose), ARROW_RGBA))
-        text = types["foxglove_msgs/msg/TextAnnotation"](
-            timestamp=_time(t_ns),
-            position=types["foxglove_msgs/msg/Point2"](float(u1), float(max(v1 - 4.0, FONT_PX))),
-            text=heading_text(pose),
-            font_size=FONT_PX,
-            text_color=_color(TEXT_RGBA),
-            background_color=_color(TEXT_BACKGROUND_RGBA),
-        )
-        texts.append(text)
-    return types[ANNOTATIONS_MSGTYPE](circles=[], points=points, texts=texts)
+    robots = [(pose, None)] if pose is not None else []
+    return _annotations(robots, t_ns, geofence_px, [path_px] if path_px else [])
 
 
-def detection_array(
-    pose: RobotPose | Box | None, t_ns: int, frame_id: str, score: float = 1.0
+def fleet_annotations(
+    poses: dict[str, RobotPose | None], t_ns: int, paths_px: dict[str, Points] | None = None
 ) -> Any:
-    """The Detection2DArray message of one frame (no detections when not seen); a bare Box
-    has theta 0 and score `score` (a RobotPose carries its own)."""
+    """The ImageAnnotations of one frame of several robots: each robot seen with its
+    name (and heading), and each robot's path."""
+    robots = [(pose, name) for name, pose in poses.items() if pose is not None]
+    return _annotations(robots, t_ns, None, list((paths_px or {}).values()))
+
+
+def _detection(pose: RobotPose | Box, header: Any, score: float, name: str) -> Any:
+    """One Detection2D: a bare Box has theta 0 and score `score` (a RobotPose carries its
+    own)."""
     types = _types()
-    header = types["std_msgs/msg/Header"](stamp=_time(t_ns), frame_id=frame_id)
-    if pose is None:
-        return types[DETECTIONS_MSGTYPE](header=header, detections=[])
     box = pose.box if isinstance(pose, RobotPose) else pose
     phi_rad = pose.phi_rad if isinstance(pose, RobotPose) else 0.0
     score = pose.detection_score if isinstance(pose, RobotPose) else score
@@ -275,10 +300,36 @@ def detection_array(
         size_x=float(box.width_px),
         size_y=float(box.height_px),
     )
-    detection = types["vision_msgs/msg/Detection2D"](
-        header=header, results=[hypothesis], bbox=bbox, id=ROBOT_CLASS_ID
+    return types["vision_msgs/msg/Detection2D"](
+        header=header, results=[hypothesis], bbox=bbox, id=name
     )
-    return types[DETECTIONS_MSGTYPE](header=header, detections=[detection])
+
+
+def _header(t_ns: int, frame_id: str) -> Any:
+    return _types()["std_msgs/msg/Header"](stamp=_time(t_ns), frame_id=frame_id)
+
+
+def detection_array(
+    pose: RobotPose | Box | None, t_ns: int, frame_id: str, score: float = 1.0
+) -> Any:
+    """The Detection2DArray message of one frame (no detections when not seen); a bare Box
+    has theta 0 and score `score` (a RobotPose carries its own)."""
+    header = _header(t_ns, frame_id)
+    found = [_detection(pose, header, score, ROBOT_CLASS_ID)] if pose is not None else []
+    return _types()[DETECTIONS_MSGTYPE](header=header, detections=found)
+
+
+def fleet_detections(poses: dict[str, RobotPose | None], t_ns: int, frame_id: str) -> Any:
+    """The Detection2DArray of one frame of several robots: one Detection2D per robot
+    seen, its id the robot's name."""
+    header = _header(t_ns, frame_id)
+    found = [_detection(p, header, 1.0, n) for n, p in poses.items() if p is not None]
+    return _types()[DETECTIONS_MSGTYPE](header=header, detections=found)
+
+
+def serialized(msg: Any, msgtype: str) -> bytes:
+    """A message of one of the annotation types as CDR bytes."""
+    return bytes(annotation_typestore().serialize_cdr(msg, msgtype))
 
 
 def encode_annotations(

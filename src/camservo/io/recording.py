@@ -49,7 +49,6 @@ from camservo.io.recording_format import (
     PUBLISH_REASONS,
     PUBLISHED_REASON_TOPIC,
     PUBLISHED_TOPIC,
-    TOPIC_MSGTYPES,
     TRUTH_TOPIC,
     UnreadableFrameError,
     add_standard_connections,
@@ -70,8 +69,11 @@ from camservo.io.recording_format import (
     encode_truth,
     mcap_storage,
     new_bag_writer,
+    one_line_errors,
     read_frame_index,
+    robot_topic,
     t_s_to_ns,
+    topic_msgtype,
     write_frame_index,
 )
 from camservo.io.recording_recover import recover_recording, try_lock_exclusive
@@ -117,23 +119,6 @@ class PublishedCommand:
     why: str
 
 
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
-@contextlib.contextmanager
-def _one_line_errors(path: Path, doing: str) -> Iterator[None]:
-    """Re-raise anything the libraries raise as a one-line CamservoError naming path."""
-    try:
-        yield
-    except CamservoError as exc:
-        if str(exc).startswith(f"{path}: "):
-            raise
-        raise CamservoError(f"{path}: {_one_line(exc)}") from exc
-    except Exception as exc:
-        raise CamservoError(f"{path}: {doing} ({_one_line(exc)})") from exc
-
-
 Points = list[tuple[float, float]]
 
 
@@ -160,8 +145,10 @@ class Recorder(ClosedOnExit):
         path_px: Points | None = None,
         jpeg_quality: int = RECORDING_JPEG_QUALITY,
         flush_interval_s: float = 1.0,
+        robots: tuple[str, ...] = (),
     ) -> None:
         self.path = Path(path)
+        self.robots = tuple(robots)  # several: their topics under their names
         if not 0 <= jpeg_quality <= 100:
             raise CamservoError(f"{self.path}: jpeg_quality must be in 0..100, got {jpeg_quality}")
         if not (math.isfinite(flush_interval_s) and flush_interval_s >= 0.0):
@@ -184,13 +171,13 @@ class Recorder(ClosedOnExit):
         self._links: list[RobotLink] = []
 
     def _open(self) -> tuple[Writer, McapWriter, dict[str, Connection]]:
-        with _one_line_errors(self.path, "cannot create recording"):
+        with one_line_errors(self.path, "cannot create recording"):
             writer = new_bag_writer(self.path, self.clock_offset_ns)
         try:
             storage = mcap_storage(writer)
             if not try_lock_exclusive(storage.bio):
                 raise CamservoError(f"{self.path}: another process is writing this recording")
-            connections = add_standard_connections(writer)
+            connections = add_standard_connections(writer, self.robots)
             # The schemas and channels wait in the first chunk; the offset goes first, so
             # that a recording killed at any time still has it (recording_recover).
             storage.bio.write(clock_metadata_record(self.clock_offset_ns))
@@ -202,20 +189,21 @@ class Recorder(ClosedOnExit):
 
     def write_frame(self, frame: Frame) -> None:
         """Record one frame as a JPEG CompressedImage stamped with its capture time."""
-        with _one_line_errors(self.path, "cannot record frame"):
+        with one_line_errors(self.path, "cannot record frame"):
             t_ns, raw = encode_frame(frame, self._jpeg_quality, self.clock_offset_ns)
             with self._lock:
                 self._write(IMAGE_TOPIC, t_ns, raw)
                 self._frame_stamps_ns.append(t_ns)
 
-    def write_command(self, t_s: float, twist: Twist) -> None:
-        """Record the velocity command the loop sent at t_s."""
-        with _one_line_errors(self.path, "cannot record command"):
-            self._write(CMD_VEL_TOPIC, *encode_command(t_s, twist, self.clock_offset_ns))
+    def write_command(self, t_s: float, twist: Twist, robot: str | None = None) -> None:
+        """Record the velocity command the loop sent at t_s (to robot, of several)."""
+        with one_line_errors(self.path, "cannot record command"):
+            topic = robot_topic(CMD_VEL_TOPIC, robot)
+            self._write(topic, *encode_command(t_s, twist, self.clock_offset_ns))
 
     def write_truth(self, truth: GroundTruth) -> None:
         """Record the simulator's ground truth for one frame."""
-        with _one_line_errors(self.path, "cannot record truth"):
+        with one_line_errors(self.path, "cannot record truth"):
             self._write(TRUTH_TOPIC, *encode_truth(truth, self.clock_offset_ns))
 
     def write_detection(
@@ -223,7 +211,7 @@ class Recorder(ClosedOnExit):
     ) -> None:
         """Record the robot's detected box in the frame stamped t_s (None: not found), and
         the frame's annotations: the box, pose's heading when given, geofence and path."""
-        with _one_line_errors(self.path, "cannot record detection"):
+        with one_line_errors(self.path, "cannot record detection"):
             t_ns = t_s_to_ns(t_s, self.clock_offset_ns)
             seen = pose if pose is not None else box
             annotations = ann.encode_annotations(seen, t_ns, **self._overlay)
@@ -234,7 +222,13 @@ class Recorder(ClosedOnExit):
                 self._write(ann.DETECTIONS_TOPIC, t_ns, detections)
 
     def write_published(
-        self, stamp_ns: int, twist: Twist, why: str, *, sim_time: bool = False
+        self,
+        stamp_ns: int,
+        twist: Twist,
+        why: str,
+        *,
+        sim_time: bool = False,
+        robot: str | None = None,
     ) -> None:
         """Record one command a robot link published (a PublishListener's call): stamp_ns
         is wall-clock ROS time, or with sim_time on the camera's clock. Once the recording
@@ -242,17 +236,18 @@ class Recorder(ClosedOnExit):
         if why not in PUBLISH_REASONS:
             raise CamservoError(f"{self.path}: unknown publish reason {why!r}")
         t_ns = int(stamp_ns) + (self.clock_offset_ns if sim_time else 0)
-        with _one_line_errors(self.path, "cannot record published command"), self._lock:
+        with one_line_errors(self.path, "cannot record published command"), self._lock:
             if self._closed:
                 return
-            self._write(PUBLISHED_TOPIC, *encode_command_ns(t_ns, twist))
-            self._write(PUBLISHED_REASON_TOPIC, t_ns, encode_reason(why))
+            self._write(robot_topic(PUBLISHED_TOPIC, robot), *encode_command_ns(t_ns, twist))
+            self._write(robot_topic(PUBLISHED_REASON_TOPIC, robot), t_ns, encode_reason(why))
 
-    def listen(self, robot: RobotLink) -> None:
-        """Record every command robot publishes from now until this recording closes."""
+    def listen(self, robot: RobotLink, name: str | None = None) -> None:
+        """Record every command robot (name, of several) publishes from now until this
+        recording closes."""
 
         def listener(stamp_ns: int, twist: Twist, why: str) -> None:
-            self.write_published(stamp_ns, twist, why, sim_time=robot.sim_time)
+            self.write_published(stamp_ns, twist, why, sim_time=robot.sim_time, robot=name)
 
         robot.published_listener = listener
         self._links.append(robot)
@@ -285,7 +280,7 @@ class Recorder(ClosedOnExit):
             if self._closed:
                 return
             self._closed = True
-            with _one_line_errors(self.path, "cannot finish recording"):
+            with one_line_errors(self.path, "cannot finish recording"):
                 self._writer.close()
                 write_frame_index(self.path, self._frame_stamps_ns)
 
@@ -307,7 +302,7 @@ class Recording(ClosedOnExit):
             self.recovered_messages = recover_recording(self.path)
         self._reader = self._open_reader()
         try:
-            with _one_line_errors(self.path, "damaged metadata"):
+            with one_line_errors(self.path, "damaged metadata"):
                 self.clock_offset_ns = clock_offset_from(custom_data(self._reader))
             """Wall-clock ROS time minus the camera clock in ns (0: a version 1 recording)."""
             self._connections = self._find_connections()
@@ -329,7 +324,7 @@ class Recording(ClosedOnExit):
             )
 
     def _open_reader(self) -> Reader:
-        with _one_line_errors(self.path, "damaged or unreadable bag"):
+        with one_line_errors(self.path, "damaged or unreadable bag"):
             reader = Reader(self.path)
             reader.open()
         return reader
@@ -337,7 +332,7 @@ class Recording(ClosedOnExit):
     def _find_connections(self) -> dict[str, Connection]:
         found: dict[str, Connection] = {}
         for conn in self._reader.connections:
-            expected = TOPIC_MSGTYPES.get(conn.topic)
+            expected = topic_msgtype(conn.topic)
             if expected is None:
                 continue
             if conn.msgtype != expected:
@@ -353,12 +348,12 @@ class Recording(ClosedOnExit):
         conn = self._connections[IMAGE_TOPIC]
         stamps = read_frame_index(self.path, conn.msgcount)
         if stamps is None:
-            with _one_line_errors(self.path, "damaged recording"):
+            with one_line_errors(self.path, "damaged recording"):
                 stamps = np.array([t for _, t, _ in self._messages(IMAGE_TOPIC)], dtype=np.int64)
         return stamps
 
     def _reading(self) -> contextlib.AbstractContextManager[None]:
-        return _one_line_errors(self.path, "damaged recording")
+        return one_line_errors(self.path, "damaged recording")
 
     def _messages(
         self, topic: str, start_ns: int | None = None, stop_ns: int | None = None
@@ -465,19 +460,20 @@ class Recording(ClosedOnExit):
                     continue
                 yield frame
 
-    def commands(self) -> list[tuple[float, Twist]]:
-        """All velocity commands as (t_s, twist), in time order."""
+    def commands(self, robot: str | None = None) -> list[tuple[float, Twist]]:
+        """All velocity commands (to robot, of several) as (t_s, twist), in time order."""
         with self._reading():
-            msgs = self._messages(CMD_VEL_TOPIC)
+            msgs = self._messages(robot_topic(CMD_VEL_TOPIC, robot))
             return [decode_command(raw, self.clock_offset_ns) for _, _, raw in msgs]
 
-    def published_commands(self) -> list[PublishedCommand]:
-        """Every command the robot link published, in time order (empty for a recording
-        whose link was not listened to, or made before they were recorded)."""
-        offset = self.clock_offset_ns
+    def published_commands(self, robot: str | None = None) -> list[PublishedCommand]:
+        """Every command the robot link (robot's, of several) published, in time order
+        (empty for a link not listened to, or a recording made before they were)."""
+        offset, sent = self.clock_offset_ns, robot_topic(PUBLISHED_TOPIC, robot)
+        reasons = robot_topic(PUBLISHED_REASON_TOPIC, robot)
         with self._reading():
-            twists = [decode_command(raw, offset) for _, _, raw in self._messages(PUBLISHED_TOPIC)]
-            whys = [decode_reason(raw) for _, _, raw in self._messages(PUBLISHED_REASON_TOPIC)]
+            twists = [decode_command(raw, offset) for _, _, raw in self._messages(sent)]
+            whys = [decode_reason(raw) for _, _, raw in self._messages(reasons)]
         if len(whys) != len(twists):  # a kill between the pair: the reason is unknown
             whys = (whys + ["unknown"] * len(twists))[: len(twists)]
         return [PublishedCommand(t, tw, why) for (t, tw), why in zip(twists, whys, strict=True)]
@@ -488,10 +484,11 @@ class Recording(ClosedOnExit):
             msgs = self._messages(TRUTH_TOPIC)
             return [decode_truth(raw, self.clock_offset_ns) for _, _, raw in msgs]
 
-    def detections(self) -> list[tuple[float, Box | None, float]]:
-        """(frame time, box or None, score) as the pipeline detected the robot, in time order."""
+    def detections(self, robot: str | None = None) -> list[tuple[float, Box | None, float]]:
+        """(frame time, box or None, score) as the pipeline detected the robot (robot, of
+        several), in time order."""
         with self._reading():
-            msgs = self._messages(DETECTION_TOPIC)
+            msgs = self._messages(robot_topic(DETECTION_TOPIC, robot))
             return [decode_detection(raw, self.clock_offset_ns) for _, _, raw in msgs]
 
     def close(self) -> None:

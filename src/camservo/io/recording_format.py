@@ -28,6 +28,11 @@ simulator's ground truth: pose, image heading, true box, visible fraction) and
 camservo_msgs/RobotDetection (the pipeline's box and score, or "not found", one per frame;
 the labelling steps read it back; Detection2DArray says the same for viewers).
 
+A run of several robots records each robot's commands and detection under its name's
+namespace (ROBOT_TOPICS: /robot2/cmd_vel, /robot2/cmd_vel_published and its reason,
+/robot2/camservo/detection), and every robot's box with its name in each frame's one
+ImageAnnotations and Detection2DArray (a Detection2D's id is the robot's name).
+
 Each frame's JPEG carries its own checksum: a comment segment (which every decoder skips)
 with the CRC-32 and length of the JPEG's other bytes. MCAP as rosbags writes it has no
 checksum, and a JPEG with flipped bytes still decodes, to a wrong picture, with no more
@@ -37,12 +42,14 @@ read as before: only a frame that does not decode at all is found unreadable.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
 import re
 import tokenize
 import zlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +63,7 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from camservo.config import ROBOT_NAME
 from camservo.errors import CamservoError
 from camservo.io.annotations import (
     ANNOTATIONS_MSGTYPE,
@@ -212,11 +220,50 @@ def clock_offset_from(custom: dict[str, str] | None) -> int:
         raise CamservoError(f"{CLOCK_OFFSET_KEY} is not an integer: {text!r}") from None
 
 
-def add_standard_connections(writer: Writer) -> dict[str, Connection]:
+ROBOT_TOPICS = (CMD_VEL_TOPIC, DETECTION_TOPIC, PUBLISHED_TOPIC, PUBLISHED_REASON_TOPIC)
+
+
+def robot_topic(topic: str, robot: str | None) -> str:
+    """A topic of one robot of several, under its name (/robot2/cmd_vel); robot None:
+    the topic itself (one robot)."""
+    return topic if robot is None else f"/{robot}{topic}"
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+@contextlib.contextmanager
+def one_line_errors(path: Path, doing: str) -> Iterator[None]:
+    """Re-raise anything the libraries raise as a one-line CamservoError naming path."""
+    try:
+        yield
+    except CamservoError as exc:
+        if str(exc).startswith(f"{path}: "):
+            raise
+        raise CamservoError(f"{path}: {_one_line(exc)}") from exc
+    except Exception as exc:
+        raise CamservoError(f"{path}: {doing} ({_one_line(exc)})") from exc
+
+
+def topic_msgtype(topic: str) -> str | None:
+    """The message type of a recording's topic, one robot's of several too; None: not
+    a camservo topic."""
+    if topic in TOPIC_MSGTYPES:
+        return TOPIC_MSGTYPES[topic]
+    name, _, rest = topic.removeprefix("/").partition("/")
+    own = f"/{rest}"
+    return TOPIC_MSGTYPES[own] if own in ROBOT_TOPICS and re.fullmatch(ROBOT_NAME, name) else None
+
+
+def add_standard_connections(writer: Writer, robots: tuple[str, ...] = ()) -> dict[str, Connection]:
+    """The standard topics, and ROBOT_TOPICS under each of several robots' names."""
     store = camservo_typestore()
+    topics = dict(TOPIC_MSGTYPES)
+    topics |= {robot_topic(t, r): TOPIC_MSGTYPES[t] for r in robots for t in ROBOT_TOPICS}
     return {
         topic: writer.add_connection(topic, msgtype, typestore=store)
-        for topic, msgtype in TOPIC_MSGTYPES.items()
+        for topic, msgtype in topics.items()
     }
 
 
