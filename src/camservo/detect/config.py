@@ -83,11 +83,12 @@ class DetectorTrainConfig(BaseModel):
 
 
 # A smoke run's detector at 320x240 (`camservo demo --profile tiny`, the benchmarks' tiny
-# profile): 40 epochs of 64 px crops from two one-turn spins (a third validates) find the
-# robot (mAP50 0.995 on another recording); 25 found nothing there. The low threshold
-# still gives the steps after it a box where this detector is unsure.
+# profile): from the base detector, 3 epochs of 64 px crops from two one-turn spins (a
+# third validates): mAP50 0.995 on the tiny benchmark's test recording in 25 s of
+# training. From random weights it took 40 epochs (91 s) to find the robot at all. The
+# low threshold still gives the steps after it a box where it is unsure.
 SMOKE_DETECTOR = {
-    "epochs": 40,
+    "epochs": 3,
     # One-epoch test runs of it validate near 0: the steps after it are what smoke-tests.
     "min_val_map50": 0.0,
     "frame_stride": 1,
