@@ -88,6 +88,7 @@ def _views(client):
     return {r["name"]: r for r in client.get("/api/state").json()["robots"]}
 
 
+@pytest.mark.slow
 def test_the_fleet_step_tells_the_robots_apart_and_brings_each_to_its_last_corner(
     fleet, deployment
 ):
