@@ -142,9 +142,14 @@ def served(demo, tmp_path):
 
 
 def assert_stopped_after(served, t_end):
+    # The sim's own lag, then standing still over 8 poses at least: the simulator
+    # publishes 10 a second, and fewer on a loaded machine.
     time.sleep(1.5)
-    after = served.poses(since=t_end + 0.6)  # the sim's own lag, then standing still
-    assert len(after) > 3
+    deadline = time.monotonic() + 15.0
+    while len(served.poses(since=t_end + 0.6)) < 8 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    after = served.poses(since=t_end + 0.6)
+    assert len(after) >= 8
     assert math.dist(after[0][:2], after[-1][:2]) < 0.02
     assert abs(after[-1][2] - after[0][2]) < 0.02
 
