@@ -20,6 +20,9 @@ identification, crossings and wandering together.
   true box), and the closest distance between the robots' middles (truth).
 - wander: runs of 3 robots wandering in one geofence together for 10 minutes of
   simulated time (benchmarks/multi_robot_wander.py says what is measured).
+- models: robots of two models, told apart by the detector's class (a deployment whose
+  detector learned both; benchmarks/multi_robot_models.py says what is measured). Not
+  run by default.
 - identify_s: the time of each round of identification over the robots it probed, in
   every part: at the start and after each ambiguity (a track lost or two boxes touching).
 
@@ -56,7 +59,9 @@ PROFILES = {
     | WANDER
     | {"wander_robots": 2, "wander_minutes": 0.05},
 }
-PARTS = ("detect", "identify", "crossings", "wander")
+PARTS = ("detect", "identify", "crossings", "wander", "models")
+# models needs a deployment whose detector learned two robot models (--spins-of)
+DEFAULT_PARTS = PARTS[:4]
 HALF_TRACK_M = 1.7
 MIN_APART_M = 1.0
 IOU = 0.5
@@ -322,13 +327,14 @@ def identify_distribution(results: dict) -> dict:
 def main(argv: list[str] | None = None) -> int:
     from camservo.deployment import open_deployment
     from camservo.detect.steps import load_whole_frame_detector
+    from camservo.perception.config import TrackerConfig
     from camservo.perception.load import load_estimator
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_profile_args(parser)
     parser.add_argument("--deployment", type=Path, help="its detector and heading network")
     parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
-    parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS))
+    parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(DEFAULT_PARTS))
     args = parser.parse_args(argv)
     prof = PROFILES[args.profile]
     args.orient_work = args.orient_work or orient_work(args.profile)
@@ -352,6 +358,13 @@ def main(argv: list[str] | None = None) -> int:
 
         rotation = load_rotation(deploy)
         parts["wander3"] = wander_part(deploy_cfg, rotation, detector, estimator, prof)
+    if "models" in args.parts:
+        from benchmarks.multi_robot_models import models_part
+        from camservo.fleet.step import deployment_look
+
+        parts["models"] = models_part(
+            base, lambda: deployment_look(deploy, base.camera.fps, TrackerConfig()), prof
+        )
     # Read again just before writing: parts may run in processes of their own.
     results = json.loads(out.read_text()) if out.exists() else {}
     results |= parts
@@ -359,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
     results["command"] = "python -m benchmarks.multi_robot"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
-    for part in ("detect", "identify", "crossing", "wander3", "identify_s"):
+    for part in ("detect", "identify", "crossing", "wander3", "identify_s", "models"):
         if part in results:
             print(part, json.dumps({k: v for k, v in results[part].items() if k != "per_run"}))
     return 0

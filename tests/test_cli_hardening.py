@@ -76,6 +76,10 @@ def test_values_out_of_bounds_are_one_line_before_anything_runs(tmp_path, capsys
         (["--images", "{tmp}", "--video", "{tmp}/v.mp4", "--boxes", "{tmp}/b"], "not both"),
         (["--images", "{tmp}", "--classes", "robot"], "want class ids like 1 or 1,3"),
         (["--images", "{tmp}/none"], "no such folder"),
+        (["--spins-of", "minibot"], "want MODEL=DEPLOYMENT"),
+        (["--spins-of", "mini bot={tmp}"], "is not a model name"),
+        (["--spins-of", "minibot={tmp}/none"], "minibot's deployment"),
+        (["--spins-of", "turtlebot2={tmp}"], "is this deployment's own model"),
     ],
 )
 def test_the_detector_s_own_pictures_are_refused_in_one_line(tmp_path, capsys, args, says):

@@ -25,6 +25,7 @@ HELPERS |= {
     "any_robot_heading",  # parts of any_robot
     "heading_calibration",  # a part of heading_trust
     "multi_robot_wander",  # a part of multi_robot
+    "multi_robot_models",  # a part of multi_robot
 }
 
 

@@ -17,6 +17,7 @@ from camservo.detect import yolo
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.steps import DetectorInput, load_deployment_detector, train_detector
 from camservo.errors import CamservoError
+from camservo.types import Box
 
 
 @pytest.mark.parametrize(
@@ -145,3 +146,78 @@ def test_a_deployment_with_a_half_scale_model_searches_whole_frames_at_both_scal
     (deploy.detector_dir / "metrics.json").write_text('{"largest_robot_px": 8')
     with pytest.raises(CamservoError, match=r"detector metrics .*metrics\.json' cannot be read"):
         steps.load_whole_frame_detector(deploy)
+
+
+def _spin_deployment(root, place, half):
+    """A deployment with a labelled spin recording of one model: a box of half-width half
+    turning at each of 3 places (labels: the true boxes)."""
+    from camservo.config import write_json
+    from camservo.spin.schema import LabelledFrame, SpinLabels
+    from spinkit import ROBOT_BGR, record_spins
+
+    def draw(image, spot, k):
+        cu, cv = spot
+        box = Box(cu - half, cv - 8, cu + half, cv + 8)
+        image[int(box.v1) : int(box.v2), int(box.u1) : int(box.u2)] = ROBOT_BGR
+        return box
+
+    deploy = open_deployment(root, create=True)
+    places = [(place[0] + 30 * k, place[1]) for k in range(3)]
+    annotations, truth = record_spins(deploy.spin_recording, places, 6, draw, seed=0)
+    frames = [
+        LabelledFrame(frame=i, spin=k, box_xyxy_px=truth[i].xyxy_px)
+        for k, s in enumerate(annotations.spins)
+        for i in range(s.first_frame, s.last_frame + 1)
+    ]
+    labels = SpinLabels(method="linear", image_wh=annotations.image_wh, frames=frames)
+    write_json(labels, deploy.spin_labels)
+    return deploy
+
+
+def test_each_robot_model_spun_in_its_own_deployment_is_a_class(tmp_path, monkeypatch):
+    from camservo.detect.steps import MODEL_GROUPS
+
+    FakeTraining(monkeypatch, map50=0.9)
+    own = _spin_deployment(tmp_path / "wide", (40, 40), 12)
+    _spin_deployment(tmp_path / "narrow", (40, 90), 5)
+    cfg = DetectorTrainConfig(
+        robot_model="wide", other_models={"narrow": "../narrow"}, min_epoch_crops=1, crop_px=64
+    )
+    train_detector(own, cfg)
+    dataset = own.detector_dir / "dataset"
+    widths = {"0": set(), "1": set()}
+    for label in dataset.glob("labels/*/*.txt"):
+        for line in label.read_text().splitlines():
+            cls, _, _, w, _ = line.split()
+            widths[cls].add(round(float(w) * 64))
+    assert widths["0"] == {24} and widths["1"] == {10}  # each model's boxes, its own class
+    assert "wide" in (dataset / "data.yaml").read_text()
+    metrics = json.loads((own.detector_dir / "metrics.json").read_text())
+    assert metrics["classes"] == ["wide", "narrow"]
+    # the last spin of each model validates
+    assert metrics["val_groups"] == [2, MODEL_GROUPS + 2]
+
+
+def test_another_model_filmed_by_another_camera_is_refused(tmp_path, monkeypatch):
+    FakeTraining(monkeypatch, map50=0.9)
+    own = _spin_deployment(tmp_path / "a", (40, 40), 12)
+    other = _spin_deployment(tmp_path / "b", (40, 90), 5)
+    labels = json.loads(other.spin_labels.read_text())
+    labels["image_wh"] = [640, 480]
+    other.spin_labels.write_text(json.dumps(labels))
+    cfg = DetectorTrainConfig(robot_model="a", other_models={"b": str(other.root)})
+    with pytest.raises(CamservoError, match="one camera films every model"):
+        train_detector(own, cfg)
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"other_models": {"b": "x"}}, "robot_model: name this deployment's robot model"),
+        ({"robot_model": "a", "other_models": {"a": "x"}}, "is this deployment's own model"),
+        ({"robot_model": "a", "other_models": {"b c": "x"}}, "is not a model name"),
+    ],
+)
+def test_robot_models_are_checked_where_they_are_set(fields, message):
+    with pytest.raises(ValueError, match=message):
+        DetectorTrainConfig(**fields)

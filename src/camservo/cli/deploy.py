@@ -217,11 +217,19 @@ def train_detector(
         int | None,
         typer.Option(min=1, help="training crop size in pixels (default: from the boxes)"),
     ] = None,
+    spins_of: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--spins-of",
+            help="another robot model's spins, MODEL=DEPLOYMENT (repeat): a class each",
+        ),
+    ] = None,
 ) -> None:
     """Train the YOLO robot detector (on the labelled spins by default); exports ONNX beside it.
 
     Training stops at a validation plateau or after --steps; a detector that validates
-    below the deployment's detector.min_val_map50 fails the step."""
+    below the deployment's detector.min_val_map50 fails the step. With --spins-of, the
+    detector learns each robot model as a class of its own (several robots)."""
     from camservo.detect.steps import DetectorInput
     from camservo.detect.steps import train_detector as run
     from camservo.errors import CamservoError
@@ -234,6 +242,8 @@ def train_detector(
     deploy = _open(deployment)
     cfg = deploy.load_config()
     detector = _updated(cfg.detector, steps=steps, epochs=epochs, model=model, crop_px=crop_px)
+    if spins_of:
+        detector = _updated(detector, **_other_models(cfg, detector.robot_model, spins_of))
     cfg = cfg.model_copy(update={"detector": detector})
     source = DetectorInput(images, _class_ids(classes), video, boxes)
     sink = make_sink(console)
@@ -246,6 +256,27 @@ def train_detector(
     sink(Message("train_detector", f"training {start}"))
     run(deploy, detector, sink, source)
     deploy.save_config(cfg)
+
+
+def _other_models(cfg, robot_model: str, spins_of: list[str]) -> dict[str, object]:
+    """robot_model (the first robot's model where not set) and other_models from
+    --spins-of MODEL=DEPLOYMENT options."""
+    from camservo.deploy.devices import robot_entries
+    from camservo.errors import CamservoError
+
+    others = {}
+    for item in spins_of:
+        model, sep, folder = item.partition("=")
+        if not sep or not model.strip() or not folder.strip():
+            raise CamservoError(f"--spins-of {item!r}: want MODEL=DEPLOYMENT, e.g. minibot=runs/b")
+        others[model.strip()] = str(Path(folder.strip()).resolve())
+    own = robot_model or robot_entries(cfg)[0].model
+    if not own:
+        raise CamservoError(
+            "--spins-of: name this deployment's robot model (detector.robot_model, or the "
+            "first robot's model in devices.robots)"
+        )
+    return {"robot_model": own, "other_models": others}
 
 
 def _class_ids(text: str | None) -> tuple[int, ...] | None:

@@ -244,6 +244,7 @@ def open_devices(
         if operator is not None:
             devices.operator = operator
         _check_sim_robots(cfg, devices.sim.robot_names, devices)
+        devices.models = _models(cfg)
         return devices
     operator = operator if operator is not None else ConsoleOperator(cfg.spin.turns, events)
     link = cfg.devices.robot
@@ -253,6 +254,7 @@ def open_devices(
     else:
         devices = _open_service(cfg.sim, link, operator)
         _check_sim_robots(cfg, list(devices.links), devices)
+    devices.models = _models(cfg)
     try:
         warn_if_nobody_listens(devices.robot, link_of(devices, link), events)
     except BaseException:
@@ -280,6 +282,10 @@ def robot_entries(cfg: DeploymentConfig) -> list[RobotEntry]:
     if cfg.devices.kind != "real":
         return sim_robots(cfg.sim, cfg.devices.robot.key)
     return [RobotEntry(name="robot1", key=cfg.devices.robot.key)]
+
+
+def _models(cfg: DeploymentConfig) -> dict[str, str]:
+    return {e.name: e.model for e in robot_entries(cfg) if e.model}
 
 
 def _check_sim_robots(cfg: DeploymentConfig, names: list[str], devices: Devices) -> None:

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import math
+import re
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from camservo.config import Seed
+
+MODEL_NAME = r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"
+ONE_CLASS = ("robot",)  # one robot model: the class says only "a robot"
 
 
 class DetectorTrainConfig(BaseModel):
@@ -80,6 +84,43 @@ class DetectorTrainConfig(BaseModel):
     )
     conf: float = Field(0.25, gt=0, lt=1)
     iou: float = Field(0.5, gt=0, lt=1)
+    # Several robot models in one picture (camservo.fleet): each model spins in its own
+    # deployment, and this detector learns them all, a class each, so each robot's box
+    # says its model and its own model's heading network serves it.
+    robot_model: str = Field(
+        "",
+        max_length=64,
+        pattern=rf"^$|^{MODEL_NAME}$",
+        description="the model of this deployment's robot: its class where other_models "
+        "lists others",
+    )
+    other_models: dict[str, str] = Field(
+        {},
+        max_length=7,
+        description="other robot models: model -> the deployment folder of its spins "
+        "(relative: to this one); each is a class of its own",
+    )
+
+    @model_validator(mode="after")
+    def _models(self) -> DetectorTrainConfig:
+        if self.other_models and not self.robot_model:
+            raise ValueError(
+                "robot_model: name this deployment's robot model, other_models lists others"
+            )
+        if self.robot_model in self.other_models:
+            raise ValueError(f"other_models: {self.robot_model!r} is this deployment's own model")
+        for model in self.other_models:
+            if not re.fullmatch(MODEL_NAME, model):
+                raise ValueError(
+                    f"other_models: {model!r} is not a model name (letters, digits, _ . -)"
+                )
+        return self
+
+    def class_names(self) -> tuple[str, ...]:
+        """The detector's classes: one robot, or this robot's model, then the others'."""
+        if not self.other_models:
+            return ONE_CLASS
+        return (self.robot_model, *self.other_models)
 
 
 # A smoke run's detector at 320x240 (`camservo demo --profile tiny`, the benchmarks' tiny

@@ -23,6 +23,7 @@ import yaml
 
 from camservo.detect.config import (
     CROP_ROBOT_SIZES,
+    ONE_CLASS,
     WINDOW_ROBOT_SIZES,
     DetectorTrainConfig,
     robot_sized_px,
@@ -31,16 +32,15 @@ from camservo.detect.sources import LabelledImage, robot_size_px
 from camservo.errors import CamservoError
 from camservo.types import Box
 
-CLASS_NAMES = {0: "robot"}
 
-
-def yolo_label(box: Box, origin: tuple[int, int], crop_wh: tuple[int, int]) -> str:
+def yolo_label(box: Box, origin: tuple[int, int], crop_wh: tuple[int, int], cls: int = 0) -> str:
     """One YOLO label line: class, centre and size normalised to the crop."""
     ox, oy = origin
     w, h = crop_wh
     cu, cv = box.centre_px
     return (
-        f"0 {(cu - ox) / w:.6f} {(cv - oy) / h:.6f} {box.width_px / w:.6f} {box.height_px / h:.6f}"
+        f"{cls} {(cu - ox) / w:.6f} {(cv - oy) / h:.6f} "
+        f"{box.width_px / w:.6f} {box.height_px / h:.6f}"
     )
 
 
@@ -108,8 +108,10 @@ def shuffled_split(groups: list[int], share: float, seed: int) -> tuple[list[int
     return sorted(int(g) for g in order[n_val:]), sorted(int(g) for g in order[:n_val])
 
 
-def crop_labels(boxes: tuple[Box, ...], origin: tuple[int, int], crop_wh: tuple[int, int]) -> str:
-    """YOLO label lines for the boxes enough of which lies inside the crop."""
+def crop_labels(
+    boxes: tuple[Box, ...], origin: tuple[int, int], crop_wh: tuple[int, int], cls: int = 0
+) -> str:
+    """YOLO label lines (of class cls) for the boxes enough of which lies inside the crop."""
     u, v = origin
     lines = []
     for box in boxes:
@@ -118,7 +120,7 @@ def crop_labels(boxes: tuple[Box, ...], origin: tuple[int, int], crop_wh: tuple[
             continue
         share = inside.area_px2 / box.area_px2
         if share >= MIN_VISIBLE_SHARE:
-            lines.append(yolo_label(inside, (0, 0), crop_wh))
+            lines.append(yolo_label(inside, (0, 0), crop_wh, cls))
     return "\n".join(lines)
 
 
@@ -134,6 +136,7 @@ def _crops(
     n: int,
     background: float,
     rng: np.random.Generator,
+    cls: int = 0,
 ) -> list[tuple[np.ndarray, str]]:
     """n crops around a robot (each a random one) and, for a share background of them,
     crops of the rest: half of them around a thing labelled as not the robot, if any, the
@@ -154,7 +157,7 @@ def _crops(
         elif (origin := _background_origin(boxes, (w, h), crop_wh, rng)) is not None:
             origins.append(origin)
     return [
-        (image[v : v + crop_wh[1], u : u + crop_wh[0]], crop_labels(boxes, (u, v), crop_wh))
+        (image[v : v + crop_wh[1], u : u + crop_wh[0]], crop_labels(boxes, (u, v), crop_wh, cls))
         for u, v in origins
     ]
 
@@ -178,8 +181,10 @@ def build_dataset(
     cfg: DetectorTrainConfig,
     out: Path,
     split: tuple[list[int], list[int]],
+    names: tuple[str, ...] = ONE_CLASS,
 ) -> DatasetSummary:
-    """Crops of the pictures in Ultralytics' layout, split by group (train, val)."""
+    """Crops of the pictures in Ultralytics' layout, split by group (train, val); each
+    picture's boxes are of its class (LabelledImage.cls), one of names."""
     out = Path(out)
     if out.exists():
         shutil.rmtree(out)
@@ -210,7 +215,7 @@ def build_dataset(
             views.append(("s", small, _scaled(im.boxes, s), _scaled(im.others, s)))
         for tag, view, boxes, others in views:
             for k, (crop, label) in enumerate(
-                _crops(view, boxes, others, crop_px, per_frame, cfg.background_crops, rng)
+                _crops(view, boxes, others, crop_px, per_frame, cfg.background_crops, rng, im.cls)
             ):
                 stem = f"{im.name}{tag}_{k}"
                 cv2.imwrite(
@@ -230,7 +235,7 @@ def build_dataset(
                 "path": str(out.resolve()),
                 "train": "images/train",
                 "val": "images/val",
-                "names": CLASS_NAMES,
+                "names": dict(enumerate(names)),
             }
         )
     )

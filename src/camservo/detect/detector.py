@@ -20,12 +20,18 @@ LETTERBOX_FILL = 114  # Ultralytics pads with this grey; the ONNX path must matc
 class Detection:
     box: Box
     score: float
+    cls: int = 0  # the class: with several robot models, the model (Detector.class_names)
 
 
 class Detector(abc.ABC):
     @abc.abstractmethod
     def detect(self, frame: Frame) -> list[Detection]:
         """All robot detections in a frame, best first not guaranteed."""
+
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        """What each class id is: the robot model, where the detector learned several."""
+        return ("robot",)
 
     def reset(self) -> None:  # noqa: B027 - optional: only stateful detectors have memory
         """Forget what earlier frames showed (a new run, another camera)."""
@@ -87,6 +93,10 @@ class OnnxDetector(Detector):
         self.conf = self.meta.score_threshold if conf is None else conf
         self.iou = self.meta.iou_threshold if iou is None else iou
 
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        return self.meta.class_names
+
     def detect(self, frame: Frame) -> list[Detection]:
         meta = self.meta
         image, scale, (pad_u, pad_v) = letterbox(frame.image_bgr, self.size_hw, meta.letterbox_fill)
@@ -95,12 +105,14 @@ class OnnxDetector(Detector):
         blob = (blob * np.float32(meta.pixel_scale) - _column(meta.mean)) / _column(meta.std)
         out = self.session.run(None, {self.input_name: blob})[0][0]  # (4 + classes, anchors)
         scores = out[4:].max(axis=0)
+        classes = out[4:].argmax(axis=0)
         keep = scores >= self.conf
         if not keep.any():
             return []
         cx, cy, w, h = out[:4, keep]
         xyxy = np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1)
-        kept_scores = scores[keep]
+        kept_scores, kept_classes = scores[keep], classes[keep]
+        # Across classes: one robot gives one box, of the model that scores it highest.
         picks = _nms_picks(xyxy, kept_scores, self.conf, self.iou)
         fw, fh = frame.size_wh
         detections = []
@@ -114,7 +126,7 @@ class OnnxDetector(Detector):
             )
             clipped = box.clipped((fw, fh))
             if clipped is not None:
-                detections.append(Detection(clipped, float(kept_scores[i])))
+                detections.append(Detection(clipped, float(kept_scores[i]), int(kept_classes[i])))
         return sorted(detections, key=lambda d: -d.score)
 
 
@@ -139,6 +151,10 @@ class TwoScaleDetector(Detector):
 
     def __init__(self, full: Detector, half: Detector, min_half_px: float, iou: float) -> None:
         self.full, self.half, self.min_half_px, self.iou = full, half, min_half_px, iou
+
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        return self.full.class_names
 
     def detect(self, frame: Frame) -> list[Detection]:
         large = [

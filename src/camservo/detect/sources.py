@@ -47,6 +47,7 @@ class LabelledImage:
     drawn: bool  # a person drew these boxes: never dropped by the frame stride
     load: Callable[[], np.ndarray]
     others: tuple[Box, ...] = ()  # labelled, and not the robot (people, say)
+    cls: int = 0  # the boxes' class: their robot model, where the detector learns several
 
 
 def spin_images(rec: Recording, labels: SpinLabels) -> list[LabelledImage]:

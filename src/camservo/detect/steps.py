@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import shutil
 import time
-from dataclasses import asdict, dataclass
+from contextlib import ExitStack
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from camservo.config import load_json, write_config
@@ -72,9 +72,10 @@ class TrainSummary:
 
 
 def _images(
-    deploy: Deployment, source: DetectorInput, cfg: DetectorTrainConfig, rec: Recording | None
+    deploy: Deployment, source: DetectorInput, cfg: DetectorTrainConfig, opened: ExitStack
 ) -> tuple[list[LabelledImage], tuple[list[int], list[int]], str]:
-    """The pictures, their (train, validation) groups and how their boxes were made."""
+    """The pictures, their (train, validation) groups and how their boxes were made; the
+    recordings they are read from stay open in opened."""
     if source.images is not None:
         images = folder_images(source.images, source.classes)
         groups = sorted({im.group for im in images})
@@ -85,20 +86,79 @@ def _images(
         images = video_images(source.video, source.video_boxes)
         groups = sorted({im.group for im in images})
         return images, split_groups(groups, min(cfg.val_spins, max(1, len(groups) - 1))), "linear"
-    assert rec is not None
+    return _spins_images(deploy, cfg, opened)
+
+
+# The groups (spins) of the k-th other robot model start at k times this: a model's spins
+# keep their own groups, and its last val_spins validate.
+MODEL_GROUPS = 10_000
+
+
+def _spins_images(
+    deploy: Deployment, cfg: DetectorTrainConfig, opened: ExitStack
+) -> tuple[list[LabelledImage], tuple[list[int], list[int]], str]:
+    """The labelled spins of this deployment's robot and of each other model's, a class
+    each (cfg.class_names()); the last cfg.val_spins spins of each model validate."""
+    models = {cfg.class_names()[0]: deploy, **model_deployments(deploy, cfg)}
+    parts = [_one_model_spins(d, cfg, opened, cls) for cls, d in enumerate(models.values())]
+    sizes = {m: part[3] for m, part in zip(models, parts, strict=True)}
+    if len(set(sizes.values())) > 1:
+        raise CamservoError(
+            f"detector.other_models: the spins were filmed at {sizes}; one camera films "
+            "every model (one picture size)"
+        )
+    images = [im for part in parts for im in part[0]]
+    split = ([g for p in parts for g in p[1][0]], [g for p in parts for g in p[1][1]])
+    return images, split, parts[0][2]
+
+
+def model_deployments(deploy: Deployment, cfg: DetectorTrainConfig) -> dict[str, Deployment]:
+    """The deployment of each other robot model (cfg.other_models, relative to deploy),
+    where its spins and its heading network are."""
+    found = {}
+    for model, folder in cfg.other_models.items():
+        other = Deployment(Path(deploy.root, folder))
+        if not other.root.is_dir():
+            raise CamservoError(
+                f"detector.other_models: {model}'s deployment {folder!r} does not exist"
+            )
+        found[model] = other
+    return found
+
+
+def _one_model_spins(
+    deploy: Deployment, cfg: DetectorTrainConfig, opened: ExitStack, cls: int
+) -> tuple[list[LabelledImage], tuple[list[int], list[int]], str, tuple[int, int]]:
+    """One deployment's labelled spins, of class cls, their groups apart from the others';
+    their labelling method and picture size."""
     labels = load_json(
         deploy.require(deploy.spin_labels, "camservo label spins"), SpinLabels, "labels"
     )
+    rec = opened.enter_context(Recording(deploy.require(deploy.spin_recording, "camservo spin")))
     n_spins = max(f.spin for f in labels.frames) + 1
     if cfg.val_spins >= n_spins:
         raise CamservoError(
-            f"{cfg.val_spins} validation spins leave none of the {n_spins} to train on"
+            f"{deploy.root}: {cfg.val_spins} validation spins leave none of the {n_spins} "
+            "to train on"
         )
-    return (
-        spin_images(rec, labels),
-        split_groups(list(range(n_spins)), cfg.val_spins),
-        labels.method,
-    )
+    train, val = split_groups(list(range(n_spins)), cfg.val_spins)
+    offset = cls * MODEL_GROUPS
+    images = [
+        replace(im, name=f"{im.name}m{cls}" if cls else im.name, group=im.group + offset, cls=cls)
+        for im in spin_images(rec, labels)
+    ]
+    groups = ([g + offset for g in train], [g + offset for g in val])
+    return images, groups, labels.method, tuple(labels.image_wh)
+
+
+def _names(cfg: DetectorTrainConfig, spins: bool) -> tuple[str, ...]:
+    """The classes: the robot models where the spins of others are given."""
+    if cfg.other_models and not spins:
+        raise CamservoError(
+            "detector.other_models: other robot models' spins train a detector on spins; "
+            "pictures or a video teach one robot"
+        )
+    return cfg.class_names()
 
 
 def half_scale_wh(search_wh: tuple[int, int]) -> tuple[int, int]:
@@ -125,13 +185,16 @@ def train_detector(
     t0 = time.monotonic()
     spins = source == SPINS
     if spins:  # the steps before this one, named before anything is opened or written
-        deploy.require(deploy.spin_labels, "camservo label spins")
-        deploy.require(deploy.spin_recording, "camservo spin")
+        others = model_deployments(deploy, cfg).values()
+        for model_deploy in [deploy, *others]:
+            where = "" if model_deploy is deploy else f" -d {model_deploy.root}"
+            model_deploy.require(model_deploy.spin_labels, f"camservo label spins{where}")
+            model_deploy.require(model_deploy.spin_recording, f"camservo spin{where}")
     out = deploy.detector_dir
     out.mkdir(parents=True, exist_ok=True)
-    with Recording(deploy.spin_recording) if spins else contextlib.nullcontext() as rec:
-        images, split, method = _images(deploy, source, cfg, rec)
-        data = build_dataset(images, cfg, out / "dataset", split)
+    with ExitStack() as opened:
+        images, split, method = _images(deploy, source, cfg, opened)
+        data = build_dataset(images, cfg, out / "dataset", split, _names(cfg, spins))
         search_wh = _search_wh(images, cfg)
     epochs, _ = schedule(cfg, data.train_images)
     events(Progress(STEP, "epochs", 0, epochs))
@@ -175,6 +238,7 @@ def train_detector(
         "largest_robot_px": data.largest_px,
         "search_wh": list(search_wh),
         "labels_method": method,
+        "classes": list(cfg.class_names()),
     }
     (out / METRICS_FILE).write_text(json.dumps(record, indent=1) + "\n")
     write_config(cfg, out / "detector_config.yaml")

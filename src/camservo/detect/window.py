@@ -33,6 +33,10 @@ class WindowedDetector(Detector):
     def reset(self) -> None:
         self.last = None
 
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        return self.whole.class_names
+
     def _window_origin(self, frame: Frame, centre_px: tuple[float, float]) -> tuple[int, int]:
         w, h = frame.size_wh
         size = self.window_px
@@ -62,7 +66,7 @@ class WindowedDetector(Detector):
                 or (u2 > sub.shape[1] - EDGE_PX and u0 + sub.shape[1] < w)
                 or (v2 > sub.shape[0] - EDGE_PX and v0 + sub.shape[0] < h)
             )
-            shifted = Detection(Box(u1 + u0, v1 + v0, u2 + u0, v2 + v0), d.score)
+            shifted = Detection(Box(u1 + u0, v1 + v0, u2 + u0, v2 + v0), d.score, d.cls)
             (cut if at_edge else whole).append(shifted)
         if not whole or max(d.score for d in whole) < self.sure_score:
             return None

@@ -206,8 +206,14 @@ class YoloDetector(Detector):
         )[0]
         xyxy = result.boxes.xyxy.cpu().numpy()
         scores = result.boxes.conf.cpu().numpy()
+        classes = result.boxes.cls.cpu().numpy()
         return [
-            Detection(Box.from_xyxy(b), float(s))
-            for b, s in zip(xyxy, scores, strict=True)
+            Detection(Box.from_xyxy(b), float(s), int(c))
+            for b, s, c in zip(xyxy, scores, classes, strict=True)
             if b[2] > b[0] and b[3] > b[1]
         ]
+
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        names = self.model.names
+        return tuple(str(names[i]) for i in sorted(names))

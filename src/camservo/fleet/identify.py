@@ -15,7 +15,7 @@ robot is stopped when the identification ends, however it ends.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,13 +35,15 @@ ANSWER_QUANTILE = 0.75
 
 @dataclass(frozen=True)
 class Seen:
-    """One track in one frame: its box, its detection score and, where a heading network
-    serves, its heading and the network's confidence in it."""
+    """One track in one frame: its box, its detection score, where a heading network
+    serves, its heading and the network's confidence in it, and, where the detector
+    tells several robot models apart, the model it saw."""
 
     box: Box
     phi_rad: float | None = None
     score: float = 1.0
     confidence: float = 1.0
+    model: str | None = None
 
 
 Look = Callable[[Frame], dict[int, Seen]]
@@ -120,9 +122,11 @@ def probe(
     cfg: IdentifyConfig,
     stop: StopRequest | None = None,
     direction: float = 1.0,
+    model: str | None = None,
 ) -> dict[int, float] | None:
-    """Probe one robot, every other held still: each track's response; None when a stop
-    was requested before the probe ended (half a probe decides nothing)."""
+    """Probe one robot, every other held still: the response of each track of its model
+    (any track where it is None); None when a stop was requested before the probe ended
+    (half a probe decides nothing)."""
     end_s = probe_s(cfg)
     reference: dict[int, list[Seen]] = {}
     moving: list[dict[int, Seen]] = []
@@ -148,7 +152,17 @@ def probe(
     return {
         track_id: response(ref, [m.get(track_id) for m in moving], cfg)
         for track_id, ref in reference.items()
+        if is_model(ref, model)
     }
+
+
+def is_model(seen: list[Seen], model: str | None) -> bool:
+    """Whether a track shows the model (the one it was seen as most): only a track of
+    the probed robot's model can be that robot. Either unknown: any track can."""
+    models = [s.model for s in seen if s.model is not None]
+    if not model or not models:
+        return True
+    return max(sorted(set(models)), key=models.count) == model
 
 
 def identify(
@@ -160,15 +174,20 @@ def identify(
     events: EventSink = ignore,
     stop: StopRequest | None = None,
     taken: frozenset[int] = frozenset(),
+    models: Mapping[str, str] | None = None,
 ) -> Identification:
     """Probe each named robot (all by default) in turn until a track answers it, at most
     cfg.attempts times; a track answers one robot at most, and none of taken (the tracks
-    of robots known already). Every robot stops at the end."""
+    of robots known already). models: each robot's model, where the look tells models
+    apart (only a track of its model answers a robot). Every robot stops at the end."""
     result = Identification()
     todo = list(names if names is not None else links)
+    models = models or {}
     try:
         for name in todo:
-            track_id = _identify_one(camera, look, links, name, cfg, result, events, stop, taken)
+            track_id = _identify_one(
+                camera, look, links, name, cfg, result, events, stop, taken, models.get(name)
+            )
             if track_id is None:
                 result.unidentified.append(name)
             else:
@@ -193,11 +212,12 @@ def _identify_one(
     events: EventSink,
     stop: StopRequest | None,
     taken: frozenset[int],
+    model: str | None,
 ) -> int | None:
     """Probe one robot until a track not yet taken answers, at most cfg.attempts times."""
     for attempt in range(cfg.attempts):
         direction = 1.0 if attempt % 2 == 0 else -1.0  # the second turns it back
-        responses = probe(camera, look, links, name, cfg, stop, direction)
+        responses = probe(camera, look, links, name, cfg, stop, direction, model)
         if responses is None:
             return None
         for track_id in {*taken, *result.tracks.values()}:

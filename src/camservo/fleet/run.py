@@ -36,11 +36,13 @@ from camservo.types import STOP, Frame, RobotPose, Twist
 
 @dataclass
 class FleetRobot:
-    """One robot of the fleet: its name, its link and its task."""
+    """One robot of the fleet: its name, its link, its task and its model (the
+    detector's class; empty: any track can be it)."""
 
     name: str
     link: RobotLink
     task: Task
+    model: str = ""
 
 
 @dataclass
@@ -191,8 +193,9 @@ def _identify_unknown(
     unknown = [m for m in members if m.track_id is None]
     owned = frozenset(m.track_id for m in members if m.track_id is not None)
     start_s = camera.now_s()
+    models = {m.name: m.robot.model for m in members}
     found = identify(
-        camera, look, links, cfg.identify, [m.name for m in unknown], events, stop, owned
+        camera, look, links, cfg.identify, [m.name for m in unknown], events, stop, owned, models
     )
     summary.identifications += len(found.tracks)
     summary.identify_s_per_robot.append((camera.now_s() - start_s) / len(unknown))

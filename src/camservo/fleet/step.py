@@ -5,8 +5,9 @@ each robot with a path is identified by a probe, then follows it
 (`camservo.fleet.run.run_fleet`), and every robot is left stopped. A robot without a
 path is not driven (the others keep clear of it). The run is recorded under
 follow/recording (a new numbered folder per run; camservo.io.fleet_recording). The
-detector runs on whole frames (several robots), the deployment's heading network
-serves every robot of its model.
+detector runs on whole frames (several robots); where it learned several robot models,
+each robot is matched only to boxes of its model, and each model's heading network
+serves its robots.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from camservo.control.config import FollowerConfig, SafetyConfig
 from camservo.control.follower import PathFollower
 from camservo.control.path import ImagePath
 from camservo.control.step import ending, fresh
-from camservo.detect.steps import load_whole_frame_detector
+from camservo.detect.config import DetectorTrainConfig
+from camservo.detect.steps import load_whole_frame_detector, model_deployments
 from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, Result, ignore
 from camservo.fleet.config import FleetConfig
@@ -34,6 +36,7 @@ from camservo.interrupt import StopRequest
 from camservo.io.base import FrameSource
 from camservo.io.devices import Devices
 from camservo.io.fleet_recording import FleetRecorder
+from camservo.orient.estimator import OrientationEstimator
 from camservo.paths import DeploymentPaths
 from camservo.perception.config import TrackerConfig
 from camservo.perception.load import ORIENT_MODEL_NAME, load_estimator
@@ -55,11 +58,30 @@ def load_paths(files: dict[str, Path]) -> dict[str, ImagePath]:
     return {name: load_json(Path(f), ImagePath, f"path of {name}") for name, f in files.items()}
 
 
-def deployment_look(deploy: DeploymentPaths, fps: float, tracker: TrackerConfig) -> Look:
-    """The deployment's whole-frame detector, tracked, with its heading network."""
-    model = deploy.require(deploy.orient_dir / ORIENT_MODEL_NAME, "camservo train orientation")
+def deployment_look(deploy: DeploymentPaths, fps: float, tracker: TrackerConfig) -> TrackLook:
+    """The deployment's whole-frame detector, tracked, with its heading network, and each
+    other robot model's own (detector.other_models: the deployment of each)."""
     detector = load_whole_frame_detector(deploy)
-    return TrackLook(detector, MultiRobotTracker(tracker, fps), load_estimator(model))
+    others = model_deployments(deploy, deploy.section("detector", DetectorTrainConfig))
+    by_model = {model: _heading_network(other) for model, other in others.items()}
+    estimator = _heading_network(deploy)
+    return TrackLook(detector, MultiRobotTracker(tracker, fps), estimator, by_model)
+
+
+def _heading_network(deploy: DeploymentPaths) -> OrientationEstimator:
+    model = deploy.orient_dir / ORIENT_MODEL_NAME
+    return load_estimator(deploy.require(model, f"camservo train orientation -d {deploy.root}"))
+
+
+def _check_models(look: Look, models: dict[str, str]) -> None:
+    """Each robot's model is one the detector tells apart, where it tells several."""
+    known = look.models if isinstance(look, TrackLook) else None
+    for name, model in models.items():
+        if known is not None and model and model not in known:
+            raise CamservoError(
+                f"{name}'s model {model!r} is not one the detector learned ({', '.join(known)}): "
+                "add its spins (detector.other_models) and train the detector again"
+            )
 
 
 def follow_fleet(
@@ -85,6 +107,7 @@ def follow_fleet(
         check_drawing_on_camera(
             f"path of {name}", "--path", path.image_wh, points, devices.camera, links[name]
         )
+    _check_models(look, devices.models)
     idle = [n for n in links if n not in paths]
     if idle:
         events(Message(STEP, f"no path for {', '.join(idle)}: not driven", "warn"))
@@ -93,6 +116,7 @@ def follow_fleet(
             name,
             links[name],
             FollowTask(PathFollower(path, options.follow, path.robot_size_px), options.safety),
+            devices.models.get(name, ""),
         )
         for name, path in paths.items()
     ]

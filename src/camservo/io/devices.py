@@ -212,14 +212,15 @@ class TimedOperator(Operator):
 class Devices(ClosedOnExit):
     """A camera, a robot link and an operator; closing stops the robot first, always.
 
-    With several robots, `robot` is the first one's link, `robot_name` its name, and
-    `others` the links of the rest by name."""
+    With several robots, `robot` is the first one's link, `robot_name` its name,
+    `others` the links of the rest by name, and `models` each one's model."""
 
     camera: FrameSource
     robot: RobotLink
     operator: Operator
     robot_name: str = "robot1"
     others: dict[str, RobotLink] = field(default_factory=dict)
+    models: dict[str, str] = field(default_factory=dict)  # each robot's model, where known
 
     @property
     def links(self) -> dict[str, RobotLink]:

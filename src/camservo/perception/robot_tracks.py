@@ -30,13 +30,15 @@ from camservo.types import Box
 
 @dataclass(frozen=True)
 class Track:
-    """One tracked robot in this frame: its track id, this frame's box and score, and the
-    index of the detection it was matched to."""
+    """One tracked robot in this frame: its track id, this frame's box, score and class
+    (the robot model, with a detector of several), and the index of the detection it was
+    matched to."""
 
     track_id: int
     box: Box
     score: float
     detection: int
+    cls: int = 0
 
 
 class _Boxes:
@@ -52,7 +54,8 @@ class _Boxes:
             dtype=np.float32,
         ).reshape(-1, 4)
         conf = np.array([d.score for d in detections], dtype=np.float32)
-        return cls(xywh, conf, np.zeros(len(detections), dtype=np.float32))
+        classes = np.array([d.cls for d in detections], dtype=np.float32)
+        return cls(xywh, conf, classes)
 
     def __len__(self) -> int:
         return len(self.conf)
@@ -88,8 +91,8 @@ class MultiRobotTracker:
         rows = self._tracker.update(_Boxes.of(detections))
         tracks = []
         for *_xyxy, track_id, score, _cls, index in rows:
-            box = detections[int(index)].box  # the detector's own box, not the Kalman's
-            tracks.append(Track(int(track_id), box, float(score), int(index)))
+            d = detections[int(index)]  # the detector's own box, not the Kalman's
+            tracks.append(Track(int(track_id), d.box, float(score), int(index), d.cls))
         return tracks
 
     def reset(self) -> None:
