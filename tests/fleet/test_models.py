@@ -132,3 +132,24 @@ def test_a_robot_of_a_model_the_detector_never_learned_is_refused(tmp_path):
     )
     with pytest.raises(CamservoError, match="robot2's model 'husky' is not one the detector"):
         follow_fleet(DeploymentPaths(tmp_path), devices, {}, FleetFollowOptions(), look)
+
+
+def test_a_robot_whose_track_shows_another_model_gets_no_pose_and_is_lost_in_time():
+    from camservo.control.config import SafetyConfig
+    from camservo.control.safety import CommandLimiter
+    from camservo.fleet.config import FleetConfig
+    from camservo.fleet.run import FleetRobot, _lose_identities, _Member, _poses
+
+    cfg = FleetConfig()
+    task = type("Idle", (), {"limits": lambda self: (0.3, 1.0)})()
+    m = _Member(
+        FleetRobot("robot1", Link(), task, "wide"), CommandLimiter(SafetyConfig(), 0.3, 1.0)
+    )
+    m.track_id, m.last_seen_s = 1, 0.0
+    assert set(_poses([m], {1: Seen(WIDE, model="wide")}, 0.1)) == {"robot1"}
+    swapped = {1: Seen(NARROW, model="narrow")}  # the tracker took the other robot's box
+    assert _poses([m], swapped, 0.2) == {}
+    _lose_identities([m], swapped, 0.5 * cfg.lost_s, cfg)
+    assert m.track_id == 1  # a class that flickers for a frame or two is not a swap
+    _lose_identities([m], swapped, 1.5 * cfg.lost_s, cfg)
+    assert m.track_id is None  # identified again, by a probe, among tracks of its model

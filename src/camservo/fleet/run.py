@@ -227,13 +227,14 @@ def _free_track_to_probe(members: list[_Member], seen: dict[int, Seen]) -> bool:
 def _lose_identities(
     members: list[_Member], seen: dict[int, Seen], now_s: float, cfg: FleetConfig
 ) -> None:
-    """A robot unseen for lost_s, or whose box comes to touch another track's, is unknown.
-    A robot identified again while its box still touches keeps its identity until its
-    box touches anew: the tracker swaps boxes as they meet, not while they stand."""
+    """A robot unseen for lost_s (its track gone, or showing another model), or whose box
+    comes to touch another track's, is unknown. A robot identified again while its box
+    still touches keeps its identity until its box touches anew: the tracker swaps boxes
+    as they meet, not while they stand."""
     for m in members:
         if m.track_id is None:
             continue
-        if m.track_id in seen:
+        if _own(m, seen) is not None:
             m.last_seen_s = now_s
         elif m.last_seen_s is not None and now_s - m.last_seen_s > cfg.lost_s:
             m.track_id = None
@@ -253,13 +254,22 @@ def _poses(members: list[_Member], seen: dict[int, Seen], t_s: float) -> dict[st
     """Each known robot's pose this frame; no heading network: a heading of confidence 0."""
     poses = {}
     for m in members:
-        s = seen.get(m.track_id) if m.track_id is not None else None
+        s = _own(m, seen)
         if s is None:
             continue
         u, v = s.box.centre_px
         phi, confidence = (s.phi_rad, s.confidence) if s.phi_rad is not None else (0.0, 0.0)
         poses[m.name] = RobotPose(u, v, phi, s.box, t_s, s.score, confidence)
     return poses
+
+
+def _own(m: _Member, seen: dict[int, Seen]) -> Seen | None:
+    """What the robot's track shows this frame; nothing where it shows another model
+    (the tracker took a box of another robot's): no pose, and no command, from it."""
+    s = seen.get(m.track_id) if m.track_id is not None else None
+    if s is None or (m.robot.model and s.model is not None and s.model != m.robot.model):
+        return None
+    return s
 
 
 def _unowned(members: list[_Member], seen: dict[int, Seen], t_s: float) -> dict[str, RobotPose]:
