@@ -71,6 +71,12 @@ def test_the_simulator_opens_a_link_per_robot_and_refuses_a_list_that_is_not_its
     with open_devices(cfg) as devices:
         assert list(devices.links) == ["robot1", "robot2"]
         assert devices.links["robot2"].name == "robot2"
+        assert devices.models == {"robot1": "turtlebot2", "robot2": "turtlebot2"}
+    minibot = sim_cfg().model_copy(
+        update={"others": [OtherRobotConfig(name="robot2", robot="minibot", start_xy_m=(2.6, 4.8))]}
+    )
+    with open_devices(DeploymentConfig(sim=minibot)) as devices:
+        assert devices.models == {"robot1": "turtlebot2", "robot2": "minibot"}
     wrong = DevicesConfig(robots=[RobotEntry(name="robotA", key="robotA/cmd_vel")])
     with pytest.raises(CamservoError, match=r"devices.robots names \['robotA'\]"):
         open_devices(cfg.model_copy(update={"devices": wrong}))
