@@ -311,6 +311,7 @@ def crossings_part(deploy_cfg, detector, estimator, prof: dict) -> dict:
 def identify_distribution(results: dict) -> dict:
     """Each round of identification's time over the robots it probed, in every part."""
     times = list(results.get("identify", {}).get("identify_s_per_robot", []))
+    times += results.get("models", {}).get("identify", {}).get("identify_s_per_robot", [])
     for part in ("crossing", "wander3"):
         for run in results.get(part, {}).get("per_run", []):
             times += run["identify_s_per_robot"]
@@ -345,7 +346,9 @@ def main(argv: list[str] | None = None) -> int:
     detector = load_whole_frame_detector(deploy)
     estimator = load_estimator(model)
     out = results_file(args, "multi_robot")
-    parts: dict = {"room": base.room, "robot": base.robot, "deployment": str(source)}
+    parts: dict = {}
+    if set(args.parts) & set(DEFAULT_PARTS):  # the deployment of the one-model parts
+        parts = {"room": base.room, "robot": base.robot, "deployment": str(source)}
     if "detect" in args.parts:
         parts["detect"] = detect_part(base, detector, prof)
     if "identify" in args.parts:
@@ -362,9 +365,8 @@ def main(argv: list[str] | None = None) -> int:
         from benchmarks.multi_robot_models import models_part
         from camservo.fleet.step import deployment_look
 
-        parts["models"] = models_part(
-            base, lambda: deployment_look(deploy, base.camera.fps, TrackerConfig()), prof
-        )
+        looks = lambda: deployment_look(deploy, base.camera.fps, TrackerConfig())  # noqa: E731
+        parts["models"] = {"deployment": str(source), **models_part(base, looks, prof)}
     # Read again just before writing: parts may run in processes of their own.
     results = json.loads(out.read_text()) if out.exists() else {}
     results |= parts
