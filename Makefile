@@ -37,13 +37,20 @@ rooms: $(STAMP)
 # the other runs the rest.
 PYTEST := $(BIN)/python -m pytest -n 2 --dist loadfile --no-loadscope-reorder
 
+# Bytecode caches on for the tests, where a machine turns them off: without them every
+# run, and every camservo process a test starts, compiles the sources again (and pytest
+# rewrites every test module's asserts again: 6 of the fast lane's 13 s of collection).
+test test-fast: export PYTHONDONTWRITEBYTECODE =
+
 test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 	$(PYTEST)
 
 # The inner loop, at most 2 minutes on 2 cores: the same checks without the tests marked
-# slow (those train real networks or run for seconds in real time; make test runs them).
+# slow (those train real networks or run for seconds in real time; make test runs them),
+# and half as many fuzz cases (make test tries them all).
+test-fast: export CAMSERVO_FUZZ_SCALE = 0.5
 test-fast: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks

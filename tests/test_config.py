@@ -46,7 +46,7 @@ def test_missing_config(tmp_path):
         "seed: !!int x\n",  # ValueError
         "seed: !!float x\n",  # ValueError
         "seed: !!timestamp x\n",  # AttributeError
-        "camera: " + "[" * 3000 + "]" * 3000 + "\n",  # RecursionError
+        "camera: " + "[" * 1000 + "]" * 1000 + "\n",  # RecursionError
     ],
 )
 def test_yaml_that_pyyaml_cannot_build_is_one_line_in_load_config_and_section(tmp_path, text):

@@ -159,6 +159,7 @@ class UnsureOf(TruthLook):
         return seen
 
 
+@pytest.mark.slow
 def test_a_robot_unsure_of_its_heading_turns_slowly_on_the_spot_as_one_robot_does(make_sim):
     sim, eye, paths = crossing(make_sim)
     safety = SafetyConfig()

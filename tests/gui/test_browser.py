@@ -142,6 +142,7 @@ def scrub_to(page, frame):
     )
 
 
+@pytest.mark.slow
 def test_one_more_box_drawn_on_a_middle_frame_is_saved_and_bends_the_interpolation(
     served, page, deployment
 ):

@@ -195,6 +195,7 @@ def test_a_gui_with_a_token_serves_any_host_name_that_carries_it(fake_session):
 # --- the stop first ---------------------------------------------------------------------
 
 
+@pytest.mark.slow  # 40 heavy requests held for seconds; the other stop tests are fast
 def test_stop_answers_at_once_while_heavy_requests_run(deployment):
     """Heavy requests fill the shared thread pool (sleeping) and the CPU (computing) of
     the GUI's process; 50 stops in a row each answer within 100 ms (p99), zero goes out.

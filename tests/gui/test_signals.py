@@ -76,7 +76,13 @@ def answers(url):
 
 
 @pytest.mark.parametrize(
-    "sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT], ids=["SIGTERM", "SIGHUP", "SIGINT"]
+    "sig",
+    [
+        signal.SIGTERM,  # the fast lane's; the others take the same path, in make test
+        pytest.param(signal.SIGHUP, marks=pytest.mark.slow),
+        pytest.param(signal.SIGINT, marks=pytest.mark.slow),
+    ],
+    ids=["SIGTERM", "SIGHUP", "SIGINT"],
 )
 def test_a_signal_during_teleop_ends_the_gui_with_zero_sent(tmp_path, sig):
     root = tmp_path / "deploy"

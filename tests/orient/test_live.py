@@ -104,6 +104,7 @@ def test_frames_are_handed_over_at_most_frames_per_s(tmp_path):
         assert 19 <= len(sent) <= 21
 
 
+@pytest.mark.slow
 def test_learning_while_wandering_trains_its_own_split_of_the_pretrained_lite0(tmp_path):
     whole = TRAIN.model_copy(update={"frozen_blocks": None})
     with HeadingLearner(tmp_path, whole, LABELS, live(frozen_blocks=14)) as learner:

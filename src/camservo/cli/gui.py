@@ -46,11 +46,12 @@ def gui(
     Without --camera it starts the simulator as a service for the deployment's room.
     """
     from camservo.cli.deploy import _open, with_devices
+
+    deploy = _open(deployment, create=True)  # a bad folder is said before the page loads
     from camservo.gui.server import run_gui
 
     message = message_fields(msg_type, wire, ros_domain_id)
     if message:  # the page opens the deployment's devices: the block says the message
-        deploy = _open(deployment, create=True)
         with_devices(deploy, deploy.load_config(), None, None, None, None, None, message)
 
     def say(line: str) -> None:

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 from torch.utils.data import Dataset
-from torchvision.transforms import v2
+
+if TYPE_CHECKING:
+    from torchvision.transforms import v2
 
 from camservo.orient.crops import IMAGENET_MEAN_RGB, IMAGENET_STD_RGB
 
@@ -19,6 +22,8 @@ def train_augmentations(box_jitter: float = 0.0, erase_p: float = 0.0) -> v2.Tra
     detector's box errs (never rotated: that would change the heading), and a rectangle
     of noise over part of it, as a person or a chair leg hides part of the robot.
     """
+    from torchvision.transforms import v2  # its package imports every model: 2 s
+
     extra: list[v2.Transform] = []
     if box_jitter > 0:
         extra.append(
@@ -43,6 +48,8 @@ def train_augmentations(box_jitter: float = 0.0, erase_p: float = 0.0) -> v2.Tra
 
 
 def plain_transform() -> v2.Transform:
+    from torchvision.transforms import v2
+
     return v2.Compose(
         [
             v2.ToDtype(torch.float32, scale=True),
