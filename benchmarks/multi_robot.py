@@ -51,13 +51,14 @@ from benchmarks.heading_trust import source_deployment
 WANDER = {"wander_runs": 1, "wander_robots": 3, "wander_minutes": 10.0}
 PROFILES = {
     "full": {"scenes": 12, "frames": 5, "runs": 10, "robots": 3, "crossings": 20, "max_s": 150}
-    | WANDER,
+    | WANDER
+    | {"model_crossings": 5},
     "quick": {"scenes": 4, "frames": 3, "runs": 3, "robots": 3, "crossings": 3, "max_s": 150}
     | WANDER
-    | {"wander_minutes": 2.0},
+    | {"wander_minutes": 2.0, "model_crossings": 2},
     "tiny": {"scenes": 1, "frames": 2, "runs": 1, "robots": 2, "crossings": 1, "max_s": 3}
     | WANDER
-    | {"wander_robots": 2, "wander_minutes": 0.05},
+    | {"wander_robots": 2, "wander_minutes": 0.05, "model_crossings": 1},
 }
 PARTS = ("detect", "identify", "crossings", "wander", "models")
 # models needs a deployment whose detector learned two robot models (--spins-of)
@@ -129,21 +130,28 @@ def detect_part(base, detector, prof: dict) -> dict:
 
 
 def identify_run(base, detector, estimator, prof: dict, run: int) -> dict:
-    from camservo.fleet.config import IdentifyConfig
-    from camservo.fleet.identify import identify
     from camservo.fleet.look import TrackLook
     from camservo.perception.config import TrackerConfig
     from camservo.perception.robot_tracks import MultiRobotTracker
-    from camservo.sim.devices import SimRobot, open_sim_devices
 
     spots = places(base.room, prof["robots"], np.random.default_rng(100 + run))
-    with open_sim_devices(scene_config(base, spots, 100 + run)) as devices:
+    look = TrackLook(detector, MultiRobotTracker(TrackerConfig(), base.camera.fps), estimator)
+    return identified(scene_config(base, spots, 100 + run), look)
+
+
+def identified(sim_cfg, look, models: list[str] | None = None) -> dict:
+    """Every robot of the scene probed in turn (each given its model, where models),
+    scored against the truth a frame later."""
+    from camservo.fleet.config import IdentifyConfig
+    from camservo.fleet.identify import identify
+    from camservo.sim.devices import SimRobot, open_sim_devices
+
+    with open_sim_devices(sim_cfg) as devices:
         sim, camera = devices.sim, devices.camera
-        tracker = MultiRobotTracker(TrackerConfig(), base.camera.fps)
-        look = TrackLook(detector, tracker, estimator)
         links = {name: SimRobot(sim, name) for name in sim.robot_names}
+        by_name = dict(zip(sim.robot_names, models, strict=True)) if models else None
         t0_s, wall0 = sim.t_s, time.monotonic()
-        found = identify(camera, look, links, IdentifyConfig())
+        found = identify(camera, look, links, IdentifyConfig(), models=by_name)
         identify_s = sim.t_s - t0_s
         seen = look(camera.read())
         truths = camera.last_truths_for_evaluation
@@ -226,7 +234,11 @@ class CrossingWatch:
             self.loose_commands += int(own is None or pose.box.iou(own) < IOU)
 
 
-def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
+def crossing_run(
+    deploy_cfg, detector, estimator, prof: dict, run: int, models=None, look=None
+) -> dict:
+    """models: (robot1's, robot2's) robot models, each then matched only to boxes of its
+    model by look (benchmarks/multi_robot_models.py); None: both the deployment's."""
     from camservo.control.follower import PathFollower
     from camservo.fleet.config import FleetConfig
     from camservo.fleet.look import TrackLook
@@ -239,10 +251,12 @@ def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
     from camservo.sim.tape import path_from_taped_corners, yaw_towards
 
     base = deploy_cfg.sim.model_copy(update={"clock": "lockstep"})
+    models = models or (base.robot, base.robot)
+    base = base.model_copy(update={"robot": models[0]})
     tracks = crossing_tracks(base.room, np.random.default_rng(200 + run))
     x_lo, y_lo, *_ = _drive_area(base.room)
     # robot2 waits in a corner of the drive area while robot1's path is read.
-    spare = OtherRobotConfig(name="robot2", robot=base.robot, start_xy_m=(x_lo, y_lo))
+    spare = OtherRobotConfig(name="robot2", robot=models[1], start_xy_m=(x_lo, y_lo))
     sim_cfg = base.model_copy(update={"seed": 200 + run, "others": [spare]})
 
     def follow(path):
@@ -257,11 +271,11 @@ def crossing_run(deploy_cfg, detector, estimator, prof: dict, run: int) -> dict:
         for name, (start, end) in tracks.items():
             sim.place_robot(*start, yaw_towards(start, end), name)
         robots = [
-            FleetRobot(n, SimRobot(sim, n), FollowTask(follow(p), deploy_cfg.safety))
-            for n, p in paths.items()
+            FleetRobot(n, SimRobot(sim, n), FollowTask(follow(p), deploy_cfg.safety), m)
+            for (n, p), m in zip(paths.items(), models, strict=True)
         ]
         tracker = MultiRobotTracker(TrackerConfig(), base.camera.fps)
-        look = TrackLook(detector, tracker, estimator)
+        look = look or TrackLook(detector, tracker, estimator)
         watch = CrossingWatch(sim, camera)
         size_m = max(2.0 * b.footprint.radius_m for b in sim.bodies)
         wall0 = time.monotonic()
@@ -294,6 +308,10 @@ def crossings_part(deploy_cfg, detector, estimator, prof: dict) -> dict:
     for run in range(prof["crossings"]):
         runs.append(crossing_run(deploy_cfg, detector, estimator, prof, run))
         print(f"crossing {run}: {runs[-1]}", flush=True)
+    return crossings_summary(runs)
+
+
+def crossings_summary(runs: list[dict]) -> dict:
     return {
         "robots": 2,
         "crossings": len(runs),  # one per run: the tracks cross once
@@ -366,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
         from camservo.fleet.step import deployment_look
 
         looks = lambda: deployment_look(deploy, base.camera.fps, TrackerConfig())  # noqa: E731
-        parts["models"] = {"deployment": str(source), **models_part(base, looks, prof)}
+        parts["models"] = {"deployment": str(source), **models_part(deploy_cfg, looks, prof)}
     # Read again just before writing: parts may run in processes of their own.
     results = json.loads(out.read_text()) if out.exists() else {}
     results |= parts

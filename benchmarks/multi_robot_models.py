@@ -10,15 +10,15 @@ by the detector's class (each model spun in its own deployment, `camservo train 
 - identify: runs of 3 robots (own, other, own) probed in turn with each robot's model
   given (`camservo.fleet.identify`, `TrackLook` with a heading network per model). Right:
   the robot's track shows its true box a frame later (IoU 0.5 or more).
+- crossing: multi_robot's crossings with robot1 of the deployment's model and robot2 of
+  the other, each robot given its model (`FleetRobot.model`).
 """
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
-from benchmarks.multi_robot import IOU, places
+from benchmarks.multi_robot import IOU, identified, places
 
 
 def scene(base, models: list[str], spots, seed: int):
@@ -81,41 +81,18 @@ def detect_part(base, detector, prof: dict) -> dict:
 
 
 def identify_run(base, look_of, prof: dict, run: int) -> dict:
-    from camservo.fleet.config import IdentifyConfig
-    from camservo.fleet.identify import identify
-    from camservo.sim.devices import SimRobot, open_sim_devices
-
     look = look_of()
     models = turns(look.detector.class_names, prof["robots"])
     spots = places(base.room, len(models), np.random.default_rng(100 + run))
-    with open_sim_devices(scene(base, models, spots, 100 + run)) as devices:
-        sim, camera = devices.sim, devices.camera
-        links = {name: SimRobot(sim, name) for name in sim.robot_names}
-        by_name = dict(zip(sim.robot_names, models, strict=True))
-        t0_s, wall0 = sim.t_s, time.monotonic()
-        found = identify(camera, look, links, IdentifyConfig(), models=by_name)
-        identify_s = sim.t_s - t0_s
-        seen = look(camera.read())
-        truths = camera.last_truths_for_evaluation
-    right = wrong = 0
-    for name, track_id in found.tracks.items():
-        box = seen[track_id].box if track_id in seen else None
-        truth = truths[name].box
-        right += box is not None and truth is not None and box.iou(truth) >= IOU
-        wrong += box is not None and (truth is None or box.iou(truth) < IOU)
-    return {
-        "models": models,
-        "right": int(right),
-        "wrong": int(wrong),
-        "unidentified": len(found.unidentified),
-        "sim_s": round(identify_s, 2),
-        "wall_s": round(time.monotonic() - wall0, 1),
-    }
+    return {"models": models, **identified(scene(base, models, spots, 100 + run), look, models)}
 
 
-def models_part(base, look_of, prof: dict) -> dict:
+def models_part(deploy_cfg, look_of, prof: dict) -> dict:
     """look_of: a new TrackLook (the deployment's detector, a tracker, a heading network
     per model) for each run."""
+    from benchmarks.multi_robot import crossing_run, crossings_summary
+
+    base = deploy_cfg.sim.model_copy(update={"clock": "lockstep"})
     look = look_of()
     if len(look.detector.class_names) < 2:
         raise SystemExit(
@@ -124,13 +101,22 @@ def models_part(base, look_of, prof: dict) -> dict:
         )
     runs = [identify_run(base, look_of, prof, run) for run in range(prof["runs"])]
     robots = sum(len(r["models"]) for r in runs)
+    pair = tuple(turns(look.detector.class_names, 2))
+    crossings = []
+    for run in range(prof["model_crossings"]):
+        run_look = look_of()  # its detector reads the paths too
+        crossings.append(
+            crossing_run(deploy_cfg, run_look.detector, None, prof, run, pair, run_look)
+        )
+        print(f"crossing of {pair} {run}: {crossings[-1]}", flush=True)
     return {
+        "crossing": {"models": list(pair), **crossings_summary(crossings)},
         "detect": detect_part(base, look.detector, prof),
         "identify": {
             "runs": len(runs),
             "robots": robots,
             **{k: sum(r[k] for r in runs) for k in ("right", "wrong", "unidentified")},
-            "identify_s_per_robot": [round(r["sim_s"] / len(r["models"]), 2) for r in runs],
+            "identify_s_per_robot": [round(r["sim_s"] / r["robots"], 2) for r in runs],
             "per_run": runs,
         },
     }

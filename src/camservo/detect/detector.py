@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from camservo.detect.config import ONE_CLASS
 from camservo.onnx import DetectorModelMeta, check_input, cpu_session, session_metadata
 from camservo.types import Box, Frame
 
@@ -31,7 +32,7 @@ class Detector(abc.ABC):
     @property
     def class_names(self) -> tuple[str, ...]:
         """What each class id is: the robot model, where the detector learned several."""
-        return ("robot",)
+        return ONE_CLASS
 
     def reset(self) -> None:  # noqa: B027 - optional: only stateful detectors have memory
         """Forget what earlier frames showed (a new run, another camera)."""
