@@ -329,9 +329,10 @@ def crossings_summary(runs: list[dict]) -> dict:
 def identify_distribution(results: dict) -> dict:
     """Each round of identification's time over the robots it probed, in every part."""
     times = list(results.get("identify", {}).get("identify_s_per_robot", []))
-    times += results.get("models", {}).get("identify", {}).get("identify_s_per_robot", [])
-    for part in ("crossing", "wander3"):
-        for run in results.get(part, {}).get("per_run", []):
+    models = results.get("models", {})
+    times += models.get("identify", {}).get("identify_s_per_robot", [])
+    for part in (results.get("crossing"), results.get("wander3"), models.get("crossing")):
+        for run in (part or {}).get("per_run", []):
             times += run["identify_s_per_robot"]
     if not times:
         return {}
