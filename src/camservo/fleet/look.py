@@ -53,7 +53,7 @@ class TrackLook:
         for t in tracks:
             groups.setdefault(self.model_of(t), []).append(t)
         for model, group in groups.items():
-            estimator = self.by_model.get(model, self.estimator) if model else self.estimator
+            estimator = self.by_model.get(model, self.estimator)  # None: one class
             if estimator is None:
                 continue
             headings = estimator.estimate_batch(frame, [t.box for t in group])

@@ -25,7 +25,7 @@ from camservo.control.safety import CommandLimiter, standstill
 from camservo.errors import CamservoError
 from camservo.events import EventSink, ignore
 from camservo.fleet.config import FleetConfig
-from camservo.fleet.identify import Look, Seen, identify
+from camservo.fleet.identify import Look, Seen, identify, is_model
 from camservo.fleet.separation import Give, backing, give_way
 from camservo.fleet.tasks import Task
 from camservo.interrupt import StopRequest, stop_on_signals
@@ -267,9 +267,7 @@ def _own(m: _Member, seen: dict[int, Seen]) -> Seen | None:
     """What the robot's track shows this frame; nothing where it shows another model
     (the tracker took a box of another robot's): no pose, and no command, from it."""
     s = seen.get(m.track_id) if m.track_id is not None else None
-    if s is None or (m.robot.model and s.model is not None and s.model != m.robot.model):
-        return None
-    return s
+    return s if s is not None and is_model([s], m.robot.model) else None
 
 
 def _unowned(members: list[_Member], seen: dict[int, Seen], t_s: float) -> dict[str, RobotPose]:
