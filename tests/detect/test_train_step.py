@@ -221,3 +221,11 @@ def test_another_model_filmed_by_another_camera_is_refused(tmp_path, monkeypatch
 def test_robot_models_are_checked_where_they_are_set(fields, message):
     with pytest.raises(ValueError, match=message):
         DetectorTrainConfig(**fields)
+
+
+def test_other_models_with_pictures_are_refused_before_any_picture_is_read(tmp_path):
+    deploy = open_deployment(tmp_path / "d", create=True)
+    cfg = DetectorTrainConfig(robot_model="a", other_models={"b": "x"})
+    source = DetectorInput(images=str(tmp_path / "no-such-folder"))
+    with pytest.raises(CamservoError, match="pictures or a video teach one robot"):
+        train_detector(deploy, cfg, source=source)

@@ -151,16 +151,6 @@ def _one_model_spins(
     return images, groups, labels.method, tuple(labels.image_wh)
 
 
-def _names(cfg: DetectorTrainConfig, spins: bool) -> tuple[str, ...]:
-    """The classes: the robot models where the spins of others are given."""
-    if cfg.other_models and not spins:
-        raise CamservoError(
-            "detector.other_models: other robot models' spins train a detector on spins; "
-            "pictures or a video teach one robot"
-        )
-    return cfg.class_names()
-
-
 def half_scale_wh(search_wh: tuple[int, int]) -> tuple[int, int]:
     """The half-scale pass' input for a whole-frame search of search_wh."""
     return max(32, search_wh[0] // 2), max(32, search_wh[1] // 2)
@@ -184,6 +174,11 @@ def train_detector(
 
     t0 = time.monotonic()
     spins = source == SPINS
+    if cfg.other_models and not spins:  # said before any picture is read
+        raise CamservoError(
+            "detector.other_models: other robot models' spins train a detector on spins; "
+            "pictures or a video teach one robot"
+        )
     if spins:  # the steps before this one, named before anything is opened or written
         others = model_deployments(deploy, cfg).values()
         for model_deploy in [deploy, *others]:
@@ -194,7 +189,7 @@ def train_detector(
     out.mkdir(parents=True, exist_ok=True)
     with ExitStack() as opened:
         images, split, method = _images(deploy, source, cfg, opened)
-        data = build_dataset(images, cfg, out / "dataset", split, _names(cfg, spins))
+        data = build_dataset(images, cfg, out / "dataset", split, cfg.class_names())
         search_wh = _search_wh(images, cfg)
     epochs, _ = schedule(cfg, data.train_images)
     events(Progress(STEP, "epochs", 0, epochs))

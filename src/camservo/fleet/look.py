@@ -48,13 +48,14 @@ class TrackLook:
 
     def __call__(self, frame: Frame) -> dict[int, Seen]:
         tracks = self.tracker.update(self.detector.detect(frame))
-        seen = {t.track_id: Seen(t.box, score=t.score, model=self.model_of(t)) for t in tracks}
         groups: dict[str | None, list[Track]] = {}
         for t in tracks:
             groups.setdefault(self.model_of(t), []).append(t)
+        seen = {}
         for model, group in groups.items():
             estimator = self.by_model.get(model, self.estimator)  # None: one class
             if estimator is None:
+                seen |= {t.track_id: Seen(t.box, score=t.score, model=model) for t in group}
                 continue
             headings = estimator.estimate_batch(frame, [t.box for t in group])
             for t, (phi, confidence) in zip(group, headings, strict=True):
