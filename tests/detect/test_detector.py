@@ -26,25 +26,41 @@ def det(u, v, score, size=20):
     [([], None), ([det(10, 10, 0.5), det(100, 100, 0.9)], 0.9)],
 )
 def test_first_choice_is_the_best_score(detections, expected):
-    chosen = RobotTracker().choose(detections)
+    chosen = RobotTracker().choose(detections, 0.0)
     assert (chosen.score if chosen else None) == expected
 
 
 def test_tracking_keeps_to_the_robot_near_its_last_box():
     tracker = RobotTracker()
-    tracker.choose([det(10, 10, 0.8)])
+    tracker.choose([det(10, 10, 0.8)], 0.0)
     # A better-scoring look-alike far away does not steal the track.
-    assert tracker.choose([det(15, 12, 0.6), det(400, 300, 0.95)]).box.u1 == 15
+    assert tracker.choose([det(15, 12, 0.6), det(400, 300, 0.95)], 0.1).box.u1 == 15
     # Nothing near: no robot this frame, rather than a jump across the picture.
-    assert tracker.choose([det(400, 300, 0.95)]) is None
+    assert tracker.choose([det(400, 300, 0.95)], 0.2) is None
 
 
-def test_track_is_released_after_max_lost_frames():
-    tracker = RobotTracker(max_lost=2)
-    tracker.choose([det(10, 10, 0.8)])
-    for _ in range(3):
-        assert tracker.choose([det(400, 300, 0.9)]) is None
-    assert tracker.choose([det(400, 300, 0.9)]).box.u1 == 400
+def test_the_gate_grows_with_the_time_the_robot_is_unseen():
+    """A 20 px box (28 px diagonal): 1.5 diagonals at once, 1.5 + 2 a second unseen."""
+    tracker = RobotTracker(min_gate_px=0.0)
+    tracker.choose([det(100, 100, 0.8)], 0.0)
+    far = det(200, 100, 0.9)  # 100 px on: 3.5 diagonals
+    assert tracker.choose([far], 0.5) is None  # 2.5 diagonals: too far to have driven
+    assert tracker.choose([far], 0.9) is None
+    assert tracker.choose([far], 1.1).box.u1 == 200  # 3.7 diagonals
+    # Seen again: the gate is back to its size around the new box.
+    assert tracker.choose([det(100, 100, 0.9)], 1.2) is None
+
+
+@pytest.mark.parametrize("fps", [5.0, 10.0, 30.0])
+def test_the_track_is_released_after_forget_s_at_any_frame_rate(fps):
+    tracker = RobotTracker(grow_sizes_per_s=0.0, forget_s=2.0)
+    tracker.choose([det(10, 10, 0.8)], 0.0)
+    released = None
+    for k in range(1, int(4 * fps)):
+        if tracker.choose([det(400, 300, 0.9)], k / fps) is not None:
+            released = k / fps
+            break
+    assert released == pytest.approx(2.0, abs=1.01 / fps)
 
 
 class Fixed(Detector):

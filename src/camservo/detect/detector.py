@@ -178,24 +178,40 @@ def _column(values: tuple[float, float, float]) -> np.ndarray:
 
 
 class RobotTracker:
-    """Picks the robot's box: the best score, but near the last box while tracking.
+    """Picks the robot's box: the best score, but where the robot can be while tracking.
 
-    Another robot-like thing elsewhere in the picture must not steal the track from one
-    frame to the next; after max_lost frames without a detection near it, anything goes.
+    Another robot-like thing elsewhere in the picture must not steal the track, and the
+    robot cannot jump: while it is unseen (hidden, or missed by the detector) the gate
+    around its last box grows by `grow_sizes_per_s` of that box's diagonals a second, as
+    far as it can have driven. Unseen for `forget_s`, anything goes: it may have been
+    carried. In seconds, not frames, so it holds at any frame rate.
     """
 
-    def __init__(self, gate_sizes: float = 1.5, min_gate_px: float = 40.0, max_lost: int = 15):
-        self.gate_sizes, self.min_gate_px, self.max_lost = gate_sizes, min_gate_px, max_lost
+    def __init__(
+        self,
+        gate_sizes: float = 1.5,
+        min_gate_px: float = 40.0,
+        grow_sizes_per_s: float = 2.0,
+        forget_s: float = 5.0,
+    ):
+        self.gate_sizes, self.min_gate_px = gate_sizes, min_gate_px
+        self.grow_sizes_per_s, self.forget_s = grow_sizes_per_s, forget_s
         self.last: Box | None = None
-        self.lost = 0
+        self.last_t_s = -math.inf
 
-    def choose(self, detections: list[Detection]) -> Detection | None:
+    def gate_px(self, t_s: float) -> float | None:
+        """How far from the last box's centre a box may be at t_s (None: anywhere)."""
+        unseen_s = t_s - self.last_t_s
+        if self.last is None or unseen_s > self.forget_s:
+            return None
+        sizes = self.gate_sizes + self.grow_sizes_per_s * max(0.0, unseen_s)
+        return max(self.min_gate_px, sizes * math.hypot(self.last.width_px, self.last.height_px))
+
+    def choose(self, detections: list[Detection], t_s: float) -> Detection | None:
+        """The robot's box among a frame's detections (None: not seen), t_s its time."""
         candidates = detections
-        if self.last is not None and self.lost <= self.max_lost:
-            gate = max(
-                self.min_gate_px,
-                self.gate_sizes * math.hypot(self.last.width_px, self.last.height_px),
-            )
+        gate = self.gate_px(t_s)
+        if gate is not None:
             lu, lv = self.last.centre_px
             candidates = [
                 d
@@ -203,8 +219,7 @@ class RobotTracker:
                 if math.hypot(d.box.centre_px[0] - lu, d.box.centre_px[1] - lv) <= gate
             ]
         if not candidates:
-            self.lost += 1
             return None
         best = max(candidates, key=lambda d: d.score)
-        self.last, self.lost = best.box, 0
+        self.last, self.last_t_s = best.box, t_s
         return best

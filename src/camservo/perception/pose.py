@@ -1,7 +1,7 @@
 """Perception: the detector's box of the robot and the estimator's heading, per frame.
 
 The tracker keeps the robot's identity when other robot-like things are detected (people,
-another robot): the box nearest the last one wins, not the most confident one.
+another robot): a box where the robot can be wins over a more confident one elsewhere.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ class Perception:
 
     def observe(self, frame: Frame) -> RobotPose | None:
         """The robot's pose in this frame, or None when it is not seen."""
-        chosen = self.tracker.choose(self.detector.detect(frame))
+        chosen = self.tracker.choose(self.detector.detect(frame), frame.t_s)
         if chosen is None:
             return None
         phi, confidence = self.estimator.estimate(frame, chosen.box)

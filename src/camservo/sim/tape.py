@@ -67,7 +67,7 @@ def path_from_taped_corners(
         frame: Frame = camera.read()
         detections = detector.detect(frame)
         if robot is None:
-            chosen = RobotTracker().choose(detections)
+            chosen = RobotTracker().choose(detections, frame.t_s)
         else:
             true_box = camera.last_truths_for_evaluation[robot].box
             chosen = max(

@@ -75,7 +75,7 @@ def run_wander(
                     check_drawing("the geofence", "in use", fence_wh, [], frame.size_wh)
                 t_s = frame.t_s
                 t_first = t_s if t_first is None else t_first
-                chosen = tracker.choose(detector.detect(frame))
+                chosen = tracker.choose(detector.detect(frame), t_s)
                 box = chosen.box if chosen else None
                 was_turning = controller.mode == "turn"
                 moving = not sent.is_zero
