@@ -119,6 +119,7 @@ class Frozen(FrameSource):
         return self.inner.now_s()
 
 
+@pytest.mark.slow
 def test_a_frozen_picture_stops_every_robot(make_sim):
     sim = three_robots(make_sim)
     eye = Frozen(SimCamera(sim))

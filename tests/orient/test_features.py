@@ -111,6 +111,7 @@ def test_a_corrupt_cache_is_computed_again_with_a_warning(crops, tmp_path, damag
     assert len(list(tmp_path.glob("features_*.npz"))) == 1
 
 
+@pytest.mark.slow
 def test_training_on_cached_features_learns_and_touches_only_the_last_blocks(crops, tmp_path):
     images, phi = crops
     settings = cfg(frozen_blocks=14, epochs=40, patience=0, lr=3e-3, feature_copies=1)

@@ -73,6 +73,7 @@ def test_not_before_min_minutes(tmp_path):
         assert learner.latest.stopped_improving and not learner.done(learner.latest.wander_s)
 
 
+@pytest.mark.slow
 def test_close_ends_the_trainer_promptly_even_mid_round(tmp_path):
     learner = HeadingLearner(tmp_path, TRAIN, LABELS, live())
     feed(learner, 30.0)  # a round is due: the child is busy when it is asked to stop

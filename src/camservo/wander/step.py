@@ -12,6 +12,7 @@ from contextlib import nullcontext
 from camservo.config import load_json
 from camservo.detect.detector import Detector
 from camservo.detect.steps import load_deployment_detector
+from camservo.errors import CamservoError
 from camservo.events import EventSink, Message, Result, ignore
 from camservo.geometry import check_drawing_on_camera
 from camservo.interrupt import StopRequest
@@ -54,6 +55,14 @@ def wander(
     detector: the deployment's trained one unless given (a stand-in for tests).
     heading: with cfg.learn_heading, the heading network trains in the background
     (orient/live/) and the wander ends once it stops improving."""
+    if devices.others:
+        # Identical robots look alike: without a probe (camservo.fleet.identify) the
+        # wander could take a standing robot's box for its own and drive blind.
+        names = ", ".join(devices.links)
+        raise CamservoError(
+            f"wander drives one robot, but the devices have {len(devices.links)} ({names}): "
+            "wander each robot with only it in the picture and in devices.robots"
+        )
     if not deploy.geofence.exists():
         devices.operator.draw_geofence(deploy)
     fence = load_geofence(deploy)
