@@ -157,7 +157,7 @@ def runtime_path_scores(onnx: Path, recording: Path, conf: float) -> tuple[float
     with Recording(recording) as rec:
         truths = rec.truths()
         for i, frame in enumerate(rec.iter_frames()):
-            chosen = tracker.choose(detector.detect(frame))
+            chosen = tracker.choose(detector.detect(frame), frame.t_s)
             truth = truths[i]
             if truth.box is None or truth.visible_fraction < MIN_VISIBLE:
                 continue

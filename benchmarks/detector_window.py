@@ -35,7 +35,7 @@ PROFILES = {
 def score(detector, frames, truths) -> dict[str, float]:
     tracker = RobotTracker()
     t0 = time.perf_counter()
-    chosen = [tracker.choose(detector.detect(f)) for f in frames]
+    chosen = [tracker.choose(detector.detect(f), f.t_s) for f in frames]
     ms = 1000 * (time.perf_counter() - t0) / len(frames)
     pairs = [(c.box, t.box) for c, t in zip(chosen, truths, strict=True) if c and t.box]
     ious = [b.iou(t) for b, t in pairs]
