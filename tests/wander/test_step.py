@@ -35,14 +35,14 @@ class WorldDetector(Detector):
         return [Detection(self.world.pose().box, 0.9)]
 
 
-def wander_on(tmp_path, image_wh, fence=FENCE, world=None, camera=None):
+def wander_on(tmp_path, image_wh, fence=FENCE, world=None, camera=None, others=None):
     deploy = DeploymentPaths(tmp_path)
     write_json(ROTATION, deploy.rotation_calibration)
     if fence is not None:
         write_json(fence, deploy.geofence)
     world = world or TopDownWorld(u=200.0, v=200.0)
     camera = camera or WorldCamera(world, image_wh=image_wh)
-    devices = Devices(camera, WorldRobot(world), TimedOperator(1))
+    devices = Devices(camera, WorldRobot(world), TimedOperator(1), others=others or {})
     summary = wander(deploy, devices, WanderConfig(minutes=0.1), detector=WorldDetector(world))
     return summary, world
 
@@ -78,22 +78,10 @@ def test_without_a_geofence_a_person_is_told_to_draw_one(tmp_path):
 def test_several_robots_are_refused_before_any_moves(tmp_path):
     """The wander cannot tell its robot's box from a standing one's: it refuses, in one
     line naming them, rather than drive one robot on the other's box."""
-    deploy = DeploymentPaths(tmp_path)
-    write_json(ROTATION, deploy.rotation_calibration)
-    write_json(FENCE, deploy.geofence)
     world, other = TopDownWorld(u=200.0, v=200.0), TopDownWorld(u=100.0, v=100.0)
-    camera = WorldCamera(world, image_wh=(400, 400))
-    devices = Devices(
-        camera, WorldRobot(world), TimedOperator(1), others={"robot2": WorldRobot(other)}
-    )
-    with (
-        devices,
-        pytest.raises(
-            CamservoError,
-            match=r"^wander drives one robot, but the devices have 2 \(robot1, robot2\)",
-        ),
-    ):
-        wander(deploy, devices, WanderConfig(minutes=0.1), detector=WorldDetector(world))
+    refused = r"^wander drives one robot, but the devices have 2 \(robot1, robot2\)"
+    with pytest.raises(CamservoError, match=refused):
+        wander_on(tmp_path, (400, 400), world=world, others={"robot2": WorldRobot(other)})
     for w in (world, other):
         assert all(twist.is_zero for _, twist in w.sent)
 
