@@ -3,7 +3,9 @@
 Each frame is what `Simulation.capture` does in lockstep: advance the robot and the
 actors by one frame period (at the default 120 Hz motion substeps), render the camera
 with TinyRenderer, and compute the ground truth (mask box and the silhouette render for
-the visible fraction). The robot drives, so the scene changes between frames.
+the visible fraction). The robot drives, so the scene changes between frames. Two
+simulations take the same drive side by side: one renders windows about what moves over
+the still room (the default), the other whole frames; their pixels are compared.
 
     .venv/bin/python -m benchmarks.sim_render            # writes benchmarks/results/sim_render.json
     .venv/bin/python -m benchmarks.sim_render --frames 10
@@ -20,6 +22,7 @@ import statistics
 import time
 from pathlib import Path
 
+import numpy as np
 from rich.console import Console
 from rich.table import Table
 
@@ -51,24 +54,39 @@ def machine_description() -> str:
     return f"{model}, {cores} cores usable, {system}, Python {platform.python_version()}"
 
 
-def median_frame_ms(
+def frame_costs(
     room: str, width_px: int, height_px: int, frames: int, warmup: int = 3
-) -> float:
-    config = SimConfig(
-        room=room, camera=CameraConfig(width_px=width_px, height_px=height_px), seed=0
-    )
-    sim = Simulation(config)
+) -> dict[str, float]:
+    """Mean ms a capture with windows and with whole frames, side by side on the same
+    drive, and the largest fraction of pixels (any channel off by more than 3) where the
+    two differ in a frame."""
+    camera = CameraConfig(width_px=width_px, height_px=height_px)
+    sims = [
+        Simulation(SimConfig(room=room, camera=camera, seed=0, render_windows=windows))
+        for windows in (True, False)
+    ]
     try:
-        times_ms = []
+        times_ms: list[list[float]] = [[], []]
+        worst = 0.0
         for i in range(warmup + frames):
-            sim.command(Twist(0.3, 0.6 if (i // 15) % 2 else -0.6))
-            t0 = time.perf_counter()
-            sim.capture()
-            if i >= warmup:
-                times_ms.append((time.perf_counter() - t0) * 1000.0)
-        return statistics.median(times_ms)
+            images = []
+            for sim, times in zip(sims, times_ms, strict=True):
+                sim.command(Twist(0.3, 0.6 if (i // 15) % 2 else -0.6))
+                t0 = time.perf_counter()
+                images.append(sim.capture()[1].image_bgr)
+                if i >= warmup:
+                    times.append((time.perf_counter() - t0) * 1000.0)
+            diff = np.abs(images[0].astype(int) - images[1].astype(int)).max(axis=2)
+            worst = max(worst, float((diff > 3).mean()))
+        # Means, not medians: the still room's render, once a lighting step, is part of it.
+        return {
+            "windows_ms": statistics.fmean(times_ms[0]),
+            "whole_ms": statistics.fmean(times_ms[1]),
+            "differing_px_fraction": worst,
+        }
     finally:
-        sim.close()
+        for sim in sims:
+            sim.close()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,17 +101,25 @@ def main(argv: list[str] | None = None) -> int:
     machine = machine_description()
     results: dict[str, dict[str, float]] = {}
     for room in prof["rooms"]:
-        results[room] = {
-            key: round(median_frame_ms(room, w, h, frames, prof["warmup"]), 1)
-            for key, (w, h) in RESOLUTIONS.items()
-        }
+        row: dict[str, float] = {}
+        for key, (w, h) in RESOLUTIONS.items():
+            cost = frame_costs(room, w, h, frames, prof["warmup"])
+            row[key] = round(cost["windows_ms"], 1)
+            row[f"{key}_whole"] = round(cost["whole_ms"], 1)
+            row[f"differing_px_fraction_{key.removeprefix('ms_')}"] = round(
+                cost["differing_px_fraction"], 5
+            )
+        results[room] = row
 
-    table = Table(title=f"Simulated frame cost, median ms (render + step + truth)\n{machine}")
+    title = f"Simulated frame cost, mean ms (render + step + truth)\n{machine}"
+    table = Table(title=title)
     table.add_column("room")
     for key in RESOLUTIONS:
-        table.add_column(key.removeprefix("ms_"), justify="right")
+        size = key.removeprefix("ms_")
+        table.add_column(f"{size} windows", justify="right")
+        table.add_column(f"{size} whole", justify="right")
     for room, row in results.items():
-        table.add_row(room, *(f"{row[k]:.1f}" for k in RESOLUTIONS))
+        table.add_row(room, *(f"{row[c]:.1f}" for k in RESOLUTIONS for c in (k, f"{k}_whole")))
     Console().print(table)
 
     out = results_file(args, "sim_render")

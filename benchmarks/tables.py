@@ -13,9 +13,16 @@ from benchmarks.common import RESULTS
 
 
 def sim_render_table(data: dict) -> str:
-    rows = ["| room | 320x240 (ms) | 640x480 (ms) |", "|---|---:|---:|"]
+    rows = [
+        "| room | 320x240 windows (ms) | 320x240 whole (ms) "
+        "| 640x480 windows (ms) | 640x480 whole (ms) |",
+        "|---|---:|---:|---:|---:|",
+    ]
     for room, r in data["rooms"].items():
-        rows.append(f"| {room} | {r['ms_320x240']} | {r['ms_640x480']} |")
+        rows.append(
+            f"| {room} | {r['ms_320x240']} | {r['ms_320x240_whole']} "
+            f"| {r['ms_640x480']} | {r['ms_640x480_whole']} |"
+        )
     return "\n".join(rows)
 
 

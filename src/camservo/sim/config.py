@@ -128,6 +128,11 @@ class SimConfig(_Strict):
     actors: bool = True
     passer_by: PasserByConfig | None = None
     lighting_drift: bool = True
+    render_windows: bool = Field(
+        True,
+        description="render only windows about what moves, over the still room rendered "
+        "once a lighting step (the same pixels, a fraction of the time); off: whole frames",
+    )
     start_xy_m: tuple[float, float] | None = None
     start_yaw_deg: float | None = None
 

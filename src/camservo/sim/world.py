@@ -15,6 +15,7 @@ import math
 import time
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from camservo.angles import image_heading
@@ -37,6 +38,7 @@ from camservo.sim.motion import (
     step_unicycle,
 )
 from camservo.sim.passer_by import Crossing, crossing_pose, plan_crossing
+from camservo.sim.render import StillCameraRenderer
 from camservo.sim.robots import get_robot
 from camservo.sim.rooms import WALL_CLEARANCE_M, RoomSpec, get_room
 from camservo.sim.scene import (
@@ -55,6 +57,9 @@ from camservo.types import Box, Twist
 SILHOUETTE_MARGIN = 1.6
 SILHOUETTE_WIDTH_PX = 256
 PASSER_BY_RGB = (110, 60, 40)  # the scripted passer-by's clothes
+# The drifting light moves in steps this long: at most 1.4 degrees of azimuth a step in
+# every room (20 degrees over a 90 s period).
+LIGHT_STEP_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -126,6 +131,7 @@ class Simulation(ClosedOnExit):
         passer = self.config.passer_by
         self.passer_body = None if passer is None else build_actor(self.client, PASSER_BY_RGB)
         self.crossing: Crossing | None = None
+        self._passer_shown = False
         self.placed_at_s = 0.0  # the passer-by's clock starts when the robot is put down
         cfg = self.config
         self._add_body(
@@ -135,7 +141,10 @@ class Simulation(ClosedOnExit):
             self._add_body(o.name, o.robot, o.start_xy_m, o.start_yaw_deg, o.pivot_x_m)
         cam = self.camera
         self._view = as_gl_list(cam.view)
-        self._projection = as_gl_list(cam.projection)
+        self._renderer = StillCameraRenderer(self.client, cam, cfg.render_windows)
+        moving = [b.main.body for b in self.bodies] + list(self.actor_bodies)
+        for body in moving + ([] if self.passer_body is None else [self.passer_body]):
+            self._renderer.add_moving(body)
         self._sil_projection = as_gl_list(cam.extended_projection(SILHOUETTE_MARGIN))
         self._sil_size = (
             SILHOUETTE_WIDTH_PX,
@@ -276,6 +285,7 @@ class Simulation(ClosedOnExit):
             robot_xy = (self.state.x_m, self.state.y_m)
             self.crossing = plan_crossing(cfg, robot_xy, (eye[0], eye[1]), self.t_s)
         pose = None if self.crossing is None else crossing_pose(self.crossing, self.t_s)
+        self._passer_shown = pose is not None
         # Out of the room: under the floor, where no ray reaches.
         x, y, yaw = pose if pose is not None else (0.0, 0.0, 0.0)
         z = 0.0 if pose is not None else -10.0
@@ -308,7 +318,9 @@ class Simulation(ClosedOnExit):
     def _lighting(self) -> dict[str, object]:
         light = self.room.lighting
         drift = 1.0 if self.config.lighting_drift else 0.0
-        phase = 2.0 * math.pi * self.t_s / light.drift_period_s
+        # The light steps, so that the still room is rendered once a step, not each frame.
+        t_s = math.floor(self.t_s / LIGHT_STEP_S) * LIGHT_STEP_S
+        phase = 2.0 * math.pi * t_s / light.drift_period_s
         az = math.radians(light.azimuth_deg + drift * light.drift_azimuth_deg * math.sin(phase))
         el = math.radians(light.elevation_deg)
         direction = [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
@@ -329,19 +341,11 @@ class Simulation(ClosedOnExit):
 
     def render(self, index: int) -> Render:
         cam = self.camera
-        _, _, rgba, _, seg = pb.getCameraImage(
-            cam.width_px,
-            cam.height_px,
-            self._view,
-            self._projection,
-            renderer=pb.ER_TINY_RENDERER,
-            physicsClientId=self.client,
-            **self._lighting(),
-        )
-        rgb = np.asarray(rgba, np.uint8).reshape(cam.height_px, cam.width_px, 4)[:, :, :3]
-        seg = np.asarray(seg).reshape(cam.height_px, cam.width_px)
-        image = (rgb[:, :, ::-1].astype(np.float32) * self._exposure()).clip(0, 255)
-        image = cam.distort_image(image.astype(np.uint8))
+        shown = {b.main.body for b in self.bodies} | set(self.actor_bodies)
+        if self.passer_body is not None and self._passer_shown:
+            shown.add(self.passer_body)
+        rgba, seg = self._renderer.frame(self._lighting(), shown)
+        image = cam.distort_image(_exposed_bgr(rgba, self._exposure()))
         image = add_sensor_noise(image, self.config.camera.noise_std_dn, self._noise_rng)
         if self.config.camera.jpeg_quality is not None:
             image = jpeg_roundtrip(image, self.config.camera.jpeg_quality)
@@ -391,6 +395,12 @@ class Simulation(ClosedOnExit):
         if whole_px == 0:
             return 0.0
         return float(min(1.0, visible_px / (whole_px * self._sil_pixel_area)))
+
+
+def _exposed_bgr(rgba: np.ndarray, exposure: float) -> np.ndarray:
+    """BGR of a render at an exposure: level * exposure, clipped and truncated to 8 bits."""
+    lut = (np.arange(256, dtype=np.float32) * exposure).clip(0, 255).astype(np.uint8)
+    return cv2.LUT(cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGR), lut)
 
 
 def _mask_box(mask: np.ndarray) -> Box | None:
