@@ -32,10 +32,13 @@ demo: $(STAMP)
 rooms: $(STAMP)
 	$(BIN)/camservo sim snapshot --all --out runs/rooms
 
-# Two workers, a test file each at a time (a file's tests share its fixtures); the longest
-# files go first (tests/conftest.py), so that one worker runs the end-to-end demo while
-# the other runs the rest.
-PYTEST := $(BIN)/python -m pytest -n 2 --dist loadfile --no-loadscope-reorder
+# Three workers on the two cores, a test file each at a time (a file's tests share its
+# fixtures): many tests wait in real time (served simulators, signals, browsers), and a
+# third worker fills those waits (the whole suite in 670.6 s of pytest on three, 774.0 s
+# on two with a demo 30 s shorter; docs/results/architecture.md). The longest files go first
+# (tests/conftest.py): two workers start the end-to-end demo and the benchmarks' tiny runs
+# at once, and the third runs the rest beside them.
+PYTEST := $(BIN)/python -m pytest -n 3 --dist loadfile --no-loadscope-reorder
 
 # Bytecode caches on for the tests, where a machine turns them off: without them every
 # run, and every camservo process a test starts, compiles the sources again (and pytest

@@ -52,8 +52,8 @@ def make_sim():
 
 
 # The files whose module fixtures run for minutes (the end-to-end demo, every benchmark on
-# its tiny profile): first, so that on two workers (make test) each starts one of them
-# at once and the other tests fill the second worker beside the demo.
+# its tiny profile): first, so that two of make test's workers start them at once and
+# the other tests fill the third beside them.
 LONG_FILES = ("test_end_to_end.py", "test_harness.py")
 
 

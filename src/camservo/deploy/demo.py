@@ -35,12 +35,15 @@ from camservo.wander.step import wander
 Profile = Literal["default", "small", "tiny"]
 
 # default: 640x480 as in the benchmarks, a 6-minute wander.
-# small: the end-to-end test's, every step in about 10 minutes: 120 detector steps
-# (mAP50 0.995) and the heading network on 14 frozen blocks for 30 epochs (one run: 645
-# s in all, a test median of 7.0 degrees against the labels, the path to the end with
-# 8.0 cm at most; the whole network erred 4.8 on the default's data, in 541 s of
-# training). It keeps the default's 6-minute wander: on a 4-minute one (775 to 812
-# labelled frames) a run gave up for low heading confidence by its first corner.
+# small: the end-to-end test's, every step in about 7 minutes: 120 detector steps
+# (mAP50 0.995) and the heading network with 12 of Lite0's 16 blocks frozen for 30
+# epochs (one run: 424 s in all, a test median of 3.4 degrees against the labels and 2.9
+# against the truth, the path to the end with 7.9 cm at most). With 14 frozen blocks
+# (391 s) it erred 4.5 degrees, unsure and wrong (47 degrees) on the views from behind
+# of the track's second leg, and the run gave up there; 2 epochs of fine-tuning the
+# whole network after it did not improve its validation error. It keeps the default's
+# 6-minute wander: on a 4-minute one (775 to 812 labelled frames) a run gave up for low
+# heading confidence by its first corner.
 # tiny: a smoke run of every step at 320x240 in a few minutes; its heading network does
 # not learn at that size (a median of 16 to 22 degrees at 48 px crops), so its run stops
 # for low heading confidence.
@@ -56,7 +59,7 @@ PROFILES: dict[str, dict] = {
         "detector": {"steps": 120},
         "wander": {"minutes": 6.0},
         "wander_fps": 5,
-        "orient": {"epochs": 30, "min_steps": 450, "test_minutes": 1.0, "frozen_blocks": 14},
+        "orient": {"epochs": 30, "min_steps": 450, "test_minutes": 1.0, "frozen_blocks": 12},
     },
     "tiny": {
         "sim": {"camera": {"width_px": 320, "height_px": 240, "fps": 10}},
