@@ -63,7 +63,7 @@ def test_demo_runs_every_step_and_reports(demo):
     assert summary["wander_detected_share"] > 0.95 and summary["labelled_frames"] > 500
     assert math.isfinite(summary["heading_median_deg_labels"])
     assert math.isfinite(summary["heading_median_deg_true"])
-    # The robot reached the end of the taped track, near it all the way (measured 5.9 and 8.0 cm).
+    # The robot reached the end of the taped track, near it all the way (measured 7.9 cm).
     assert summary["follow_completed"], summary["follow_fault"]
     assert summary["follow_max_xte_m"] < 0.15 and summary["follow_end_error_m"] < 0.15
     assert "detector_map50" in stdout  # the summary table on the terminal
