@@ -23,9 +23,12 @@ devices:
     watchdog_s: 0.5
     max_v_mps: 0.7
     max_omega_radps: 3.0
+  robots: []
 sim:
   room: office_1
   robot: turtlebot2
+  robot_name: robot1
+  others: []
   seed: 0
   clock: lockstep
   camera:
@@ -49,7 +52,9 @@ sim:
     substep_s: 0.008333333333333333
     pivot_x_m: null
   actors: true
+  passer_by: null
   lighting_drift: true
+  render_windows: true
   start_xy_m: null
   start_yaw_deg: null
 spin:
@@ -83,6 +88,8 @@ detector:
   min_val_map50: 0.5
   conf: 0.25
   iou: 0.5
+  robot_model: ''
+  other_models: {}
 wander:
   minutes: 6.0
   learn_heading: false
@@ -120,7 +127,7 @@ orient:
     crop_px: 96
     margin: 0.15
   alpha: 1.0
-  epochs: 6
+  epochs: 30
   min_steps: 450
   batch: 32
   lr: 0.001
@@ -134,7 +141,7 @@ orient:
   box_jitter: 0.0
   erase_p: 0.0
   balance_sectors: true
-  frozen_blocks: null
+  frozen_blocks: 12
   finetune_epochs: 0
   feature_copies: 4
   patience: 0
@@ -183,6 +190,12 @@ follow:
     track_max_turn_radps: 0.4
     track_jitter_px: 0.5
     sigma_ok_deg: 15.0
+  flip_gate:
+    enabled: true
+    gate_deg: 60.0
+    turn_rate_error: 0.3
+    confirm_s: 1.5
+    stale_s: 10.0
 safety:
   frame_timeout_s: 0.5
   lost_timeout_s: 0.5
@@ -191,12 +204,42 @@ safety:
   unsure_turn_after_s: 1.0
   unsure_turn_omega_radps: 0.3
   corridor_sizes: 2.5
+  corridor_latch_s: 0.5
   stall_travel_m: 0.4
   stall_box_widths: 0.05
   give_up_s: 10.0
   recovered_after_s: 2.0
   max_accel_mps2: 1.0
   max_alpha_radps2: 4.0
+fleet:
+  identify:
+    turn_rad: 0.8
+    omega_radps: 1.2
+    settle_s: 0.3
+    watch_s: 0.4
+    box_change: 0.15
+    heading_change_rad: 0.12
+    min_heading_confidence: 0.2
+    margin: 2.0
+    attempts: 2
+  separation:
+    yield_sizes: 3.0
+    stop_sizes: 1.8
+    back_v_mps: 0.08
+    wander_yield_sizes: 2.0
+    wander_stop_sizes: 1.2
+    keep_sizes: 2.5
+  lost_s: 1.0
+  identify_rounds: 3
+  camera_fps: 30.0
+  touch_iou: 0.0
+tracker:
+  high_score: 0.25
+  low_score: 0.1
+  new_track_score: 0.25
+  lost_s: 3.0
+  match_cost: 0.8
+  fuse_score: true
 gui:
   teleop_max_v_mps: 0.3
   teleop_max_omega_radps: 1.0

@@ -5,7 +5,7 @@ is the still room plus what lies in windows around the moving bodies. The still 
 rendered once per lighting state (moving bodies set beyond the far plane), and each frame
 renders only those windows, every body in them, through off-axis frustums that put each
 pixel where the whole-frame render would: the two agree but for a few texels (tests/sim/
-test_render.py). On 640x480 that is a tenth of the work.
+test_render.py). At 640x480 a frame costs 3 to 7 times less (benchmarks/sim_render.py).
 
 A window is a body's bounding box projected and padded. Should a body's pixels still touch
 a window's edge (a mesh reaching past its collision boxes, say), the window grows and is
