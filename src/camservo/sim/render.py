@@ -265,18 +265,18 @@ class StillCameraRenderer:
 def _merge(windows: list[tuple[Window, set[int]]]) -> list[tuple[Window, set[int]]]:
     """Overlapping windows joined into their bounding window, until none overlap."""
     out = list(windows)
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(out)):
-            for j in range(i + 1, len(out)):
-                (a, ids_a), (b, ids_b) = out[i], out[j]
-                if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
-                    joined = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
-                    out[i] = (joined, ids_a | ids_b)
-                    del out[j]
-                    merged = True
-                    break
-            if merged:
-                break
+    while (pair := _overlapping_pair([w for w, _ in out])) is not None:
+        i, j = pair
+        (a, ids_a), (b, ids_b) = out[i], out.pop(j)
+        joined = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+        out[i] = (joined, ids_a | ids_b)
     return out
+
+
+def _overlapping_pair(windows: list[Window]) -> tuple[int, int] | None:
+    for i, a in enumerate(windows):
+        for j in range(i + 1, len(windows)):
+            b = windows[j]
+            if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
+                return i, j
+    return None
