@@ -23,7 +23,7 @@ import numpy as np
 
 from camservo.deployment import open_deployment
 from camservo.detect.config import DetectorTrainConfig
-from camservo.detect.detector import Detector, OnnxDetector, TwoScaleDetector
+from camservo.detect.detector import Detection, Detector, OnnxDetector, TwoScaleDetector
 from camservo.detect.sources import folder_images
 from camservo.detect.steps import (
     DetectorInput,
@@ -33,13 +33,25 @@ from camservo.detect.steps import (
 )
 from camservo.detect.yolo import export_onnx
 from camservo.errors import CamservoError
-from camservo.types import Frame
+from camservo.types import Box, Frame
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "robocup_msl"
 DATASET = "RoboCup MSL robots from a robot's camera (github.com/andrepool/robocup_ml 20190606/r4)"
 LICENCE = "Apache-2.0 (Copyright 2019-2024 Andre Pool)"
 ROBOT_CLASS = 1
 IOU = 0.5
+
+
+def matches(dets: list[Detection], robots: tuple[Box, ...]) -> list[tuple[Detection, Box]]:
+    """Greedily by score, each detection with the free robot box it overlaps most, where
+    that is IoU or more."""
+    free, pairs = list(robots), []
+    for d in sorted(dets, key=lambda d: -d.score):
+        best = max(free, key=lambda b: b.iou(d.box), default=None)
+        if best is not None and best.iou(d.box) >= IOU:
+            free.remove(best)
+            pairs.append((d, best))
+    return pairs
 
 
 def score(detector: Detector, test_dir: Path) -> dict[str, float | int]:
@@ -49,14 +61,10 @@ def score(detector: Detector, test_dir: Path) -> dict[str, float | int]:
         dets = detector.detect(Frame(image_bgr=im.load(), t_s=float(n), index=n))
         detections += len(dets)
         robots += len(im.boxes)
-        free = list(im.boxes)
-        for d in sorted(dets, key=lambda d: -d.score):
-            best = max(free, key=lambda b: b.iou(d.box), default=None)
-            if best is not None and best.iou(d.box) >= IOU:
-                free.remove(best)
-                found += 1
-                (du, dv), (bu, bv) = d.box.centre_px, best.centre_px
-                centre_err.append(float(np.hypot(du - bu, dv - bv)))
+        for d, robot in matches(dets, im.boxes):
+            found += 1
+            (du, dv), (bu, bv) = d.box.centre_px, robot.centre_px
+            centre_err.append(float(np.hypot(du - bu, dv - bv)))
     return {
         "test_images": n + 1,
         "test_robots": robots,

@@ -30,7 +30,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from benchmarks.footage_parts.real_images import DATA, ROBOT_CLASS
+from benchmarks.footage_parts.real_images import DATA, ROBOT_CLASS, matches
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.dataset import crop_labels, robot_crop_origin
 from camservo.detect.detector import Detection, OnnxDetector, TwoScaleDetector, _nms_picks
@@ -115,13 +115,9 @@ def scan(find: Search, test: list) -> dict[str, list[float]]:
     for th in THRESHOLDS:
         robots = found = n_dets = 0
         for im, dets in zip(test, found_at, strict=True):
-            dets = sorted((d for d in dets if d.score >= th), key=lambda d: -d.score)
-            n_dets, robots, free = n_dets + len(dets), robots + len(im.boxes), list(im.boxes)
-            for d in dets:
-                best = max(free, key=lambda b: b.iou(d.box), default=None)
-                if best is not None and best.iou(d.box) >= 0.5:
-                    free.remove(best)
-                    found += 1
+            dets = [d for d in dets if d.score >= th]
+            n_dets, robots = n_dets + len(dets), robots + len(im.boxes)
+            found += len(matches(dets, im.boxes))
         out[str(th)] = [round(found / robots, 3), round(found / max(1, n_dets), 3)]
     return out
 
