@@ -238,10 +238,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--detector-model", help="base (the default), yolov8n.yaml (random weights), or a .pt"
     )
+    parser.add_argument(
+        "--hard-negative-steps", type=int, help="detector.hard_negative_steps (0: none)"
+    )
     args = parser.parse_args(argv)
     prof = PROFILES[args.profile]
     if args.detector_model is not None:
         prof = prof | {"detector": prof["detector"] | {"model": args.detector_model}}
+    if args.hard_negative_steps is not None:
+        hard = {"hard_negative_steps": args.hard_negative_steps}
+        prof = prof | {"detector": prof["detector"] | hard}
     work = args.work or work_root(args.profile) / "bench_detector"
     out = results_file(args, "detector")
     results = json.loads(out.read_text()) if out.exists() else {"rooms": {}}

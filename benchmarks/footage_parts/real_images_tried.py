@@ -2,7 +2,7 @@
 
 A detector trained by `real_images` (its deployment's detector folder) is scored at a
 scan of thresholds with its whole-frame search (both passes) and with four changes
-around it, none of them in camservo:
+around it:
 
 - flip: the search on the picture and on its mirror image, boxes found by both kept at
   their mean score, the others at half theirs;
@@ -14,7 +14,8 @@ around it, none of them in camservo:
 - hard negatives (`--mine OUT`): boxes scored at least 0.05 on the training pictures that
   overlap no robot give crops (4 each, at each scale the dataset has) added to the
   dataset, and training goes on for `--mine-epochs` more epochs from the trained weights;
-  `--mine-crops 0` trains on without them, the control.
+  `--mine-crops 0` trains on without them, the control. The detector step does the same
+  within its steps (camservo.detect.hard_negatives); the others are not in camservo.
 
     .venv/bin/python -m benchmarks.footage_parts.real_images_tried DETECTOR_DIR [--mine OUT]
 """

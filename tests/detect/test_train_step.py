@@ -15,6 +15,8 @@ import pytest
 from camservo.deployment import open_deployment
 from camservo.detect import yolo
 from camservo.detect.config import DetectorTrainConfig
+from camservo.detect.detector import Detection
+from camservo.detect.hard_negatives import CROPS_PER_BOX
 from camservo.detect.steps import DetectorInput, load_deployment_detector, train_detector
 from camservo.errors import CamservoError
 from camservo.types import Box
@@ -49,21 +51,33 @@ def picture_folder(tmp_path):
 
 
 class FakeTraining:
-    """train_yolo and export_onnx without Ultralytics: fixed metrics, empty files."""
+    """train_yolo, export_onnx and the mining detector without Ultralytics: fixed metrics,
+    empty files, and the boxes `found` on every picture."""
 
-    def __init__(self, monkeypatch, map50: float):
+    def __init__(self, monkeypatch, map50: float, found: tuple[Detection, ...] = ()):
         self.calls: list[dict] = []
         self.exports: list[tuple[int, int]] = []
         monkeypatch.setattr(yolo, "train_yolo", self.train)
         monkeypatch.setattr(yolo, "export_onnx", self.export)
-        self.map50 = map50
+        monkeypatch.setattr(yolo, "YoloDetector", self.detector)
+        self.map50, self.found, self.mined = map50, found, []
 
-    def train(self, data_yaml, cfg, out_dir, imgsz, train_images, on_epoch=None):
-        self.calls.append({"imgsz": imgsz, "train_images": train_images})
-        best = Path(out_dir) / "train" / "weights" / "best.pt"
+    def train(self, data_yaml, cfg, out_dir, imgsz, train_images, on_epoch=None, name="train"):
+        self.calls.append({"imgsz": imgsz, "train_images": train_images, "cfg": cfg, "name": name})
+        best = Path(out_dir) / name / "weights" / "best.pt"
         best.parent.mkdir(parents=True, exist_ok=True)
         best.write_bytes(b"weights")
         return best, {"metrics/mAP50(B)": self.map50, "metrics/recall(B)": self.map50}, 1.0
+
+    def detector(self, weights, imgsz, conf, iou):
+        fake = self
+
+        class Found:
+            def detect(self, frame):
+                fake.mined.append((Path(weights).parent.parent.name, imgsz, conf))
+                return list(fake.found)
+
+        return Found()
 
     def export(self, weights, image_wh, out, **thresholds):
         self.exports.append(tuple(image_wh))
@@ -229,3 +243,59 @@ def test_other_models_with_pictures_are_refused_before_any_picture_is_read(tmp_p
     source = DetectorInput(images=str(tmp_path / "no-such-folder"))
     with pytest.raises(CamservoError, match="pictures or a video teach one robot"):
         train_detector(deploy, cfg, source=source)
+
+
+def test_hard_negatives_join_the_training_for_its_last_steps(tmp_path, picture_folder, monkeypatch):
+    # A box in the pictures' empty corner (the robot is at u 40 to 85) and one on the robot.
+    fake = FakeTraining(
+        monkeypatch,
+        map50=0.9,
+        found=(Detection(Box(120, 0, 160, 30), 0.2), Detection(Box(41, 41, 80, 90), 0.9)),
+    )
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    cfg = DetectorTrainConfig(min_epoch_crops=40, steps=300, hard_negative_steps=100)
+    train_detector(deploy, cfg, source=DetectorInput(images=str(picture_folder)))
+    first, last = fake.calls
+    assert (first["cfg"].steps, last["cfg"].steps) == (200, 100)
+    assert last["cfg"].model == str(deploy.detector_dir / "train" / "weights" / "best.pt")
+    assert last["name"] != first["name"] and last["cfg"].warmup_epochs == 0
+    # The round-one weights searched the training pictures at the score asked for.
+    assert {m[0] for m in fake.mined} == {"train"} and {m[2] for m in fake.mined} == {0.05}
+    hard = json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"]
+    train_pictures = hard["pictures"]
+    assert train_pictures == 5 and hard["false_boxes"] == hard["boxes_used"] == train_pictures
+    assert hard["crops"] == CROPS_PER_BOX * train_pictures
+    assert last["train_images"] == first["train_images"] + hard["crops"]
+    crops = sorted((deploy.detector_dir / "dataset" / "images" / "train").glob("*_hard*.jpg"))
+    assert len(crops) == hard["crops"]
+    for crop in crops:  # each holds the corner box, and is labelled with the robot it holds
+        image = cv2.imread(str(crop))
+        label = (crop.parent.parent.parent / "labels" / "train" / f"{crop.stem}.txt").read_text()
+        assert image.shape[1] >= 40 and bool(label) == ((image[..., 2] > 200).sum() > 0)
+
+
+def test_hard_negatives_are_at_most_half_the_training_crops(tmp_path, picture_folder, monkeypatch):
+    many = tuple(Detection(Box(100 + i, 0, 150 + i, 30), 0.1 + i / 100) for i in range(10))
+    fake = FakeTraining(monkeypatch, map50=0.9, found=many)
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    cfg = DetectorTrainConfig(min_epoch_crops=10, steps=300, hard_negative_steps=100)
+    train_detector(deploy, cfg, source=DetectorInput(images=str(picture_folder)))
+    hard = json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"]
+    assert hard["false_boxes"] == 50 and 0 < hard["crops"] <= fake.calls[0]["train_images"] / 2
+    assert hard["best_score"] == pytest.approx(0.19)
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [{"hard_negative_steps": 0}, {"steps": 200, "hard_negative_steps": 200}, {"epochs": 3}],
+)
+def test_no_round_of_hard_negatives_where_it_is_off(
+    tmp_path, picture_folder, monkeypatch, settings
+):
+    fake = FakeTraining(monkeypatch, map50=0.9, found=(Detection(Box(120, 0, 160, 30), 0.2),))
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    cfg = DetectorTrainConfig(min_epoch_crops=10, **settings)
+    train_detector(deploy, cfg, source=DetectorInput(images=str(picture_folder)))
+    assert len(fake.calls) == 1 and fake.mined == []
+    assert fake.calls[0]["cfg"].steps == cfg.steps
+    assert json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"] is None

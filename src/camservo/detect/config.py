@@ -47,6 +47,21 @@ class DetectorTrainConfig(BaseModel):
     patience_steps: int = Field(
         200, ge=1, description="stop when validation has not improved for this many steps"
     )
+    # A detector that learned from crops around robots has seen little of the picture away
+    # from them (a lens' dark corners, the floor, people) and takes some of it for robots.
+    # On ten real pictures, crops around the boxes it put there itself raised precision at
+    # the same recall from 0.70 to 0.85 (docs/results/footage.md).
+    hard_negative_steps: int = Field(
+        200,
+        ge=0,
+        le=100_000,
+        description="the last of the steps also train on crops around the boxes the detector "
+        "puts on its own training pictures away from any robot; 0, steps no more than this, "
+        "or epochs set: none",
+    )
+    hard_negative_score: float = Field(
+        0.05, gt=0, lt=1, description="a box scored this or more away from any robot is mined"
+    )
     epochs: int | None = Field(
         None, ge=1, le=1000, description="train this many epochs instead of counting steps"
     )
@@ -115,6 +130,10 @@ class DetectorTrainConfig(BaseModel):
                     f"other_models: {model!r} is not a model name (letters, digits, _ . -)"
                 )
         return self
+
+    def hard_negative_round(self) -> bool:
+        """Whether the training ends with a round on hard negatives."""
+        return self.epochs is None and 0 < self.hard_negative_steps < self.steps
 
     def class_names(self) -> tuple[str, ...]:
         """The detector's classes: one robot, or this robot's model, then the others'."""

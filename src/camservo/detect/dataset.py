@@ -162,6 +162,47 @@ def _crops(
     ]
 
 
+def views(image: np.ndarray, cfg: DetectorTrainConfig) -> list[tuple[str, np.ndarray, float]]:
+    """The picture, and shrunk to the whole-frame search where that is smaller: (tag,
+    view, its scale)."""
+    views = [("", image, 1.0)]
+    s = cfg.search_max_px / max(image.shape[:2])
+    if s < 1:
+        h, w = image.shape[:2]
+        small = cv2.resize(image, (round(w * s), round(h * s)), interpolation=cv2.INTER_AREA)
+        views.append(("s", small, s))
+    return views
+
+
+def _write_crop(out: Path, split: str, stem: str, crop: np.ndarray, label: str) -> None:
+    cv2.imwrite(str(out / "images" / split / f"{stem}.jpg"), crop, [cv2.IMWRITE_JPEG_QUALITY, 95])
+    (out / "labels" / split / f"{stem}.txt").write_text(label + ("\n" if label else ""))
+
+
+def add_crops_around(
+    data: DatasetSummary,
+    found: list[tuple[LabelledImage, tuple[Box, ...]]],
+    cfg: DetectorTrainConfig,
+    per_box: int,
+) -> int:
+    """per_box training crops, at each view's scale, around each of the boxes found on
+    a picture (and labelled with its robots); how many were added."""
+    out, rng, added = data.data_yaml.parent, np.random.default_rng(cfg.seed + 1), 0
+    for im, boxes in found:
+        for tag, view, s in views(im.load(), cfg):
+            h, w = view.shape[:2]
+            crop_wh = (min(data.crop_px, w), min(data.crop_px, h))
+            robots = _scaled(im.boxes, s)
+            for j, box in enumerate(_scaled(boxes, s)):
+                for k in range(per_box):
+                    u, v = robot_crop_origin(box, (w, h), crop_wh, rng)
+                    crop = view[v : v + crop_wh[1], u : u + crop_wh[0]]
+                    label = crop_labels(robots, (u, v), crop_wh, im.cls)
+                    _write_crop(out, "train", f"{im.name}{tag}_hard{j}_{k}", crop, label)
+                    added += 1
+    return added
+
+
 def _background_origin(
     boxes: tuple[Box, ...],
     image_wh: tuple[int, int],
@@ -206,22 +247,12 @@ def build_dataset(
         (out / "labels" / name).mkdir(parents=True)
     for im in used:
         name = "val" if im.group in val_set else "train"
-        image = im.load()
-        views = [("", image, im.boxes, im.others)]
-        s = cfg.search_max_px / max(image.shape[:2])
-        if s < 1:
-            h, w = image.shape[:2]
-            small = cv2.resize(image, (round(w * s), round(h * s)), interpolation=cv2.INTER_AREA)
-            views.append(("s", small, _scaled(im.boxes, s), _scaled(im.others, s)))
-        for tag, view, boxes, others in views:
-            for k, (crop, label) in enumerate(
-                _crops(view, boxes, others, crop_px, per_frame, cfg.background_crops, rng, im.cls)
-            ):
-                stem = f"{im.name}{tag}_{k}"
-                cv2.imwrite(
-                    str(out / "images" / name / f"{stem}.jpg"), crop, [cv2.IMWRITE_JPEG_QUALITY, 95]
-                )
-                (out / "labels" / name / f"{stem}.txt").write_text(label + ("\n" if label else ""))
+        for tag, view, s in views(im.load(), cfg):
+            boxes, others = _scaled(im.boxes, s), _scaled(im.others, s)
+            share = cfg.background_crops
+            crops = _crops(view, boxes, others, crop_px, per_frame, share, rng, im.cls)
+            for k, (crop, label) in enumerate(crops):
+                _write_crop(out, name, f"{im.name}{tag}_{k}", crop, label)
                 counts[name] += 1
     if counts["val"] == 0 or counts["train"] == 0:
         raise CamservoError(

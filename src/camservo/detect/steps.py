@@ -5,14 +5,16 @@ from __future__ import annotations
 import json
 import shutil
 import time
+from collections.abc import Callable
 from contextlib import ExitStack
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from camservo.config import load_json, write_config
 from camservo.detect.config import DetectorTrainConfig
-from camservo.detect.dataset import build_dataset, shuffled_split, split_groups
+from camservo.detect.dataset import DatasetSummary, build_dataset, shuffled_split, split_groups
 from camservo.detect.detector import Detector, OnnxDetector, TwoScaleDetector
+from camservo.detect.hard_negatives import add_hard_negatives
 from camservo.detect.sources import LabelledImage, folder_images, spin_images, video_images
 from camservo.detect.window import WindowedDetector
 from camservo.errors import CamservoError
@@ -27,6 +29,7 @@ WINDOW_ONNX_FILE = "detector_window.onnx"
 HALF_ONNX_FILE = "detector_half.onnx"  # the whole frame at half the search's scale
 METRICS_FILE = "metrics.json"
 STEP = "train_detector"
+HARD_NEGATIVES_RUN = "train_hard_negatives"  # the last steps' Ultralytics folder
 
 
 @dataclass(frozen=True)
@@ -187,22 +190,31 @@ def train_detector(
             model_deploy.require(model_deploy.spin_recording, f"camservo spin{where}")
     out = deploy.detector_dir
     out.mkdir(parents=True, exist_ok=True)
-    with ExitStack() as opened:
-        images, split, method = _images(deploy, source, cfg, opened)
-        data = build_dataset(images, cfg, out / "dataset", split, cfg.class_names())
-        search_wh = _search_wh(images, cfg)
-    epochs, _ = schedule(cfg, data.train_images)
-    events(Progress(STEP, "epochs", 0, epochs))
+    first = cfg
+    if cfg.hard_negative_round():
+        first = cfg.model_copy(update={"steps": cfg.steps - cfg.hard_negative_steps})
 
     def on_epoch(epoch: int, epochs: int, metrics: dict[str, float]) -> None:
         map50 = metrics.get("metrics/mAP50(B)", 0.0)
         events(Progress(STEP, f"epochs (val mAP50 {map50:.3f})", epoch, epochs))
 
-    if (out / "train").exists():
-        shutil.rmtree(out / "train")
-    best, metrics, train_s = train_yolo(
-        data.data_yaml, cfg, out, data.crop_px, data.train_images, on_epoch
-    )
+    with ExitStack() as opened:
+        images, split, method = _images(deploy, source, cfg, opened)
+        data = build_dataset(images, cfg, out / "dataset", split, cfg.class_names())
+        search_wh = _search_wh(images, cfg)
+        epochs, _ = schedule(first, data.train_images)
+        events(Progress(STEP, "epochs", 0, epochs))
+        for folder in (HARD_NEGATIVES_RUN, "train"):
+            if (out / folder).exists():
+                shutil.rmtree(out / folder)
+        best, metrics, train_s = train_yolo(
+            data.data_yaml, first, out, data.crop_px, data.train_images, on_epoch
+        )
+        hard = None
+        if cfg.hard_negative_round():
+            hard = add_hard_negatives(best, images, data, cfg, search_wh)
+            best, metrics, train_s = _train_on(best, data, cfg, out, on_epoch, train_s, hard)
+            epochs += int(hard["epochs"])
     weights = out / WEIGHTS_FILE
     shutil.copyfile(best, weights)
     thresholds = {"score_threshold": cfg.conf, "iou_threshold": cfg.iou}
@@ -234,6 +246,7 @@ def train_detector(
         "search_wh": list(search_wh),
         "labels_method": method,
         "classes": list(cfg.class_names()),
+        "hard_negatives": hard,
     }
     (out / METRICS_FILE).write_text(json.dumps(record, indent=1) + "\n")
     write_config(cfg, out / "detector_config.yaml")
@@ -254,6 +267,30 @@ def train_detector(
         )
     )
     return summary
+
+
+def _train_on(
+    weights: Path,
+    data: DatasetSummary,
+    cfg: DetectorTrainConfig,
+    out: Path,
+    on_epoch: Callable[[int, int, dict[str, float]], None],
+    train_s: float,
+    hard: dict,
+) -> tuple[Path, dict[str, float], float]:
+    """The last hard_negative_steps, from weights, on the crops with the hard negatives
+    added; hard gets the epochs and seconds they took."""
+    from camservo.detect.yolo import schedule, train_yolo
+
+    train_images = len(list((data.data_yaml.parent / "images" / "train").iterdir()))
+    last = cfg.model_copy(
+        update={"model": str(weights), "steps": cfg.hard_negative_steps, "warmup_epochs": 0.0}
+    )
+    best, metrics, more_s = train_yolo(
+        data.data_yaml, last, out, data.crop_px, train_images, on_epoch, HARD_NEGATIVES_RUN
+    )
+    hard |= {"epochs": schedule(last, train_images)[0], "train_s": round(more_s, 1)}
+    return best, metrics, train_s + more_s
 
 
 def export_window_model(deploy: Deployment) -> Path:

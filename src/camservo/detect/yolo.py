@@ -106,9 +106,10 @@ def train_yolo(
     imgsz: int,
     train_images: int,
     on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
+    name: str = "train",
 ) -> tuple[Path, dict[str, float], float]:
-    """Train to a validation plateau or cfg's steps; the best weights, their validation
-    metrics and the seconds taken."""
+    """Train to a validation plateau or cfg's steps, in out_dir/name; the best weights,
+    their validation metrics and the seconds taken."""
     # Ultralytics puts a relative project under its own runs/ folder: make it absolute.
     out_dir = Path(out_dir).resolve()
     model, pretrained = _initial_model(cfg)
@@ -132,7 +133,7 @@ def train_yolo(
         device="cpu",
         workers=min(2, os.cpu_count() or 1),
         project=str(out_dir),
-        name="train",
+        name=name,
         exist_ok=True,
         pretrained=pretrained,
         plots=False,
@@ -144,7 +145,7 @@ def train_yolo(
         close_mosaic=max(1, epochs // 5),
     )
     elapsed_s = time.monotonic() - t0
-    best = out_dir / "train" / "weights" / "best.pt"
+    best = out_dir / name / "weights" / "best.pt"
     if not best.is_file():
         raise CamservoError(f"training wrote no weights under {str(out_dir)!r}")
     metrics = {k: float(v) for k, v in model.trainer.metrics.items()}
