@@ -173,7 +173,7 @@ def train_detector(
     source: DetectorInput = SPINS,
 ) -> TrainSummary:
     """Dataset, training to a plateau, ONNX export and metrics; fails when it learned little."""
-    from camservo.detect.yolo import export_onnx, schedule, train_yolo  # imports torch
+    from camservo.detect.yolo import export_onnx  # imports torch
 
     t0 = time.monotonic()
     spins = source == SPINS
@@ -190,31 +190,11 @@ def train_detector(
             model_deploy.require(model_deploy.spin_recording, f"camservo spin{where}")
     out = deploy.detector_dir
     out.mkdir(parents=True, exist_ok=True)
-    first = cfg
-    if cfg.hard_negative_round():
-        first = cfg.model_copy(update={"steps": cfg.steps - cfg.hard_negative_steps})
-
-    def on_epoch(epoch: int, epochs: int, metrics: dict[str, float]) -> None:
-        map50 = metrics.get("metrics/mAP50(B)", 0.0)
-        events(Progress(STEP, f"epochs (val mAP50 {map50:.3f})", epoch, epochs))
-
     with ExitStack() as opened:
         images, split, method = _images(deploy, source, cfg, opened)
         data = build_dataset(images, cfg, out / "dataset", split, cfg.class_names())
         search_wh = _search_wh(images, cfg)
-        epochs, _ = schedule(first, data.train_images)
-        events(Progress(STEP, "epochs", 0, epochs))
-        for folder in (HARD_NEGATIVES_RUN, "train"):
-            if (out / folder).exists():
-                shutil.rmtree(out / folder)
-        best, metrics, train_s = train_yolo(
-            data.data_yaml, first, out, data.crop_px, data.train_images, on_epoch
-        )
-        hard = None
-        if cfg.hard_negative_round():
-            hard = add_hard_negatives(best, images, data, cfg, search_wh)
-            best, metrics, train_s = _train_on(best, data, cfg, out, on_epoch, train_s, hard)
-            epochs += int(hard["epochs"])
+        best, metrics, train_s, epochs, hard = _train(images, data, cfg, search_wh, events)
     weights = out / WEIGHTS_FILE
     shutil.copyfile(best, weights)
     thresholds = {"score_threshold": cfg.conf, "iou_threshold": cfg.iou}
@@ -269,28 +249,49 @@ def train_detector(
     return summary
 
 
-def _train_on(
-    weights: Path,
+def _train(
+    images: list[LabelledImage],
     data: DatasetSummary,
     cfg: DetectorTrainConfig,
-    out: Path,
-    on_epoch: Callable[[int, int, dict[str, float]], None],
-    train_s: float,
-    hard: dict,
-) -> tuple[Path, dict[str, float], float]:
-    """The last hard_negative_steps, from weights, on the crops with the hard negatives
-    added; hard gets the epochs and seconds they took."""
-    from camservo.detect.yolo import schedule, train_yolo
+    search_wh: tuple[int, int],
+    events: EventSink,
+) -> tuple[Path, dict[str, float], float, int, dict | None]:
+    """Train on data's crops, the last hard_negative_steps with the hard negatives of
+    images added: the best weights, their metrics, the seconds and epochs taken, and
+    what the hard negatives were (None: no such round)."""
+    from camservo.detect.yolo import schedule, train_yolo  # imports torch
 
+    out = data.data_yaml.parent.parent
+    for folder in ("train", HARD_NEGATIVES_RUN):
+        if (out / folder).exists():
+            shutil.rmtree(out / folder)
+    first = cfg
+    if cfg.hard_negative_round():
+        first = cfg.model_copy(update={"steps": cfg.steps - cfg.hard_negative_steps})
+    epochs, _ = schedule(first, data.train_images)
+    events(Progress(STEP, "epochs", 0, epochs))
+
+    def on_epoch(done: int) -> Callable[[int, int, dict[str, float]], None]:
+        def report(epoch: int, of: int, metrics: dict[str, float]) -> None:
+            map50 = metrics.get("metrics/mAP50(B)", 0.0)
+            events(Progress(STEP, f"epochs (val mAP50 {map50:.3f})", done + epoch, done + of))
+
+        return report
+
+    args = (data.data_yaml, first, out, data.crop_px, data.train_images, on_epoch(0))
+    best, metrics, train_s = train_yolo(*args)
+    if not cfg.hard_negative_round():
+        return best, metrics, train_s, epochs, None
+    hard = add_hard_negatives(best, images, data, cfg, search_wh)
     train_images = len(list((data.data_yaml.parent / "images" / "train").iterdir()))
     last = cfg.model_copy(
-        update={"model": str(weights), "steps": cfg.hard_negative_steps, "warmup_epochs": 0.0}
+        update={"model": str(best), "steps": cfg.hard_negative_steps, "warmup_epochs": 0.0}
     )
-    best, metrics, more_s = train_yolo(
-        data.data_yaml, last, out, data.crop_px, train_images, on_epoch, HARD_NEGATIVES_RUN
-    )
-    hard |= {"epochs": schedule(last, train_images)[0], "train_s": round(more_s, 1)}
-    return best, metrics, train_s + more_s
+    args = (data.data_yaml, last, out, data.crop_px, train_images, on_epoch(epochs))
+    best, metrics, more_s = train_yolo(*args, HARD_NEGATIVES_RUN)
+    more_epochs = schedule(last, train_images)[0]
+    hard |= {"epochs": more_epochs, "train_s": round(more_s, 1)}
+    return best, metrics, train_s + more_s, epochs + more_epochs, hard
 
 
 def export_window_model(deploy: Deployment) -> Path:
