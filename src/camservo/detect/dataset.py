@@ -162,16 +162,21 @@ def _crops(
     ]
 
 
+def view_scales(image_hw: tuple[int, ...], cfg: DetectorTrainConfig) -> list[float]:
+    """The scales a picture of image_hw is cropped at: its own, and the whole-frame
+    search's where that is smaller."""
+    s = cfg.search_max_px / max(image_hw[:2])
+    return [1.0, s] if s < 1 else [1.0]
+
+
 def views(image: np.ndarray, cfg: DetectorTrainConfig) -> list[tuple[str, np.ndarray, float]]:
-    """The picture, and shrunk to the whole-frame search where that is smaller: (tag,
-    view, its scale)."""
-    views = [("", image, 1.0)]
-    s = cfg.search_max_px / max(image.shape[:2])
-    if s < 1:
-        h, w = image.shape[:2]
+    """The picture at each of its view_scales: (tag, view, its scale)."""
+    h, w = image.shape[:2]
+    out = [("", image, 1.0)]
+    for s in view_scales(image.shape, cfg)[1:]:
         small = cv2.resize(image, (round(w * s), round(h * s)), interpolation=cv2.INTER_AREA)
-        views.append(("s", small, s))
-    return views
+        out.append(("s", small, s))
+    return out
 
 
 def _write_crop(out: Path, split: str, stem: str, crop: np.ndarray, label: str) -> None:

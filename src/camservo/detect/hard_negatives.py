@@ -14,7 +14,7 @@ import math
 from pathlib import Path
 
 from camservo.detect.config import DetectorTrainConfig
-from camservo.detect.dataset import DatasetSummary, add_crops_around, views
+from camservo.detect.dataset import DatasetSummary, add_crops_around, view_scales
 from camservo.detect.detector import Detector
 from camservo.detect.sources import LabelledImage
 from camservo.types import Box, Frame
@@ -34,7 +34,7 @@ def false_boxes(
     found = []
     for n, im in enumerate(pictures):
         image = im.load()
-        n_views = len(views(image, cfg))
+        n_views = len(view_scales(image.shape, cfg))
         for d in detector.detect(Frame(image_bgr=image, t_s=float(n), index=n)):
             if all(d.box.iou(robot) < NOT_A_ROBOT_IOU for robot in im.boxes):
                 found.append((d.score, n_views, im, d.box))

@@ -283,7 +283,7 @@ def _train(
     if not cfg.hard_negative_round():
         return best, metrics, train_s, epochs, None
     hard = add_hard_negatives(best, images, data, cfg, search_wh)
-    train_images = len(list((data.data_yaml.parent / "images" / "train").iterdir()))
+    train_images = data.train_images + int(hard["crops"])
     last = cfg.model_copy(
         update={"model": str(best), "steps": cfg.hard_negative_steps, "warmup_epochs": 0.0}
     )
