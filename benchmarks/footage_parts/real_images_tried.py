@@ -14,7 +14,8 @@ around it:
 - hard negatives (`--mine OUT`): boxes scored at least 0.05 on the training pictures that
   overlap no robot give crops (4 each, at each scale the dataset has) added to the
   dataset, and training goes on for `--mine-epochs` more epochs from the trained weights;
-  `--mine-crops 0` trains on without them, the control. The detector step does the same
+  `--mine-crops 0` trains on without them, the control; `--mine-keep best` ends on the
+  weights best on validation instead of the last. The detector step does the same
   within its steps (camservo.detect.hard_negatives); the others are not in camservo.
 
     .venv/bin/python -m benchmarks.footage_parts.real_images_tried DETECTOR_DIR [--mine OUT]
@@ -123,8 +124,11 @@ def scan(find: Search, test: list) -> dict[str, list[float]]:
     return out
 
 
-def mine(detector_dir: Path, out: Path, search_max_px: int, epochs: int, crops: int) -> Path:
-    """Train on from detector_dir's weights with crops around its false boxes added."""
+def mine(
+    detector_dir: Path, out: Path, search_max_px: int, epochs: int, crops: int, keep: str
+) -> Path:
+    """Train on from detector_dir's weights with crops around its false boxes added; keep
+    the round's "last" or "best" weights."""
     metrics = json.loads((detector_dir / "metrics.json").read_text())
     train = [
         im
@@ -173,8 +177,8 @@ def mine(detector_dir: Path, out: Path, search_max_px: int, epochs: int, crops: 
     cfg = DetectorTrainConfig(
         model=str((detector_dir / "detector.pt").resolve()), epochs=epochs, warmup_epochs=0.0
     )
-    best, round2, train_s = train_yolo(data_yaml, cfg, out, crop_px, n_train)
-    shutil.copyfile(best, out / "detector.pt")
+    kept, round2, train_s = train_yolo(data_yaml, cfg, out, crop_px, n_train, keep=keep)
+    shutil.copyfile(kept, out / "detector.pt")
     summary = {
         "false_boxes": mined,
         "crops_added": added,
@@ -212,10 +216,12 @@ def main() -> None:
     parser.add_argument("--mine", type=Path, default=None)
     parser.add_argument("--mine-epochs", type=int, default=6)
     parser.add_argument("--mine-crops", type=int, default=4)
+    parser.add_argument("--mine-keep", choices=("last", "best"), default="last")
     args = parser.parse_args()
     folder = args.detector_dir
     if args.mine is not None:
-        folder = mine(folder, args.mine, args.search_max_px, args.mine_epochs, args.mine_crops)
+        mined = (args.mine_epochs, args.mine_crops, args.mine_keep)
+        folder = mine(folder, args.mine, args.search_max_px, *mined)
     print(json.dumps(measure(folder, args.search_max_px)))
 
 

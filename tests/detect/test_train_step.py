@@ -62,12 +62,15 @@ class FakeTraining:
         monkeypatch.setattr(yolo, "YoloDetector", self.detector)
         self.map50, self.found, self.mined = map50, found, []
 
-    def train(self, data_yaml, cfg, out_dir, imgsz, train_images, on_epoch=None, name="train"):
-        self.calls.append({"imgsz": imgsz, "train_images": train_images, "cfg": cfg, "name": name})
-        best = Path(out_dir) / name / "weights" / "best.pt"
-        best.parent.mkdir(parents=True, exist_ok=True)
-        best.write_bytes(b"weights")
-        return best, {"metrics/mAP50(B)": self.map50, "metrics/recall(B)": self.map50}, 1.0
+    def train(
+        self, data_yaml, cfg, out_dir, imgsz, train_images, on_epoch=None, name="train", keep="best"
+    ):
+        call = {"imgsz": imgsz, "train_images": train_images, "cfg": cfg, "name": name}
+        self.calls.append(call | {"keep": keep})
+        kept = Path(out_dir) / name / "weights" / f"{keep}.pt"
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        kept.write_bytes(name.encode())
+        return kept, {"metrics/mAP50(B)": self.map50, "metrics/recall(B)": self.map50}, 1.0
 
     def detector(self, weights, imgsz, conf, iou):
         fake = self
@@ -259,6 +262,9 @@ def test_hard_negatives_join_the_training_for_its_last_steps(tmp_path, picture_f
     assert (first["cfg"].steps, last["cfg"].steps) == (200, 100)
     assert last["cfg"].model == str(deploy.detector_dir / "train" / "weights" / "best.pt")
     assert last["name"] != first["name"] and last["cfg"].warmup_epochs == 0
+    # Validation crops cannot see false boxes: the round ends on its last weights.
+    assert (first["keep"], last["keep"]) == ("best", "last")
+    assert (deploy.detector_dir / "detector.pt").read_bytes() == last["name"].encode()
     # The round-one weights searched the training pictures at the score asked for.
     assert {m[0] for m in fake.mined} == {"train"} and {m[2] for m in fake.mined} == {0.05}
     hard = json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"]
@@ -299,3 +305,15 @@ def test_no_round_of_hard_negatives_where_it_is_off(
     assert len(fake.calls) == 1 and fake.mined == []
     assert fake.calls[0]["cfg"].steps == cfg.steps
     assert json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"] is None
+
+
+def test_the_last_weights_carry_the_last_epochs_validation(tmp_path):
+    results = tmp_path / "results.csv"
+    results.write_text(
+        "epoch,  train/box_loss,  metrics/mAP50(B),  metrics/recall(B)\n"
+        "1, 1.9, 0.95, 0.90\n"
+        "2, 1.5, 0.91, 0.97\n"
+    )
+    metrics = yolo._last_epoch_metrics(results, {"metrics/mAP50(B)": 0.99})
+    assert metrics == {"metrics/mAP50(B)": 0.91, "metrics/recall(B)": 0.97}
+    assert yolo._last_epoch_metrics(tmp_path / "missing.csv", {"a": 1.0}) == {"a": 1.0}

@@ -288,7 +288,11 @@ def _train(
         update={"model": str(best), "steps": cfg.hard_negative_steps, "warmup_epochs": 0.0}
     )
     args = (data.data_yaml, last, out, data.crop_px, train_images, on_epoch(epochs))
-    best, metrics, more_s = train_yolo(*args, HARD_NEGATIVES_RUN)
+    # The last weights, not the best on validation: validation crops are around robots
+    # and cannot see the false boxes this round trains away. At native resolution on ten
+    # real pictures the best were those of its second epoch, precision 0.26 against the
+    # last's 0.77 (docs/results/footage.md).
+    best, metrics, more_s = train_yolo(*args, HARD_NEGATIVES_RUN, keep="last")
     more_epochs = schedule(last, train_images)[0]
     hard |= {"epochs": more_epochs, "train_s": round(more_s, 1)}
     return best, metrics, train_s + more_s, epochs + more_epochs, hard

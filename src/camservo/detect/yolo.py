@@ -11,6 +11,7 @@ model yaml (random weights).
 
 from __future__ import annotations
 
+import csv
 import logging
 import math
 import os
@@ -107,9 +108,10 @@ def train_yolo(
     train_images: int,
     on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
     name: str = "train",
+    keep: str = "best",
 ) -> tuple[Path, dict[str, float], float]:
-    """Train to a validation plateau or cfg's steps, in out_dir/name; the best weights,
-    their validation metrics and the seconds taken."""
+    """Train to a validation plateau or cfg's steps, in out_dir/name; the weights kept
+    ("best" on validation, or the "last"), their validation metrics and the seconds taken."""
     # Ultralytics puts a relative project under its own runs/ folder: make it absolute.
     out_dir = Path(out_dir).resolve()
     model, pretrained = _initial_model(cfg)
@@ -145,11 +147,25 @@ def train_yolo(
         close_mosaic=max(1, epochs // 5),
     )
     elapsed_s = time.monotonic() - t0
-    best = out_dir / name / "weights" / "best.pt"
-    if not best.is_file():
+    kept = out_dir / name / "weights" / f"{keep}.pt"
+    if not kept.is_file():
         raise CamservoError(f"training wrote no weights under {str(out_dir)!r}")
-    metrics = {k: float(v) for k, v in model.trainer.metrics.items()}
-    return best, metrics, elapsed_s
+    metrics = {k: float(v) for k, v in model.trainer.metrics.items()}  # the best's
+    if keep == "last":
+        metrics = _last_epoch_metrics(out_dir / name / "results.csv", metrics)
+    return kept, metrics, elapsed_s
+
+
+def _last_epoch_metrics(results_csv: Path, fallback: dict[str, float]) -> dict[str, float]:
+    """The validation metrics of the last epoch Ultralytics logged."""
+    try:
+        with results_csv.open(newline="") as f:
+            rows = list(csv.DictReader(f))
+    except OSError:
+        return fallback
+    if not rows:
+        return fallback
+    return {k.strip(): float(v) for k, v in rows[-1].items() if k.strip().startswith("metrics/")}
 
 
 def export_onnx(
