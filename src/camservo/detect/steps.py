@@ -257,7 +257,7 @@ def _train(
     events: EventSink,
 ) -> tuple[Path, dict[str, float], float, int, dict | None]:
     """Train on data's crops, the last hard_negative_steps with the hard negatives of
-    images added: the best weights, their metrics, the seconds and epochs taken, and
+    images added: the weights kept, their metrics, the seconds and epochs taken, and
     what the hard negatives were (None: no such round)."""
     from camservo.detect.yolo import schedule, train_yolo  # imports torch
 
@@ -292,10 +292,10 @@ def _train(
     # and cannot see the false boxes this round trains away. At native resolution on ten
     # real pictures the best were those of its second epoch, precision 0.26 against the
     # last's 0.77 (docs/results/footage.md).
-    best, metrics, more_s = train_yolo(*args, HARD_NEGATIVES_RUN, keep="last")
+    kept, metrics, more_s = train_yolo(*args, HARD_NEGATIVES_RUN, keep="last")
     more_epochs = schedule(last, train_images)[0]
     hard |= {"epochs": more_epochs, "train_s": round(more_s, 1)}
-    return best, metrics, train_s + more_s, epochs + more_epochs, hard
+    return kept, metrics, train_s + more_s, epochs + more_epochs, hard
 
 
 def export_window_model(deploy: Deployment) -> Path:

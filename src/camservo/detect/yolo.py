@@ -20,7 +20,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.detector import Detection, Detector
@@ -108,7 +108,7 @@ def train_yolo(
     train_images: int,
     on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
     name: str = "train",
-    keep: str = "best",
+    keep: Literal["best", "last"] = "best",
 ) -> tuple[Path, dict[str, float], float]:
     """Train to a validation plateau or cfg's steps, in out_dir/name; the weights kept
     ("best" on validation, or the "last"), their validation metrics and the seconds taken."""
