@@ -19,6 +19,8 @@ around it:
   within its steps (camservo.detect.hard_negatives); the others are not in camservo.
 
     .venv/bin/python -m benchmarks.footage_parts.real_images_tried DETECTOR_DIR [--mine OUT]
+
+`--time-1080p` adds real_images' whole-frame timing of the same weights at 1920x1080.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from benchmarks.footage_parts.real_images import DATA, ROBOT_CLASS, matches
+from benchmarks.footage_parts.real_images import DATA, ROBOT_CLASS, matches, whole_frame_ms_1080p
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.dataset import crop_labels, robot_crop_origin
 from camservo.detect.detector import Detection, OnnxDetector, TwoScaleDetector, _nms_picks
@@ -217,12 +219,18 @@ def main() -> None:
     parser.add_argument("--mine-epochs", type=int, default=6)
     parser.add_argument("--mine-crops", type=int, default=4)
     parser.add_argument("--mine-keep", choices=("last", "best"), default="last")
+    parser.add_argument("--time-1080p", action="store_true", help="and real_images' timing")
     args = parser.parse_args()
     folder = args.detector_dir
     if args.mine is not None:
         mined = (args.mine_epochs, args.mine_crops, args.mine_keep)
         folder = mine(folder, args.mine, args.search_max_px, *mined)
-    print(json.dumps(measure(folder, args.search_max_px)))
+    out = measure(folder, args.search_max_px)
+    if args.time_1080p:
+        cfg = DetectorTrainConfig(search_max_px=args.search_max_px)
+        picture = sorted((DATA / "test").glob("*.jpg"))[0]
+        out["whole_frame_ms_1080p"] = whole_frame_ms_1080p(folder, cfg, picture, folder)
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

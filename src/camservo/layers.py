@@ -21,6 +21,7 @@ LAYERS: tuple[frozenset[str], ...] = (
         {
             "angles",
             "config",
+            "efficientnet",
             "errors",
             "events",
             "geometry",

@@ -9,7 +9,6 @@ import math
 from pathlib import Path
 
 import cv2
-import numpy as np
 import pytest
 
 from camservo.deployment import open_deployment
@@ -36,18 +35,6 @@ def test_training_length_is_counted_in_gradient_steps(images, batch, steps, expe
 
 def test_an_epoch_count_still_wins_where_it_is_set():
     assert yolo.schedule(DetectorTrainConfig(epochs=7, patience=2), 800) == (7, 2)
-
-
-@pytest.fixture
-def picture_folder(tmp_path):
-    folder = tmp_path / "pictures"
-    folder.mkdir()
-    for i in range(6):
-        image = np.full((120, 160, 3), 80, np.uint8)
-        cv2.rectangle(image, (40 + i, 40), (80 + i, 90), (0, 200, 255), -1)
-        cv2.imwrite(str(folder / f"p{i}.jpg"), image)
-        (folder / f"p{i}.txt").write_text(f"0 {(60 + i) / 160:.4f} 0.5417 0.25 0.4167\n")
-    return folder
 
 
 class FakeTraining:

@@ -18,7 +18,8 @@ class DetectorTrainConfig(BaseModel):
     model: str = Field(
         "base",
         description="base (the detector camservo ships, trained on the simulator's robots "
-        "and rooms), an Ultralytics model yaml (random weights) or a .pt weights file",
+        "and rooms), lite0 (EfficientNet-Lite0's ImageNet features under a YOLOv8n neck and "
+        "head), an Ultralytics model yaml (random weights) or a .pt weights file",
     )
     crop_px: int | None = Field(
         None,

@@ -5,8 +5,9 @@ checks, pip for missing packages, analytics). Before it is first imported, camse
 YOLO_OFFLINE, YOLO_AUTOINSTALL=False and quiet logging (each can be overridden from the
 environment) and trains with plots off. Offline there are no COCO weights to fetch: it
 starts from the base detector camservo ships (`model: base`, from
-benchmarks/base_detector.py: the simulator's robots and rooms), a weights file, or a
-model yaml (random weights).
+benchmarks/base_detector.py: the simulator's robots and rooms), EfficientNet-Lite0's
+ImageNet features (`model: lite0`, camservo.detect.lite0), a weights file, or a model yaml
+(random weights).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
 
+from camservo.detect import lite0
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.detector import Detection, Detector
 from camservo.errors import CamservoError
@@ -40,6 +42,7 @@ def _yolo() -> Any:
 
     logging.getLogger("ultralytics").setLevel(logging.WARNING)
     _provide_offline_font()
+    lite0.register()
     return YOLO
 
 
@@ -83,12 +86,16 @@ def _initial_model(cfg: DetectorTrainConfig) -> tuple[Any, bool]:
                 "detector.model: yolov8n.yaml to train from random weights"
             )
         return _yolo()(str(BASE_WEIGHTS)), True
+    if cfg.model == lite0.LITE0_MODEL:  # the backbone's ImageNet weights come with it
+        return _yolo()(str(lite0.LITE0_YAML)), False
     if cfg.model.endswith(".pt"):
         if not Path(cfg.model).is_file():
             raise CamservoError(f"detector weights {cfg.model!r} do not exist")
         return _yolo()(cfg.model), True
     if not cfg.model.endswith(".yaml"):
-        raise CamservoError(f"detector model {cfg.model!r} must be 'base', a .yaml or a .pt file")
+        raise CamservoError(
+            f"detector model {cfg.model!r} must be 'base', 'lite0', a .yaml or a .pt file"
+        )
     return _yolo()(cfg.model), False
 
 
