@@ -211,7 +211,8 @@ def train_detector(
     steps: Annotated[int | None, typer.Option(min=1, help="gradient steps at most")] = None,
     epochs: EpochsOpt = None,
     model: Annotated[
-        str | None, typer.Option(help="model yaml (from scratch) or .pt weights")
+        str | None,
+        typer.Option(help="base, lite0 (ImageNet features), model yaml (from scratch) or .pt"),
     ] = None,
     crop_px: Annotated[
         int | None,
@@ -251,6 +252,8 @@ def train_detector(
         start = f"{detector.model} from random weights (offline: nothing to download)"
     elif detector.model == "base":
         start = "from camservo's base detector (the simulator's robots and rooms)"
+    elif detector.model == "lite0":
+        start = "from EfficientNet-Lite0's ImageNet features (its neck and head: random)"
     else:
         start = f"from {detector.model}"
     sink(Message("train_detector", f"training {start}"))
