@@ -1,7 +1,7 @@
 """What was tried on the real pictures beyond the default detector, scored on DATA/test.
 
 A detector trained by `real_images` (its deployment's detector folder) is scored at a
-scan of thresholds with its whole-frame search (both passes) and with four changes
+scan of thresholds with its whole-frame search (both passes) and with five changes
 around it:
 
 - flip: the search on the picture and on its mirror image, boxes found by both kept at
@@ -11,6 +11,8 @@ around it:
 - ground prior: boxes whose height is off the straight line fitted to the training
   robots' heights against their bottom rows (by more than 1.25 times the training
   robots' own spread) are dropped;
+- fine pass: a third pass with the picture's long side at `--fine-px` (1024), whose
+  boxes count only where smaller than `--fine-under-px` (40) both ways: far robots;
 - hard negatives (`--mine OUT`): boxes scored at least 0.05 on the training pictures that
   overlap no robot give crops (4 each, at each scale the dataset has) added to the
   dataset, and training goes on for `--mine-epochs` more epochs from the trained weights;
@@ -63,6 +65,32 @@ def search(detector_dir: Path, search_max_px: int, wh: tuple[int, int]) -> Searc
     return lambda image: two.detect(Frame(image_bgr=image, t_s=0.0, index=0))
 
 
+def _merged(dets: list[Detection]) -> list[Detection]:
+    if not dets:
+        return []
+    xyxy = np.array([d.box.xyxy_px for d in dets])
+    picks = _nms_picks(xyxy, np.array([d.score for d in dets]), 0.0, 0.5)
+    return [dets[i] for i in picks]
+
+
+def fine_pass(find: Search, detector_dir: Path, wh: tuple[int, int], px: int, under_px: float):
+    """find, and a third pass with the long side at px keeping only its boxes under
+    under_px wide and high (in the picture's pixels): far robots at a larger scale."""
+    s = px / max(wh)
+    fine_wh = (round(wh[0] * s), round(wh[1] * s))
+    path = detector_dir / f"tried_{fine_wh[0]}x{fine_wh[1]}.onnx"
+    if not path.is_file():
+        export_onnx(detector_dir / "detector.pt", fine_wh, path, score_threshold=LOW_SCORE)
+    fine = OnnxDetector(path, LOW_SCORE, 0.5)
+
+    def both(image: np.ndarray) -> list[Detection]:
+        found = fine.detect(Frame(image_bgr=image, t_s=0.0, index=0))
+        small = [d for d in found if max(d.box.width_px, d.box.height_px) < under_px]
+        return _merged(find(image) + small)
+
+    return both
+
+
 def flipped(find: Search) -> Search:
     def both(image: np.ndarray) -> list[Detection]:
         w = image.shape[1]
@@ -79,11 +107,7 @@ def flipped(find: Search) -> Search:
         merged += [
             Detection(e.box, e.score / 2) for e in b if all(e.box.iou(d.box) < 0.5 for d in a)
         ]
-        if not merged:
-            return []
-        xyxy = np.array([d.box.xyxy_px for d in merged])
-        picks = _nms_picks(xyxy, np.array([d.score for d in merged]), 0.0, 0.5)
-        return [merged[i] for i in picks]
+        return _merged(merged)
 
     return both
 
@@ -192,20 +216,25 @@ def mine(
     return out
 
 
-def measure(detector_dir: Path, search_max_px: int) -> dict[str, object]:
+def measure(
+    detector_dir: Path, search_max_px: int, fine: tuple[int, float] = (1024, 40.0)
+) -> dict[str, object]:
     train = folder_images(str(DATA / "train"), [ROBOT_CLASS])
     test = folder_images(str(DATA / "test"), [ROBOT_CLASS])
-    find = search(detector_dir, search_max_px, test[0].load().shape[1::-1])
+    wh = test[0].load().shape[1::-1]
+    find = search(detector_dir, search_max_px, wh)
     variants = {
         "search": find,
         "flip": flipped(find),
         "lens_mask": lens_mask(find, [im.load() for im in train]),
         "ground_prior": ground_prior(find, [b for im in train for b in im.boxes]),
+        "fine_pass": fine_pass(find, detector_dir, wh, *fine),
     }
     scans = {name: scan(f, test) for name, f in variants.items()}
     return {
         "detector": str(detector_dir),
         "search_max_px": search_max_px,
+        "fine_pass": {"px": fine[0], "under_px": fine[1]},
         "thresholds": "recall50, precision50 at each score threshold",
         **scans,
     }
@@ -220,12 +249,14 @@ def main() -> None:
     parser.add_argument("--mine-crops", type=int, default=4)
     parser.add_argument("--mine-keep", choices=("last", "best"), default="last")
     parser.add_argument("--time-1080p", action="store_true", help="and real_images' timing")
+    parser.add_argument("--fine-px", type=int, default=1024)
+    parser.add_argument("--fine-under-px", type=float, default=40.0)
     args = parser.parse_args()
     folder = args.detector_dir
     if args.mine is not None:
         mined = (args.mine_epochs, args.mine_crops, args.mine_keep)
         folder = mine(folder, args.mine, args.search_max_px, *mined)
-    out = measure(folder, args.search_max_px)
+    out = measure(folder, args.search_max_px, (args.fine_px, args.fine_under_px))
     if args.time_1080p:
         cfg = DetectorTrainConfig(search_max_px=args.search_max_px)
         picture = sorted((DATA / "test").glob("*.jpg"))[0]
