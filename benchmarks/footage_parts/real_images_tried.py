@@ -39,7 +39,7 @@ import numpy as np
 from benchmarks.footage_parts.real_images import DATA, ROBOT_CLASS, matches, whole_frame_ms_1080p
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.dataset import crop_labels, robot_crop_origin
-from camservo.detect.detector import Detection, OnnxDetector, TwoScaleDetector, _nms_picks
+from camservo.detect.detector import Detection, OnnxDetector, TwoScaleDetector, merged
 from camservo.detect.sources import folder_images
 from camservo.detect.steps import half_scale_wh
 from camservo.detect.yolo import export_onnx, train_yolo
@@ -65,14 +65,6 @@ def search(detector_dir: Path, search_max_px: int, wh: tuple[int, int]) -> Searc
     return lambda image: two.detect(Frame(image_bgr=image, t_s=0.0, index=0))
 
 
-def _merged(dets: list[Detection]) -> list[Detection]:
-    if not dets:
-        return []
-    xyxy = np.array([d.box.xyxy_px for d in dets])
-    picks = _nms_picks(xyxy, np.array([d.score for d in dets]), 0.0, 0.5)
-    return [dets[i] for i in picks]
-
-
 def fine_pass(find: Search, detector_dir: Path, wh: tuple[int, int], px: int, under_px: float):
     """find, and a third pass with the long side at px keeping only its boxes under
     under_px wide and high (in the picture's pixels): far robots at a larger scale."""
@@ -86,7 +78,7 @@ def fine_pass(find: Search, detector_dir: Path, wh: tuple[int, int], px: int, un
     def both(image: np.ndarray) -> list[Detection]:
         found = fine.detect(Frame(image_bgr=image, t_s=0.0, index=0))
         small = [d for d in found if max(d.box.width_px, d.box.height_px) < under_px]
-        return _merged(find(image) + small)
+        return merged(find(image) + small, 0.5)
 
     return both
 
@@ -99,15 +91,15 @@ def flipped(find: Search) -> Search:
             Detection(Box(w - d.box.u2, d.box.v1, w - d.box.u1, d.box.v2), d.score, d.cls)
             for d in find(np.ascontiguousarray(image[:, ::-1]))
         ]
-        merged = []
+        both_ways = []
         for d in a:
             m = max(b, key=lambda e: e.box.iou(d.box), default=None)
             agree = m is not None and m.box.iou(d.box) >= 0.5
-            merged.append(Detection(d.box, (d.score + m.score) / 2 if agree else d.score / 2))
-        merged += [
+            both_ways.append(Detection(d.box, (d.score + m.score) / 2 if agree else d.score / 2))
+        both_ways += [
             Detection(e.box, e.score / 2) for e in b if all(e.box.iou(d.box) < 0.5 for d in a)
         ]
-        return _merged(merged)
+        return merged(both_ways, 0.5)
 
     return both
 

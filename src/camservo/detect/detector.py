@@ -137,6 +137,15 @@ def _nms_picks(xyxy: np.ndarray, scores: np.ndarray, conf: float, iou: float) ->
     return np.array(cv2.dnn.NMSBoxes(xywh.tolist(), scores.tolist(), conf, iou), int).ravel()
 
 
+def merged(detections: list[Detection], iou: float) -> list[Detection]:
+    """Detections of several passes as one: non-maximum suppression over all, best first."""
+    if not detections:
+        return []
+    xyxy = np.array([d.box.xyxy_px for d in detections], np.float64)
+    scores = np.array([d.score for d in detections], np.float64)
+    return [detections[i] for i in _nms_picks(xyxy, scores, 0.0, iou)]
+
+
 class TwoScaleDetector(Detector):
     """The whole-frame search at its scale and at half of it, for robots nearer the camera
     than any the detector learned from.
@@ -164,12 +173,7 @@ class TwoScaleDetector(Detector):
             if max(d.box.width_px, d.box.height_px) > self.min_half_px
         ]
         found = self.full.detect(frame)
-        if not large:
-            return found
-        both = found + large
-        xyxy = np.array([d.box.xyxy_px for d in both], np.float64)
-        scores = np.array([d.score for d in both], np.float64)
-        return [both[i] for i in _nms_picks(xyxy, scores, 0.0, self.iou)]
+        return merged(found + large, self.iou) if large else found
 
 
 def _column(values: tuple[float, float, float]) -> np.ndarray:
