@@ -6,7 +6,8 @@ For each room and robot, in a fresh deployment folder:
   3. the detector trained (default DetectorTrainConfig) on the better labels;
   4. a different recording of the room (random drive elsewhere, actors, drifting light)
      scored against the true boxes: mAP50 (Ultralytics val), and recall at IoU 0.5 and
-     median centre error of the box the run-time path picks (ONNX Runtime + tracker).
+     median centre error of the box the run-time path picks (ONNX Runtime + tracker), and
+     the median error against the truth of the heading labels made from its boxes.
 wall_s is steps 1 to 3; step_s is step 3 alone (dataset, training, export: the
 `camservo train detector` step). Results go to
 benchmarks/results/detector.json after every room, so a long run keeps what it measured.
@@ -43,6 +44,9 @@ from camservo.detect.dataset import yolo_label
 from camservo.detect.detector import OnnxDetector, RobotTracker
 from camservo.detect.steps import train_detector
 from camservo.io.recording import Recording
+from camservo.orient.config import OrientLabelConfig
+from camservo.orient.metrics import error_summary
+from camservo.orient.steps import WanderTrack
 from camservo.sim.config import CameraConfig
 from camservo.sim.rooms import ROOMS
 from camservo.sim.session import record
@@ -151,13 +155,20 @@ def map50(weights: Path, data_yaml: Path, imgsz: int) -> float:
     return float(metrics.box.map50)
 
 
-def runtime_path_scores(onnx: Path, recording: Path, conf: float) -> tuple[float, float]:
+def runtime_path_scores(
+    onnx: Path, recording: Path, conf: float, label_cfg: OrientLabelConfig
+) -> tuple[float, float, float]:
+    """Recall at IoU 0.5 and median centre error of the box the run-time path picks, and
+    the median error against the truth of the heading labels made from those boxes."""
     detector, tracker = OnnxDetector(onnx, conf=conf), RobotTracker()
     hits, positives, errs = 0, 0, []
     with Recording(recording) as rec:
-        truths = rec.truths()
+        truths, times_s, commands = rec.truths(), rec.times_s.copy(), rec.commands()
+        boxes = np.full((len(times_s), 4), np.nan)
         for i, frame in enumerate(rec.iter_frames()):
             chosen = tracker.choose(detector.detect(frame), frame.t_s)
+            if chosen is not None:
+                boxes[i] = chosen.box.xyxy_px
             truth = truths[i]
             if truth.box is None or truth.visible_fraction < MIN_VISIBLE:
                 continue
@@ -167,7 +178,11 @@ def runtime_path_scores(onnx: Path, recording: Path, conf: float) -> tuple[float
                 errs.append(
                     float(np.hypot(*np.subtract(chosen.box.centre_px, truth.box.centre_px)))
                 )
-    return hits / max(positives, 1), float(np.median(errs)) if errs else float("nan")
+    labels = WanderTrack(recording, times_s, boxes, commands).labels(label_cfg)
+    true_phi = np.array([t.phi_image_rad for t in truths])
+    label_err = error_summary(labels.phi_rad[labels.labelled], true_phi[labels.labelled])
+    centre_err = float(np.median(errs)) if errs else float("nan")
+    return hits / max(positives, 1), centre_err, label_err["median_deg"]
 
 
 def scores_on_test_recording(
@@ -183,11 +198,14 @@ def scores_on_test_recording(
     test_bag.parent.mkdir(parents=True)
     record(test_cfg, prof["test_seconds"], "random", test_bag)
     data_yaml, _ = yolo_test_set(test_bag, root / "test" / "yolo")
-    recall50, centre_err = runtime_path_scores(trained.onnx, test_bag, cfg.detector.conf)
+    recall50, centre_err, label_err = runtime_path_scores(
+        trained.onnx, test_bag, cfg.detector.conf, cfg.orient_labels
+    )
     return {
         "map50": round(map50(trained.weights, data_yaml, cfg.detector.infer_imgsz), 4),
         "recall50": round(recall50, 4),
         "centre_err_px": round(centre_err, 2),
+        "heading_label_err_deg": round(label_err, 2),
     }
 
 
@@ -225,6 +243,10 @@ def run_one(room: str, robot: str, work: Path, seed: int, prof: dict) -> dict[st
         "interp_best_method": best,
         **scores_on_test_recording(root, cfg, trained, prof, seed),
         "val_map50_on_spin_crops": round(trained.map50, 4),
+        "epochs": trained.epochs,
+        "hard_negatives": json.loads((deploy.detector_dir / "metrics.json").read_text())[
+            "hard_negatives"
+        ],
         "train_s": round(trained.train_s, 1),
         "step_s": round(trained.total_s, 1),
         "wall_s": round(wall_s, 1),
@@ -241,13 +263,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--hard-negative-steps", type=int, help="detector.hard_negative_steps (0: none)"
     )
+    parser.add_argument(
+        "--map50-patience-steps",
+        type=int,
+        help="detector.map50_patience_steps (0: train to Ultralytics' own plateau)",
+    )
     args = parser.parse_args(argv)
     prof = PROFILES[args.profile]
-    if args.detector_model is not None:
-        prof = prof | {"detector": prof["detector"] | {"model": args.detector_model}}
-    if args.hard_negative_steps is not None:
-        hard = {"hard_negative_steps": args.hard_negative_steps}
-        prof = prof | {"detector": prof["detector"] | hard}
+    given = {
+        "model": args.detector_model,
+        "hard_negative_steps": args.hard_negative_steps,
+        "map50_patience_steps": args.map50_patience_steps,
+    }
+    given = {k: v for k, v in given.items() if v is not None}
+    prof = prof | {"detector": prof["detector"] | given}
     work = args.work or work_root(args.profile) / "bench_detector"
     out = results_file(args, "detector")
     results = json.loads(out.read_text()) if out.exists() else {"rooms": {}}

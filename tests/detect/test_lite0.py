@@ -66,6 +66,7 @@ def test_the_step_trains_on_from_its_own_weights_and_a_fresh_process_loads_them(
         steps=4,
         hard_negative_steps=2,
         hard_negative_score=0.01,
+        conf=0.01,  # an untrained detector's false boxes score little
         min_epoch_crops=8,
         batch=8,
         min_val_map50=0.0,

@@ -33,6 +33,26 @@ def test_training_length_is_counted_in_gradient_steps(images, batch, steps, expe
     assert patience == math.ceil(300 / per_epoch)
 
 
+def _epochs_until_stopped(plateau: yolo.Map50Plateau, map50s: list[float]) -> int:
+    trainer = type("Trainer", (), {"stop": False, "metrics": {}})()
+    for epoch, map50 in enumerate(map50s, 1):
+        trainer.metrics = {"metrics/mAP50(B)": map50}
+        plateau(trainer)
+        if trainer.stop:
+            return epoch
+    return len(map50s)
+
+
+def test_training_stops_once_validation_map50_stops_rising():
+    # A detector that found the robot at once (the base detector on spins) stops after
+    # patience epochs; one still rising, even after a dip, trains on.
+    assert _epochs_until_stopped(yolo.Map50Plateau(3, 0.005), [0.995] * 10) == 4
+    rising = [0.42, 0.71, 0.93, 0.84, 0.97, 0.98, 0.985, 0.992, 0.977]
+    assert _epochs_until_stopped(yolo.Map50Plateau(2, 0.005), rising) == len(rising)
+    # a rise smaller than min_delta is no rise
+    assert _epochs_until_stopped(yolo.Map50Plateau(2, 0.01), [0.9, 0.905, 0.909, 0.95]) == 3
+
+
 def test_an_epoch_count_still_wins_where_it_is_set():
     assert yolo.schedule(DetectorTrainConfig(epochs=7, patience=2), 800) == (7, 2)
 
@@ -41,13 +61,16 @@ class FakeTraining:
     """train_yolo, export_onnx and the mining detector without Ultralytics: fixed metrics,
     empty files, and the boxes `found` on every picture."""
 
-    def __init__(self, monkeypatch, map50: float, found: tuple[Detection, ...] = ()):
+    def __init__(
+        self, monkeypatch, map50: float, found: tuple[Detection, ...] = (), epochs: int = 0
+    ):
+        """epochs: how many the first round runs before a plateau (0: all it may)."""
         self.calls: list[dict] = []
         self.exports: list[tuple[int, int]] = []
         monkeypatch.setattr(yolo, "train_yolo", self.train)
         monkeypatch.setattr(yolo, "export_onnx", self.export)
         monkeypatch.setattr(yolo, "YoloDetector", self.detector)
-        self.map50, self.found, self.mined = map50, found, []
+        self.map50, self.found, self.mined, self.epochs = map50, found, [], epochs
 
     def train(
         self, data_yaml, cfg, out_dir, imgsz, train_images, on_epoch=None, name="train", keep="best"
@@ -57,6 +80,9 @@ class FakeTraining:
         kept = Path(out_dir) / name / "weights" / f"{keep}.pt"
         kept.parent.mkdir(parents=True, exist_ok=True)
         kept.write_bytes(name.encode())
+        epochs = self.epochs or yolo.schedule(cfg, train_images)[0]  # Ultralytics' log
+        rows = "".join(f"{e + 1}, {self.map50}\n" for e in range(epochs))
+        (kept.parent.parent / "results.csv").write_text("epoch, metrics/mAP50(B)\n" + rows)
         return kept, {"metrics/mAP50(B)": self.map50, "metrics/recall(B)": self.map50}, 1.0
 
     def detector(self, weights, imgsz, conf, iou):
@@ -240,7 +266,7 @@ def test_hard_negatives_join_the_training_for_its_last_steps(tmp_path, picture_f
     fake = FakeTraining(
         monkeypatch,
         map50=0.9,
-        found=(Detection(Box(120, 0, 160, 30), 0.2), Detection(Box(41, 41, 80, 90), 0.9)),
+        found=(Detection(Box(120, 0, 160, 30), 0.3), Detection(Box(41, 41, 80, 90), 0.9)),
     )
     deploy = open_deployment(tmp_path / "deploy", create=True)
     cfg = DetectorTrainConfig(min_epoch_crops=40, steps=300, hard_negative_steps=100)
@@ -267,15 +293,48 @@ def test_hard_negatives_join_the_training_for_its_last_steps(tmp_path, picture_f
         assert image.shape[1] >= 40 and bool(label) == ((image[..., 2] > 200).sum() > 0)
 
 
+def test_a_first_round_ended_early_on_a_plateau_gets_a_second_no_longer(
+    tmp_path, picture_folder, monkeypatch
+):
+    found = (Detection(Box(120, 0, 160, 30), 0.3),)
+    fake = FakeTraining(monkeypatch, map50=0.9, found=found, epochs=2)
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    cfg = DetectorTrainConfig(min_epoch_crops=40, steps=300, hard_negative_steps=100, batch=8)
+    train_detector(deploy, cfg, source=DetectorInput(images=str(picture_folder)))
+    first, last = fake.calls
+    per_epoch = math.ceil(first["train_images"] / 8)
+    assert last["cfg"].steps == 2 * per_epoch < 100
+    assert last["cfg"].map50_patience_steps == 0  # validation cannot see false boxes
+    metrics = json.loads((deploy.detector_dir / "metrics.json").read_text())
+    assert metrics["epochs"] == 2 + metrics["hard_negatives"]["epochs"]
+
+
 def test_hard_negatives_are_at_most_half_the_training_crops(tmp_path, picture_folder, monkeypatch):
-    many = tuple(Detection(Box(100 + i, 0, 150 + i, 30), 0.1 + i / 100) for i in range(10))
+    many = tuple(Detection(Box(100 + i, 0, 150 + i, 30), 0.3 + i / 100) for i in range(10))
     fake = FakeTraining(monkeypatch, map50=0.9, found=many)
     deploy = open_deployment(tmp_path / "deploy", create=True)
     cfg = DetectorTrainConfig(min_epoch_crops=10, steps=300, hard_negative_steps=100)
     train_detector(deploy, cfg, source=DetectorInput(images=str(picture_folder)))
     hard = json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"]
     assert hard["false_boxes"] == 50 and 0 < hard["crops"] <= fake.calls[0]["train_images"] / 2
-    assert hard["best_score"] == pytest.approx(0.19)
+    assert hard["best_score"] == pytest.approx(0.39)
+
+
+def test_no_round_of_hard_negatives_when_no_false_box_reaches_the_threshold(
+    tmp_path, picture_folder, monkeypatch
+):
+    # Boxes the deployment would not act on (under conf) are nothing to train away.
+    weak = (Detection(Box(120, 0, 160, 30), 0.2), Detection(Box(100, 0, 140, 20), 0.24))
+    fake = FakeTraining(monkeypatch, map50=0.9, found=weak)
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    cfg = DetectorTrainConfig(min_epoch_crops=10, steps=300, hard_negative_steps=100, conf=0.25)
+    train_detector(deploy, cfg, source=DetectorInput(images=str(picture_folder)))
+    assert len(fake.calls) == 1 and fake.mined
+    hard = json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"]
+    assert hard["false_boxes"] == 10 and hard["best_score"] == pytest.approx(0.24)
+    assert hard["crops"] == hard["epochs"] == 0
+    assert not list((deploy.detector_dir / "dataset" / "images" / "train").glob("*_hard*"))
+    assert (deploy.detector_dir / "detector.pt").read_bytes() == fake.calls[0]["name"].encode()
 
 
 @pytest.mark.parametrize(

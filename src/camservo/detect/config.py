@@ -48,6 +48,16 @@ class DetectorTrainConfig(BaseModel):
     patience_steps: int = Field(
         200, ge=1, description="stop when validation has not improved for this many steps"
     )
+    # Ultralytics' patience watches its fitness, mostly mAP50-95, which climbs for many
+    # epochs after the robot is found. From the base detector the spins' validation mAP50
+    # is 0.99 after one epoch; on ten real pictures it rose for 8 epochs (300 steps).
+    map50_patience_steps: int = Field(
+        60,
+        ge=0,
+        description="also stop when validation mAP50 has not risen by map50_min_delta for "
+        "this many steps (0: off)",
+    )
+    map50_min_delta: float = Field(0.005, ge=0, lt=1)
     # A detector that learned from crops around robots has seen little of the picture away
     # from them (a lens' dark corners, the floor, people) and takes some of it for robots.
     # On ten real pictures, crops around the boxes it put there itself raised precision at
@@ -57,8 +67,8 @@ class DetectorTrainConfig(BaseModel):
         ge=0,
         le=100_000,
         description="the last of the steps also train on crops around the boxes the detector "
-        "puts on its own training pictures away from any robot; 0, steps no more than this, "
-        "or epochs set: none",
+        "puts on its own training pictures away from any robot, when one of them scores conf "
+        "or more; 0, steps no more than this, or epochs set: none",
     )
     hard_negative_score: float = Field(
         0.05, gt=0, lt=1, description="a box scored this or more away from any robot is mined"

@@ -49,7 +49,8 @@ def add_hard_negatives(
     search_wh: tuple[int, int],
 ) -> dict[str, float | int]:
     """Mine the training pictures with weights and add crops around what it found to
-    data's training crops; what was found and added."""
+    data's training crops; what was found and added. Found boxes all under cfg.conf,
+    which the deployment would not take for robots, add nothing."""
     from camservo.detect.yolo import YoloDetector  # imports torch
 
     train = set(data.train_groups)
@@ -57,9 +58,12 @@ def add_hard_negatives(
     pictures = pictures[:: max(1, math.ceil(len(pictures) / MAX_PICTURES))]
     detector = YoloDetector(weights, max(search_wh), cfg.hard_negative_score, cfg.iou)
     found = sorted(false_boxes(detector, pictures, cfg), key=lambda f: -f[0])
+    best_score = found[0][0] if found else 0.0
+    # None that the deployment would take for a robot: nothing to train away.
+    usable = found if best_score >= cfg.conf else []
     budget = MAX_SHARE * data.train_images
     chosen: dict[int, tuple[LabelledImage, list[Box]]] = {}
-    for _, n_views, im, box in found:
+    for _, n_views, im, box in usable:
         budget -= CROPS_PER_BOX * n_views
         if budget < 0:
             break
@@ -70,7 +74,7 @@ def add_hard_negatives(
     return {
         "pictures": len(pictures),
         "false_boxes": len(found),
-        "best_score": round(found[0][0], 3) if found else 0.0,
+        "best_score": round(best_score, 3),
         "boxes_used": sum(len(boxes) for _, boxes in chosen.values()),
         "crops": added,
     }

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import time
 from collections.abc import Callable
@@ -259,7 +260,7 @@ def _train(
     """Train on data's crops, the last hard_negative_steps with the hard negatives of
     images added: the weights kept, their metrics, the seconds and epochs taken, and
     what the hard negatives were (None: no such round)."""
-    from camservo.detect.yolo import schedule, train_yolo  # imports torch
+    from camservo.detect.yolo import epochs_run, schedule, train_yolo  # imports torch
 
     out = data.data_yaml.parent.parent
     for folder in ("train", HARD_NEGATIVES_RUN):
@@ -280,12 +281,22 @@ def _train(
 
     args = (data.data_yaml, first, out, data.crop_px, data.train_images, on_epoch(0))
     best, metrics, train_s = train_yolo(*args)
+    epochs = epochs_run(best)  # a plateau may have ended it early
     if not cfg.hard_negative_round():
         return best, metrics, train_s, epochs, None
     hard = add_hard_negatives(best, images, data, cfg, search_wh)
+    if not hard["crops"]:  # nothing to train away
+        return best, metrics, train_s, epochs, hard | {"epochs": 0}
     train_images = data.train_images + int(hard["crops"])
+    # A first round that ended early on a plateau needs no longer a second.
+    steps_run = epochs * math.ceil(data.train_images / cfg.batch)
     last = cfg.model_copy(
-        update={"model": str(best), "steps": cfg.hard_negative_steps, "warmup_epochs": 0.0}
+        update={
+            "model": str(best),
+            "steps": min(cfg.hard_negative_steps, steps_run),
+            "warmup_epochs": 0.0,
+            "map50_patience_steps": 0,  # validation cannot see the boxes trained away
+        }
     )
     args = (data.data_yaml, last, out, data.crop_px, train_images, on_epoch(epochs))
     # The last weights, not the best on validation: validation crops are around robots
@@ -293,7 +304,7 @@ def _train(
     # real pictures the best were those of its second epoch, precision 0.26 against the
     # last's 0.77 (docs/results/footage.md).
     kept, metrics, more_s = train_yolo(*args, HARD_NEGATIVES_RUN, keep="last")
-    more_epochs = schedule(last, train_images)[0]
+    more_epochs = epochs_run(kept)
     hard |= {"epochs": more_epochs, "train_s": round(more_s, 1)}
     return kept, metrics, train_s + more_s, epochs + more_epochs, hard
 

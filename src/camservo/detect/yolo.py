@@ -130,6 +130,10 @@ def train_yolo(
 
         model.add_callback("on_fit_epoch_end", report)
     epochs, patience = schedule(cfg, train_images)
+    if cfg.map50_patience_steps:
+        steps_per_epoch = max(1, math.ceil(train_images / cfg.batch))
+        wait = max(1, math.ceil(cfg.map50_patience_steps / steps_per_epoch))
+        model.add_callback("on_fit_epoch_end", Map50Plateau(wait, cfg.map50_min_delta))
     t0 = time.monotonic()
     model.train(
         data=str(data_yaml),
@@ -163,13 +167,40 @@ def train_yolo(
     return kept, metrics, elapsed_s
 
 
-def _last_epoch_metrics(results_csv: Path, fallback: dict[str, float]) -> dict[str, float]:
-    """The validation metrics of the last epoch Ultralytics logged."""
+class Map50Plateau:
+    """Stops Ultralytics' training once validation mAP50 has not risen by min_delta for
+    patience epochs (its own patience watches fitness, mostly mAP50-95)."""
+
+    def __init__(self, patience: int, min_delta: float):
+        self.patience, self.min_delta = patience, min_delta
+        self.best, self.since = -1.0, 0
+
+    def __call__(self, trainer: Any) -> None:
+        map50 = float((trainer.metrics or {}).get("metrics/mAP50(B)", 0.0))
+        if map50 >= self.best + self.min_delta:
+            self.best, self.since = map50, 0
+            return
+        self.since += 1
+        if self.since >= self.patience:
+            trainer.stop = True
+
+
+def _logged_epochs(results_csv: Path) -> list[dict[str, str]]:
     try:
         with results_csv.open(newline="") as f:
-            rows = list(csv.DictReader(f))
+            return list(csv.DictReader(f))
     except OSError:
-        return fallback
+        return []
+
+
+def epochs_run(weights: Path) -> int:
+    """How many epochs the Ultralytics run that wrote weights (run/weights/x.pt) logged."""
+    return len(_logged_epochs(Path(weights).parent.parent / "results.csv"))
+
+
+def _last_epoch_metrics(results_csv: Path, fallback: dict[str, float]) -> dict[str, float]:
+    """The validation metrics of the last epoch Ultralytics logged."""
+    rows = _logged_epochs(results_csv)
     if not rows:
         return fallback
     return {k.strip(): float(v) for k, v in rows[-1].items() if k.strip().startswith("metrics/")}
