@@ -106,6 +106,11 @@ class HeadingModelMeta(_ModelMeta):
         "bins", description="what the graph decodes inside it; the outputs are the same"
     )
     n_bins: PositiveInt | None = Field(None, description="the bins head's bins")
+    mirror_average: bool = Field(
+        False,
+        description="the graph also reads each crop's mirror image and averages the two "
+        "headings inside it; the outputs are the same",
+    )
     # A network trained on recorded (JPEG) crops is unsure on a raw render's pixel noise:
     # the minibot's, upsampled twice, at confidence 0.2 instead of 0.9.
     trained_on_jpeg_quality: int | None = Field(

@@ -70,6 +70,7 @@ def test_training_keeps_the_best_checkpoint_and_its_metrics(trained):
 
 def test_onnx_export_matches_pytorch(trained):
     result, out = trained
+    assert load_checkpoint(result.checkpoint).cfg.mirror_average  # the graph reads both
     onnx_path = export_onnx(result.checkpoint, out / "orientation.onnx")
     frame = Frame(np.ascontiguousarray(np.tile(arrow(1.0), (3, 3, 1))), 0.0, 0)
     boxes = [Box(32, 32, 64, 64), Box(0, 0, 32, 32), Box(40, 30, 70, 60)]

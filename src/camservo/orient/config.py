@@ -28,6 +28,15 @@ class OrientNetConfig(BaseModel):
     # The paper's 8x8 features need 256 px.
     crop_px: int = Field(96, ge=32, le=512, description="square input; 256 gives 8x8 features")
     margin: float = Field(0.15, ge=0, le=1, description="box enlarged by this share per side")
+    # On the test minutes of seven demo deployments, reading the mirrored crop too lowered
+    # the median error against the labels in six (by 0.2 to 1.7 degrees) and raised it in
+    # one (8.2 to 11.6); front/back flips fell to zero in five (docs/results/orientation.md).
+    mirror_average: bool = Field(
+        True,
+        description="read each crop and its left-right mirror image and average the two "
+        "headings (the mirror's mirrored back); only for a robot that looks the same in a "
+        "mirror (orient.mirror)",
+    )
 
 
 # Lite0 has 16 blocks. Freezing the first 15 trains the last block, the head convolution
@@ -108,6 +117,26 @@ class OrientTrainConfig(BaseModel):
         ge=0,
         description="stop after this many epochs without a better validation error (0: never)",
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _mirror_average_follows_mirror(cls, data: object) -> object:
+        """A robot that does not look the same in a mirror reads no mirrored crop either."""
+        if not isinstance(data, dict) or data.get("mirror", True):
+            return data
+        net = data.get("net", {})
+        if isinstance(net, OrientNetConfig):
+            asked = net.mirror_average and "mirror_average" in net.model_fields_set
+            net = net.model_dump()
+        else:
+            net = dict(net)
+            asked = bool(net.get("mirror_average"))
+        if asked:
+            raise ValueError(
+                "net.mirror_average needs mirror: true (a robot that looks the same in a "
+                "mirror); set it to false"
+            )
+        return {**data, "net": {**net, "mirror_average": False}}
 
     @model_validator(mode="after")
     def _frozen_needs_pretrained_lite0(self) -> OrientTrainConfig:

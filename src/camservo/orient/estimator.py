@@ -9,6 +9,8 @@ order, normalisation); the export writes that metadata into the ONNX file.
 from __future__ import annotations
 
 import abc
+import json
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -45,6 +47,7 @@ def heading_meta(cfg: OrientNetConfig) -> HeadingModelMeta:
         std=tuple(float(x) for x in IMAGENET_STD_RGB),
         network_head=cfg.head,
         n_bins=cfg.n_bins if cfg.head == "bins" else None,
+        mirror_average=cfg.mirror_average,
         trained_on_jpeg_quality=RECORDING_JPEG_QUALITY,
     )
 
@@ -97,7 +100,9 @@ def load_checkpoint(path: Path) -> OrientationNet:
         raise CamservoError(f"orientation model {str(path)!r} does not exist")
     try:
         saved = torch.load(path, map_location="cpu", weights_only=True)
-        cfg = OrientNetConfig.model_validate({**saved["config"], "pretrained": False})
+        # a checkpoint from before mirror_average read one crop, as it was validated
+        config = {"mirror_average": False, **saved["config"], "pretrained": False}
+        cfg = OrientNetConfig.model_validate(config)
         net = OrientationNet(cfg)
         net.load_state_dict(saved["state_dict"])
     except Exception as err:
@@ -114,7 +119,7 @@ class TorchOrientationEstimator(OrientationEstimator):
         import torch
 
         with torch.no_grad():
-            phi, conf = self.net.decode(self.net(torch.from_numpy(batch)))
+            phi, conf = self.net.heading(torch.from_numpy(batch))
         return phi.numpy(), conf.numpy()
 
 
@@ -130,12 +135,26 @@ def export_onnx(checkpoint: Path, out: Path) -> Path:
             self.net = net
 
         def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-            return self.net.decode(self.net(x))
+            return self.net.heading(x)
 
     size = net.cfg.crop_px
     meta = heading_meta(net.cfg)
+    with warnings.catch_warnings():
+        # the mirror's flip exports as a Slice of step -1, which constant folding skips
+        warnings.filterwarnings("ignore", message="Constant folding - Only steps=1")
+        _export(Decoded().eval(), size, meta, out)
+    write_metadata(Path(out), meta)
+    # The file says all the sidecar .json said, and nothing else read it. An older export's
+    # sidecar left beside a new file would contradict it (and be refused): it goes.
+    sidecar(Path(out)).unlink(missing_ok=True)
+    return Path(out)
+
+
+def _export(module: object, size: int, meta: HeadingModelMeta, out: Path) -> None:
+    import torch
+
     torch.onnx.export(
-        Decoded().eval(),
+        module,
         (torch.zeros(1, 3, size, size),),
         str(out),
         input_names=[meta.input_name],
@@ -148,11 +167,6 @@ def export_onnx(checkpoint: Path, out: Path) -> Path:
         opset_version=17,
         dynamo=False,
     )
-    write_metadata(Path(out), meta)
-    # The file says all the sidecar .json said, and nothing else read it. An older export's
-    # sidecar left beside a new file would contradict it (and be refused): it goes.
-    sidecar(Path(out)).unlink(missing_ok=True)
-    return Path(out)
 
 
 def sidecar(path: Path) -> Path:
@@ -168,8 +182,10 @@ def _sidecar_meta(path: Path) -> HeadingModelMeta:
             f"orientation model {str(path)!r} has no metadata and no {side.name} beside it"
         )
     try:
-        return heading_meta(OrientNetConfig.model_validate_json(side.read_text()))
-    except ValueError as err:  # pydantic's ValidationError is one
+        saved = json.loads(side.read_text())
+        # sidecars predate mirror_average: their graphs read one crop
+        return heading_meta(OrientNetConfig.model_validate({"mirror_average": False, **saved}))
+    except (ValueError, TypeError) as err:  # pydantic's ValidationError is a ValueError
         raise CamservoError(f"orientation model sidecar {str(side)!r} is malformed") from err
 
 

@@ -107,6 +107,24 @@ class OrientationNet(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.forward_head(self.forward_features(x))
 
+    def heading(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(phi in [0, 2 pi), confidence in [0, 1]) of each crop: what the deployment reads.
+
+        With cfg.mirror_average the mirrored crop is read too and its heading mirrored back
+        (pi - phi). The two are averaged as vectors of their confidence's length: for the
+        bins this is the circular expectation of the two distributions' mean, so a bias
+        that mirrors with the picture cancels and two readings that disagree come out
+        unsure.
+        """
+        if not self.cfg.mirror_average:
+            return self.decode(self(x))
+        phi, conf = self.decode(self(torch.cat([x, x.flip(-1)])))
+        # rows: the crops, their mirrors (a reshape the ONNX export keeps dynamic in N)
+        s, c = (conf * torch.sin(phi)).reshape(2, -1), (conf * torch.cos(phi)).reshape(2, -1)
+        s_mean, c_mean = (s[0] + s[1]) / 2, (c[0] - c[1]) / 2  # cos(pi - a) = -cos(a)
+        phi_mean = torch.remainder(torch.atan2(s_mean, c_mean), TWO_PI)
+        return phi_mean, torch.clamp(torch.sqrt(s_mean**2 + c_mean**2 + 1e-12), max=1.0)
+
     def forward_after(self, features: torch.Tensor, frozen_blocks: int) -> torch.Tensor:
         """The output from the prefix's features: what `frozen_prefix(frozen_blocks)` gave."""
         maps = self._split().suffix(features, frozen_blocks)

@@ -48,7 +48,7 @@ def predict_with_confidence(
     phis, confidences = [], []
     with torch.no_grad():
         for x, _ in loader:
-            phi_hat, confidence = net.decode(net(x))
+            phi_hat, confidence = net.heading(x)
             phis.append(phi_hat.numpy())
             confidences.append(confidence.numpy())
     if not phis:

@@ -35,9 +35,14 @@ class HeldOutEstimates:
 
 
 def held_out_estimates(
-    deploy: Deployment, checkpoint: Path, cfg: OrientTrainConfig, labels: OrientationLabels
+    deploy: Deployment,
+    checkpoint: Path,
+    cfg: OrientTrainConfig,
+    labels: OrientationLabels,
+    mirror_average: bool | None = None,
 ) -> HeldOutEstimates:
-    """Run the checkpoint on the test split that cfg's splits give the labelled frames."""
+    """Run the checkpoint on the test split that cfg's splits give the labelled frames
+    (mirror_average None: reading the mirrored crops too where the checkpoint does)."""
     idx = labels.labelled
     with Recording(deploy.wander_recording) as rec:
         truths = rec.truths()
@@ -53,7 +58,10 @@ def held_out_estimates(
     from camservo.orient.train import predict_with_confidence
 
     loader = DataLoader(CropDataset(crops[test], phi[test], plain_transform()), batch_size=128)
-    phi_hat, confidence = predict_with_confidence(load_checkpoint(checkpoint), loader)
+    net = load_checkpoint(checkpoint)
+    if mirror_average is not None:
+        net.cfg = net.cfg.model_copy(update={"mirror_average": mirror_average})
+    phi_hat, confidence = predict_with_confidence(net, loader)
     return HeldOutEstimates(
         crops[test],
         labels.boxes_xyxy_px[idx][test],
