@@ -65,8 +65,9 @@ def test_off_it_reads_the_crop_alone():
 def test_a_robot_that_does_not_mirror_reads_no_mirror():
     assert OrientTrainConfig(mirror=False, net=NET).net.mirror_average is False
     assert OrientTrainConfig(net=NET).net.mirror_average is True
-    with pytest.raises(ValueError, match=r"net\.mirror_average needs mirror: true"):
-        OrientTrainConfig(mirror=False, net={**NET, "mirror_average": True})
+    # a config written back spells the default out; mirror: false still turns it off
+    written = OrientTrainConfig(net=NET).model_dump()
+    assert OrientTrainConfig(**{**written, "mirror": False}).net.mirror_average is False
     given = OrientNetConfig(**NET)  # a config object, its default unchanged
     assert OrientTrainConfig(mirror=False, net=given).net.mirror_average is False
 

@@ -34,8 +34,8 @@ class OrientNetConfig(BaseModel):
     mirror_average: bool = Field(
         True,
         description="read each crop and its left-right mirror image and average the two "
-        "headings (the mirror's mirrored back); only for a robot that looks the same in a "
-        "mirror (orient.mirror)",
+        "headings (the mirror's mirrored back); off wherever orient.mirror is off (a robot "
+        "that does not look the same in a mirror)",
     )
 
 
@@ -121,21 +121,12 @@ class OrientTrainConfig(BaseModel):
     @model_validator(mode="before")
     @classmethod
     def _mirror_average_follows_mirror(cls, data: object) -> object:
-        """A robot that does not look the same in a mirror reads no mirrored crop either."""
+        """A robot that does not look the same in a mirror reads no mirrored crop either,
+        whatever net.mirror_average says (a config written back spells out its default)."""
         if not isinstance(data, dict) or data.get("mirror", True):
             return data
         net = data.get("net", {})
-        if isinstance(net, OrientNetConfig):
-            asked = net.mirror_average and "mirror_average" in net.model_fields_set
-            net = net.model_dump()
-        else:
-            net = dict(net)
-            asked = bool(net.get("mirror_average"))
-        if asked:
-            raise ValueError(
-                "net.mirror_average needs mirror: true (a robot that looks the same in a "
-                "mirror); set it to false"
-            )
+        net = net.model_dump() if isinstance(net, OrientNetConfig) else dict(net)
         return {**data, "net": {**net, "mirror_average": False}}
 
     @model_validator(mode="after")
