@@ -67,7 +67,8 @@ PROFILES = {
         "robots": ROBOTS,
         "seconds": 60.0,
         "fps": 2.0,
-        "train": {"steps": 2000, "patience_steps": 800, "crop_px": 160},
+        # trained to Ultralytics' own plateau, as the shipped weights were, not mAP50's
+        "train": {"steps": 2000, "patience_steps": 800, "map50_patience_steps": 0, "crop_px": 160},
     },
 }
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 from camservo.detect.config import SMOKE_DETECTOR
@@ -110,6 +111,40 @@ def write_json(path: Path, data: dict, indent: int = 2) -> Path:
 def read_json(path: Path) -> dict:
     """A results file's contents, or {} when there is none yet."""
     return json.loads(path.read_text()) if path.is_file() else {}
+
+
+# benchmarks/orientation.py's folder of the shipped default model (DEFAULT_MODEL, full data)
+ORIENT_DEFAULT_RUN = "full_AvgPool1FCmirrored"
+
+
+def score_deployments(
+    argv: list[str] | None,
+    doc: str,
+    stem: str,
+    score: Callable[[Path, str], dict],
+    report: Callable[[Path, dict], str],
+) -> int:
+    """The main of a benchmark that scores deployments: the folders given, each with its
+    heading network in orient/MODEL (default: model, as `camservo demo` makes it), or else
+    orientation's rooms for the profile and its default model. A row per folder in the
+    results file (--out, default from --results), printed as it goes."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    add_profile_args(parser)
+    parser.add_argument("folders", nargs="*", type=Path, help="default: orientation's rooms")
+    parser.add_argument("--orient-work", type=Path, help="default: runs/bench_orient/PROFILE")
+    parser.add_argument("--model", help=f"default: model, or {ORIENT_DEFAULT_RUN} in orientation's")
+    parser.add_argument("--out", type=Path, help="the results file (default from --results)")
+    args = parser.parse_args(argv)
+    model = args.model or ("model" if args.folders else ORIENT_DEFAULT_RUN)
+    folders = args.folders or orient_rooms(args, ORIENT_ROOMS[args.profile])
+    out = results_file(args, stem)
+    rows = read_json(out) or {"deployments": {}}
+    for folder in folders:
+        row = score(folder, model)
+        rows["deployments"][str(folder)] = row
+        write_json(out, rows)
+        print(report(folder, row), flush=True)
+    return 0
 
 
 def copy_spins_and_detector(source: Path, deploy) -> None:
