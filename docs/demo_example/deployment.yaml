@@ -75,6 +75,10 @@ detector:
   val_share: 0.2
   steps: 500
   patience_steps: 200
+  map50_patience_steps: 60
+  map50_min_delta: 0.005
+  hard_negative_steps: 200
+  hard_negative_score: 0.05
   epochs: null
   patience: null
   min_epoch_crops: 256
@@ -91,7 +95,7 @@ detector:
   robot_model: ''
   other_models: {}
 wander:
-  minutes: 6.0
+  minutes: 8.0
   learn_heading: false
   v_mps: 0.25
   min_turn_deg: 90.0
@@ -126,6 +130,7 @@ orient:
     hidden: 256
     crop_px: 96
     margin: 0.15
+    mirror_average: true
   alpha: 1.0
   epochs: 30
   min_steps: 450

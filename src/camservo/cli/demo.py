@@ -20,7 +20,7 @@ def demo(
     robot: Annotated[str, typer.Option(help="built-in robot name or URDF path")] = "turtlebot2",
     profile: Annotated[
         Literal["default", "small"],
-        typer.Option(help="default: 640x480, about 16 min; small: the end-to-end test's, shorter"),
+        typer.Option(help="default: 640x480, about 10 min; small: the end-to-end test's, shorter"),
     ] = "default",
     seed: Annotated[int, typer.Option(min=0, help="the simulator's seed")] = 0,
 ) -> None:

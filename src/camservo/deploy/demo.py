@@ -34,12 +34,14 @@ from camservo.wander.step import wander
 
 Profile = Literal["default", "small", "tiny"]
 
-# default: 640x480 as in the benchmarks, a 6-minute wander, and the heading network with
-# 12 of Lite0's 16 blocks frozen for 30 epochs (a fresh clone, alone: 706 s of steps, the
-# path to the end with 3.7 cm at most, but a test median of 8.9 degrees). The whole
-# network for 6 epochs erred 5.5 degrees on the same renders, yet was unsure on the
-# track's second leg, driving away from the camera, and the run ran out of time there
-# (docs/results/demo.md).
+# default: 640x480 as in the benchmarks, an 8-minute wander, and the heading network with
+# 12 of Lite0's 16 blocks frozen for 30 epochs (alone on the cores: 546 s of steps, a
+# test median of 2.75 degrees against the labels and 3.11 against the truth, the path
+# to the end with 6.7 cm at most). With a 6-minute wander the runs spread from 3.2 to
+# 6.9 degrees against the labels, as the test minute's headings had few labels or many.
+# The whole network for 6 epochs erred 5.5 degrees on the same renders, yet was unsure
+# on the track's second leg, driving away from the camera, and the run ran out of time
+# there (docs/results/demo.md).
 # small: the end-to-end test's, every step in about 7 minutes: 120 detector steps
 # (mAP50 0.995) and the heading network with 12 of Lite0's 16 blocks frozen for 30
 # epochs (one run: 424 s in all, a test median of 3.4 degrees against the labels and 2.9
@@ -55,7 +57,7 @@ Profile = Literal["default", "small", "tiny"]
 PROFILES: dict[str, dict] = {
     "default": {
         "sim": {"camera": {"width_px": 640, "height_px": 480, "fps": 10}},
-        "wander": {"minutes": 6.0},
+        "wander": {"minutes": 8.0},
         "wander_fps": 5,
         "orient": {"epochs": 30, "min_steps": 450, "test_minutes": 1.0, "frozen_blocks": 12},
     },
