@@ -172,11 +172,16 @@ def circle(n, wh=(640, 480)):
     return [(wh[0] / 2 + 200 * math.cos(a), wh[1] / 2 + 200 * math.sin(a)) for a in t]
 
 
-def test_a_geofence_of_4000_points_is_refused_in_one_line_at_once():
-    start = time.perf_counter()
+def test_a_geofence_of_4000_points_is_refused_in_one_line_at_once(monkeypatch):
+    # At once: on the count, before the self-crossing check, whose cost grows with it.
+    import camservo.wander.geofence as geofence
+
+    def not_reached(points):
+        raise AssertionError("the crossing check ran on a polygon of too many points")
+
+    monkeypatch.setattr(geofence, "self_crossing", not_reached)
     with pytest.raises(ValueError, match=f"4000 points, at most {MAX_DRAWING_POINTS}"):
         Geofence(image_wh=(640, 480), polygon_px=circle(4000))
-    assert time.perf_counter() - start < 0.5
 
 
 def test_a_path_of_too_many_points_is_refused():
