@@ -15,7 +15,10 @@ pydantic model per kind here, so that the exporters and the loaders share one de
 
 from __future__ import annotations
 
+import contextlib
 import json
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Literal, TypeVar, get_args, get_origin
 
@@ -31,6 +34,15 @@ from pydantic.fields import FieldInfo
 
 from camservo import __version__
 from camservo.errors import CamservoError
+
+
+@contextlib.contextmanager
+def quiet_torch_export() -> Iterator[None]:
+    """PyTorch's ONNX export warns for every Slice of step -1 (Lite0's blocks, the heading
+    network's mirror flip) that constant folding skips; the graph is right all the same."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Constant folding - Only steps=1")
+        yield
 
 
 def cpu_session(path: Path, what: str, threads: int = 0):

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import abc
 import json
-import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -22,6 +21,7 @@ from camservo.onnx import (
     HeadingModelMeta,
     check_input,
     cpu_session,
+    quiet_torch_export,
     session_metadata,
     write_metadata,
 )
@@ -139,9 +139,7 @@ def export_onnx(checkpoint: Path, out: Path) -> Path:
 
     size = net.cfg.crop_px
     meta = heading_meta(net.cfg)
-    with warnings.catch_warnings():
-        # the mirror's flip exports as a Slice of step -1, which constant folding skips
-        warnings.filterwarnings("ignore", message="Constant folding - Only steps=1")
+    with quiet_torch_export():
         _export(Decoded().eval(), size, meta, out)
     write_metadata(Path(out), meta)
     # The file says all the sidecar .json said, and nothing else read it. An older export's

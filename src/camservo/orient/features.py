@@ -165,14 +165,14 @@ def prefix_session(cfg: OrientTrainConfig, work_dir: Path, threads: int | None =
     """An ONNX Runtime session on the frozen blocks, exported for these settings."""
     import torch
 
-    from camservo.onnx import cpu_session
+    from camservo.onnx import cpu_session, quiet_torch_export
     from camservo.orient.model import OrientationNet
 
     net = OrientationNet(cfg.net).eval()
     path = work_dir / f"prefix_{cfg.frozen_blocks}_{cfg.net.crop_px}px.onnx"
     work_dir.mkdir(parents=True, exist_ok=True)
     size = cfg.net.crop_px
-    with torch.no_grad():
+    with torch.no_grad(), quiet_torch_export():
         torch.onnx.export(
             net.frozen_prefix(cfg.frozen_blocks).eval(),
             (torch.zeros(1, 3, size, size),),
