@@ -28,9 +28,10 @@ class OrientNetConfig(BaseModel):
     # The paper's 8x8 features need 256 px.
     crop_px: int = Field(96, ge=32, le=512, description="square input; 256 gives 8x8 features")
     margin: float = Field(0.15, ge=0, le=1, description="box enlarged by this share per side")
-    # On the test minutes of seven demo deployments, reading the mirrored crop too lowered
-    # the median error against the labels in six (by 0.2 to 1.7 degrees) and raised it in
-    # one (8.2 to 11.6); front/back flips fell to zero in five (docs/results/orientation.md).
+    # On the test minutes of ten demo deployments, reading the mirrored crop too lowered
+    # the median error against the truth in eight (by 0.2 to 1.8 degrees) and raised it in
+    # two (by 0.2, and by 3.4 on the weakest network); flips against the truth were none in
+    # eight of ten, against four of ten from one crop (docs/results/orientation.md).
     mirror_average: bool = Field(
         True,
         description="read each crop and its left-right mirror image and average the two "
