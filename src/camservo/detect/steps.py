@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import shutil
 import time
 from collections.abc import Callable
@@ -260,7 +259,12 @@ def _train(
     """Train on data's crops, the last hard_negative_steps with the hard negatives of
     images added: the weights kept, their metrics, the seconds and epochs taken, and
     what the hard negatives were (None: no such round)."""
-    from camservo.detect.yolo import epochs_run, schedule, train_yolo  # imports torch
+    from camservo.detect.yolo import (  # imports torch
+        epochs_run,
+        schedule,
+        steps_per_epoch,
+        train_yolo,
+    )
 
     out = data.data_yaml.parent.parent
     for folder in ("train", HARD_NEGATIVES_RUN):
@@ -289,7 +293,7 @@ def _train(
         return best, metrics, train_s, epochs, hard | {"epochs": 0}
     train_images = data.train_images + int(hard["crops"])
     # A first round that ended early on a plateau needs no longer a second.
-    steps_run = epochs * math.ceil(data.train_images / cfg.batch)
+    steps_run = epochs * steps_per_epoch(cfg, data.train_images)
     last = cfg.model_copy(
         update={
             "model": str(best),

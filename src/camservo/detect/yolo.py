@@ -99,11 +99,16 @@ def _initial_model(cfg: DetectorTrainConfig) -> tuple[Any, bool]:
     return _yolo()(cfg.model), False
 
 
+def steps_per_epoch(cfg: DetectorTrainConfig, train_images: int) -> int:
+    """Gradient steps in an epoch of train_images pictures in cfg's batches."""
+    return max(1, math.ceil(train_images / cfg.batch))
+
+
 def schedule(cfg: DetectorTrainConfig, train_images: int) -> tuple[int, int]:
     """(epochs, patience in epochs) for cfg's gradient steps on train_images pictures."""
-    steps_per_epoch = max(1, math.ceil(train_images / cfg.batch))
-    epochs = cfg.epochs or max(1, math.ceil(cfg.steps / steps_per_epoch))
-    patience = cfg.patience or max(1, math.ceil(cfg.patience_steps / steps_per_epoch))
+    per_epoch = steps_per_epoch(cfg, train_images)
+    epochs = cfg.epochs or max(1, math.ceil(cfg.steps / per_epoch))
+    patience = cfg.patience or max(1, math.ceil(cfg.patience_steps / per_epoch))
     return epochs, patience
 
 
@@ -131,8 +136,8 @@ def train_yolo(
         model.add_callback("on_fit_epoch_end", report)
     epochs, patience = schedule(cfg, train_images)
     if cfg.map50_patience_steps:
-        steps_per_epoch = max(1, math.ceil(train_images / cfg.batch))
-        wait = max(1, math.ceil(cfg.map50_patience_steps / steps_per_epoch))
+        per_epoch = steps_per_epoch(cfg, train_images)
+        wait = max(1, math.ceil(cfg.map50_patience_steps / per_epoch))
         model.add_callback("on_fit_epoch_end", Map50Plateau(wait, cfg.map50_min_delta))
     t0 = time.monotonic()
     model.train(
