@@ -25,12 +25,14 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from benchmarks.common import score_deployments
+from camservo.config import load_json
 from camservo.deployment import open_deployment
 from camservo.io.recording import Recording
 from camservo.orient.estimator import OnnxOrientationEstimator
 from camservo.orient.metrics import heading_errors_deg
-from camservo.spin.schema import RotationCalibration, SpinAnnotations, SpinLabels
+from camservo.spin.schema import SpinAnnotations, SpinLabels
 from camservo.types import Box
+from camservo.wander.step import load_rotation
 
 
 def _angles(m: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -59,11 +61,9 @@ def fit_spin(theta: np.ndarray, phi_rad: np.ndarray, weight: np.ndarray) -> np.n
 def score(folder: Path, model: str) -> dict:
     deploy = open_deployment(folder)
     # each spin's own time per radian: its frames between the drawn ones turned whole turns
-    s_per_rad = RotationCalibration.model_validate_json(
-        deploy.rotation_calibration.read_text()
-    ).per_spin_s_per_rad
-    annotations = SpinAnnotations.model_validate_json(deploy.spin_annotations.read_text())
-    labels = SpinLabels.model_validate_json(deploy.spin_labels.read_text())
+    s_per_rad = load_rotation(deploy).per_spin_s_per_rad
+    annotations = load_json(deploy.spin_annotations, SpinAnnotations, "annotations")
+    labels = load_json(deploy.spin_labels, SpinLabels, "labels")
     net = OnnxOrientationEstimator(deploy.orient_dir / model / "orientation.onnx")
     spins = []
     with Recording(deploy.spin_recording) as rec:
