@@ -35,6 +35,16 @@ class DetectorTrainConfig(BaseModel):
     frame_stride: int = Field(
         2, ge=1, le=100, description="use every n-th interpolated frame (drawn frames: all)"
     )
+    # A spin turns a few times; past a frame every 15 degrees or so (72 a 3-turn spin) its
+    # frames are near copies of each other, and a faster camera would only make the
+    # training longer (docs/results/detector.md).
+    max_frames_per_spin: int = Field(
+        72,
+        ge=0,
+        le=100_000,
+        description="of each spin (or video stretch), at most this many interpolated "
+        "frames after frame_stride, spread evenly (0: no limit)",
+    )
     val_spins: int = Field(1, ge=1, description="spins (or video stretches) held out")
     val_share: float = Field(
         0.2, gt=0, lt=1, description="a folder of pictures: the share held out, one at least"
@@ -52,7 +62,7 @@ class DetectorTrainConfig(BaseModel):
     # epochs after the robot is found. From the base detector the spins' validation mAP50
     # is 0.99 after one epoch; on ten real pictures it rose for 8 epochs (300 steps).
     map50_patience_steps: int = Field(
-        60,
+        40,
         ge=0,
         description="also stop when validation mAP50 has not risen by map50_min_delta for "
         "this many steps (0: off)",
@@ -72,6 +82,13 @@ class DetectorTrainConfig(BaseModel):
     )
     hard_negative_score: float = Field(
         0.05, gt=0, lt=1, description="a box scored this or more away from any robot is mined"
+    )
+    # The first round's optimiser is Ultralytics' automatic choice: AdamW at 0.002 for one
+    # class, warmed up. Restarted at that rate on the trained detector, the round's first
+    # epoch undid its boxes (office_1: validation mAP50-95 0.90 to 0.52, then 0.91 after
+    # a second epoch); at a quarter of it the first epoch kept 0.88 (docs/results/detector.md).
+    hard_negative_lr: float = Field(
+        0.0005, gt=0, le=0.1, description="AdamW's learning rate in the hard-negative round"
     )
     epochs: int | None = Field(
         None, ge=1, le=1000, description="train this many epochs instead of counting steps"

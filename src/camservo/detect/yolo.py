@@ -105,9 +105,10 @@ def steps_per_epoch(cfg: DetectorTrainConfig, train_images: int) -> int:
 
 
 def schedule(cfg: DetectorTrainConfig, train_images: int) -> tuple[int, int]:
-    """(epochs, patience in epochs) for cfg's gradient steps on train_images pictures."""
+    """(epochs, patience in epochs) for cfg's gradient steps on train_images pictures:
+    whole epochs of steps at most, one at least."""
     per_epoch = steps_per_epoch(cfg, train_images)
-    epochs = cfg.epochs or max(1, math.ceil(cfg.steps / per_epoch))
+    epochs = cfg.epochs or max(1, cfg.steps // per_epoch)
     patience = cfg.patience or max(1, math.ceil(cfg.patience_steps / per_epoch))
     return epochs, patience
 
@@ -121,9 +122,11 @@ def train_yolo(
     on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
     name: str = "train",
     keep: Literal["best", "last"] = "best",
+    lr: float | None = None,
 ) -> tuple[Path, dict[str, float], float]:
-    """Train to a validation plateau or cfg's steps, in out_dir/name; the weights kept
-    ("best" on validation, or the "last"), their validation metrics and the seconds taken."""
+    """Train to a validation plateau or cfg's steps, in out_dir/name, with AdamW at lr
+    (None: Ultralytics' automatic optimiser); the weights kept ("best" on validation, or
+    the "last"), their validation metrics and the seconds taken."""
     # Ultralytics puts a relative project under its own runs/ folder: make it absolute.
     out_dir = Path(out_dir).resolve()
     model, pretrained = _initial_model(cfg)
@@ -139,8 +142,13 @@ def train_yolo(
         per_epoch = steps_per_epoch(cfg, train_images)
         wait = max(1, math.ceil(cfg.map50_patience_steps / per_epoch))
         model.add_callback("on_fit_epoch_end", Map50Plateau(wait, cfg.map50_min_delta))
+    # momentum is AdamW's beta1: 0.9, as in Ultralytics' automatic choice
+    optimiser = {"optimizer": "auto"}
+    if lr is not None:
+        optimiser = {"optimizer": "AdamW", "lr0": lr, "momentum": 0.9}
     t0 = time.monotonic()
     model.train(
+        **optimiser,
         data=str(data_yaml),
         epochs=epochs,
         warmup_epochs=min(cfg.warmup_epochs, epochs / 4),
@@ -225,13 +233,16 @@ def export_onnx(
     """
     w, h = (-(-x // 32) * 32 for x in image_wh)
     # Ultralytics writes beside the weights under their stem's name: export from a copy in
-    # a folder of its own, so that one export never overwrites another's file.
+    # a folder of its own, so that one export never overwrites another's file. Not
+    # simplified (onnxslim): that took 2.3 of an export's 3.1 s, and ONNX Runtime's own
+    # graph optimisation gives the same output to the bit at the same speed (53 and 52 ms
+    # at 640x480 on the 2-core build machine).
     with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
         copy = Path(shutil.copy(weights, Path(tmp) / "weights.pt"))
         model = _yolo()(str(copy))
         exported = Path(
             model.export(
-                format="onnx", imgsz=(h, w), dynamic=False, simplify=True, opset=17, device="cpu"
+                format="onnx", imgsz=(h, w), dynamic=False, simplify=False, opset=17, device="cpu"
             )
         )
         names = model.names
