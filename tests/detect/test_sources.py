@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from camservo.detect.config import DetectorTrainConfig
-from camservo.detect.dataset import build_dataset
+from camservo.detect.dataset import build_dataset, used_pictures
 from camservo.detect.sources import (
     MAX_GAP_FRAMES,
     LabelledImage,
@@ -161,6 +161,28 @@ def test_the_stride_never_drops_a_drawn_frame(tmp_path):
     names = {p.stem.split("_")[0] for p in (tmp_path / "ds/images").rglob("*.jpg")}
     assert {"f000", "f007", "f014", "f021", "f028"} <= names
     assert {"f005", "f010", "f015"} <= names and "f001" not in names
+
+
+def test_a_faster_camera_gives_no_more_frames_of_a_spin_and_they_span_it():
+    # Two spins filmed at a high frame rate (200 frames each, drawn at both ends) and a
+    # short one under the limit.
+    images = [
+        LabelledImage(f"f{i:03d}", group, (Box(0, 0, 9, 9),), i in (0, n - 1), lambda: None)
+        for group, n in ((0, 200), (1, 200), (2, 30))
+        for i in range(n)
+    ]
+    cfg = DetectorTrainConfig(frame_stride=2, max_frames_per_spin=20)
+    used = used_pictures(images, cfg)
+    for group, n in ((0, 200), (1, 200)):
+        ours = [int(im.name[1:]) for im in used if im.group == group]
+        interpolated = [i for i in ours if i not in (0, n - 1)]
+        assert len(interpolated) == 20 and {0, n - 1} <= set(ours)
+        gaps = np.diff(interpolated)
+        assert gaps.max() <= 1.5 * gaps.min()  # spread evenly, not the first twenty
+        assert interpolated[0] <= 2 and interpolated[-1] >= n - 3
+    assert sum(im.group == 2 for im in used) == 16  # 15 strided and the drawn last one
+    everything = used_pictures(images, cfg.model_copy(update={"max_frames_per_spin": 0}))
+    assert len(everything) > len(used) and set(map(id, used)) <= set(map(id, everything))
 
 
 def test_crops_and_window_follow_the_robot_size(tmp_path):

@@ -222,6 +222,23 @@ def _background_origin(
     return None
 
 
+def used_pictures(images: list[LabelledImage], cfg: DetectorTrainConfig) -> list[LabelledImage]:
+    """Every drawn picture; of the interpolated ones every cfg.frame_stride-th, and of
+    those at most cfg.max_frames_per_spin per group, spread evenly over it."""
+    strided = [im for n, im in enumerate(images) if im.drawn or n % cfg.frame_stride == 0]
+    if not cfg.max_frames_per_spin:
+        return strided
+    by_group: dict[int, list[int]] = {}
+    for n, im in enumerate(strided):
+        if not im.drawn:
+            by_group.setdefault(im.group, []).append(n)
+    kept = {n for n, im in enumerate(strided) if im.drawn}
+    for ns in by_group.values():
+        picks = np.linspace(0, len(ns) - 1, min(len(ns), cfg.max_frames_per_spin))
+        kept.update(ns[int(k)] for k in np.round(picks))
+    return [strided[n] for n in sorted(kept)]
+
+
 def build_dataset(
     images: list[LabelledImage],
     cfg: DetectorTrainConfig,
@@ -243,7 +260,7 @@ def build_dataset(
     window_px = cfg.window_px or robot_sized_px(robot_px, WINDOW_ROBOT_SIZES)
     train_groups, val_groups = split
     val_set = set(val_groups)
-    used = [im for n, im in enumerate(images) if im.drawn or n % cfg.frame_stride == 0]
+    used = used_pictures(images, cfg)
     n_train = sum(1 for im in used if im.group not in val_set and im.boxes)
     per_frame = max(cfg.crops_per_frame, math.ceil(cfg.min_epoch_crops / max(1, n_train)))
     counts = {"train": 0, "val": 0}
