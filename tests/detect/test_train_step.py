@@ -23,7 +23,7 @@ from camservo.types import Box
 
 @pytest.mark.parametrize(
     ("images", "batch", "steps", "expected"),
-    [(8, 16, 1000, 1000), (800, 16, 1000, 20), (33, 16, 10, 3), (33, 16, 2, 1)],
+    [(8, 16, 1000, 1000), (800, 16, 1000, 20), (33, 16, 10, 4)],
 )
 def test_training_length_is_counted_in_gradient_steps(images, batch, steps, expected):
     cfg = DetectorTrainConfig(steps=steps, batch=batch, patience_steps=300)
@@ -57,35 +57,6 @@ def test_an_epoch_count_still_wins_where_it_is_set():
     assert yolo.schedule(DetectorTrainConfig(epochs=7, patience=2), 800) == (7, 2)
 
 
-class RecordingModel:
-    """An Ultralytics model that records what it was asked to train with."""
-
-    def __init__(self):
-        self.kwargs: dict = {}
-        self.trainer = type("Trainer", (), {"metrics": {"metrics/mAP50(B)": 0.9}})()
-
-    def add_callback(self, event, callback):
-        pass
-
-    def train(self, **kwargs):
-        self.kwargs = kwargs
-        weights = Path(kwargs["project"]) / kwargs["name"] / "weights"
-        weights.mkdir(parents=True)
-        (weights / "best.pt").write_bytes(b"")
-
-
-@pytest.mark.parametrize(
-    ("lr", "expected"),
-    [(None, {"optimizer": "auto"}), (5e-4, {"optimizer": "AdamW", "lr0": 5e-4})],
-)
-def test_a_round_trains_at_the_rate_asked_or_ultralytics_own(tmp_path, monkeypatch, lr, expected):
-    model = RecordingModel()
-    monkeypatch.setattr(yolo, "_initial_model", lambda cfg: (model, True))
-    yolo.train_yolo(tmp_path / "data.yaml", DetectorTrainConfig(), tmp_path, 160, 64, lr=lr)
-    assert {k: model.kwargs.get(k) for k in expected} == expected
-    assert ("lr0" in model.kwargs) == (lr is not None)  # else Ultralytics picks it
-
-
 class FakeTraining:
     """train_yolo, export_onnx and the mining detector without Ultralytics: fixed metrics,
     empty files, and the boxes `found` on every picture."""
@@ -102,19 +73,10 @@ class FakeTraining:
         self.map50, self.found, self.mined, self.epochs = map50, found, [], epochs
 
     def train(
-        self,
-        data_yaml,
-        cfg,
-        out_dir,
-        imgsz,
-        train_images,
-        on_epoch=None,
-        name="train",
-        keep="best",
-        lr=None,
+        self, data_yaml, cfg, out_dir, imgsz, train_images, on_epoch=None, name="train", keep="best"
     ):
         call = {"imgsz": imgsz, "train_images": train_images, "cfg": cfg, "name": name}
-        self.calls.append(call | {"keep": keep, "lr": lr})
+        self.calls.append(call | {"keep": keep})
         kept = Path(out_dir) / name / "weights" / f"{keep}.pt"
         kept.parent.mkdir(parents=True, exist_ok=True)
         kept.write_bytes(name.encode())
@@ -313,8 +275,6 @@ def test_hard_negatives_join_the_training_for_its_last_steps(tmp_path, picture_f
     assert (first["cfg"].steps, last["cfg"].steps) == (200, 100)
     assert last["cfg"].model == str(deploy.detector_dir / "train" / "weights" / "best.pt")
     assert last["name"] != first["name"] and last["cfg"].warmup_epochs == 0
-    # Fine-tuning what the first round learned, at a rate of its own, not relearning it.
-    assert (first["lr"], last["lr"]) == (None, cfg.hard_negative_lr)
     # Validation crops cannot see false boxes: the round ends on its last weights.
     assert (first["keep"], last["keep"]) == ("best", "last")
     assert (deploy.detector_dir / "detector.pt").read_bytes() == last["name"].encode()

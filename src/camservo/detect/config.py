@@ -83,13 +83,6 @@ class DetectorTrainConfig(BaseModel):
     hard_negative_score: float = Field(
         0.05, gt=0, lt=1, description="a box scored this or more away from any robot is mined"
     )
-    # The first round's optimiser is Ultralytics' automatic choice: AdamW at 0.002 for one
-    # class, warmed up. Restarted at that rate on the trained detector, the round's first
-    # epoch undid its boxes (office_1: validation mAP50-95 0.90 to 0.52, then 0.91 after
-    # a second epoch); at a quarter of it the first epoch kept 0.88 (docs/results/detector.md).
-    hard_negative_lr: float = Field(
-        0.0005, gt=0, le=0.1, description="AdamW's learning rate in the hard-negative round"
-    )
     epochs: int | None = Field(
         None, ge=1, le=1000, description="train this many epochs instead of counting steps"
     )

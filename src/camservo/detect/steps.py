@@ -307,9 +307,7 @@ def _train(
     # and cannot see the false boxes this round trains away. At native resolution on ten
     # real pictures the best were those of its second epoch, precision 0.26 against the
     # last's 0.77 (docs/results/footage.md).
-    kept, metrics, more_s = train_yolo(
-        *args, HARD_NEGATIVES_RUN, keep="last", lr=cfg.hard_negative_lr
-    )
+    kept, metrics, more_s = train_yolo(*args, HARD_NEGATIVES_RUN, keep="last")
     more_epochs = epochs_run(kept)
     hard |= {"epochs": more_epochs, "train_s": round(more_s, 1)}
     return kept, metrics, train_s + more_s, epochs + more_epochs, hard

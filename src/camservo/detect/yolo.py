@@ -105,10 +105,9 @@ def steps_per_epoch(cfg: DetectorTrainConfig, train_images: int) -> int:
 
 
 def schedule(cfg: DetectorTrainConfig, train_images: int) -> tuple[int, int]:
-    """(epochs, patience in epochs) for cfg's gradient steps on train_images pictures:
-    whole epochs of steps at most, one at least."""
+    """(epochs, patience in epochs) for cfg's gradient steps on train_images pictures."""
     per_epoch = steps_per_epoch(cfg, train_images)
-    epochs = cfg.epochs or max(1, cfg.steps // per_epoch)
+    epochs = cfg.epochs or max(1, math.ceil(cfg.steps / per_epoch))
     patience = cfg.patience or max(1, math.ceil(cfg.patience_steps / per_epoch))
     return epochs, patience
 
@@ -122,11 +121,9 @@ def train_yolo(
     on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
     name: str = "train",
     keep: Literal["best", "last"] = "best",
-    lr: float | None = None,
 ) -> tuple[Path, dict[str, float], float]:
-    """Train to a validation plateau or cfg's steps, in out_dir/name, with AdamW at lr
-    (None: Ultralytics' automatic optimiser); the weights kept ("best" on validation, or
-    the "last"), their validation metrics and the seconds taken."""
+    """Train to a validation plateau or cfg's steps, in out_dir/name; the weights kept
+    ("best" on validation, or the "last"), their validation metrics and the seconds taken."""
     # Ultralytics puts a relative project under its own runs/ folder: make it absolute.
     out_dir = Path(out_dir).resolve()
     model, pretrained = _initial_model(cfg)
@@ -142,13 +139,8 @@ def train_yolo(
         per_epoch = steps_per_epoch(cfg, train_images)
         wait = max(1, math.ceil(cfg.map50_patience_steps / per_epoch))
         model.add_callback("on_fit_epoch_end", Map50Plateau(wait, cfg.map50_min_delta))
-    # momentum is AdamW's beta1: 0.9, as in Ultralytics' automatic choice
-    optimiser = {"optimizer": "auto"}
-    if lr is not None:
-        optimiser = {"optimizer": "AdamW", "lr0": lr, "momentum": 0.9}
     t0 = time.monotonic()
     model.train(
-        **optimiser,
         data=str(data_yaml),
         epochs=epochs,
         warmup_epochs=min(cfg.warmup_epochs, epochs / 4),
