@@ -124,6 +124,7 @@ def trained(work: Path, settings: dict) -> tuple[dict[str, object], Path, Detect
             "crop_px": metrics["crop_px"],
             "window_px": metrics["window_px"],
             "step_failed": None if summary is not None else failure,
+            "hard_negatives": metrics.get("hard_negatives"),
         },
         deploy.detector_dir,
         cfg,

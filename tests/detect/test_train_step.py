@@ -53,6 +53,15 @@ def test_training_stops_once_validation_map50_stops_rising():
     assert _epochs_until_stopped(yolo.Map50Plateau(2, 0.01), [0.9, 0.905, 0.909, 0.95]) == 3
 
 
+def test_no_plateau_is_counted_before_validation_map50_reaches_the_floor():
+    # From random weights mAP50 lies near 0 for epochs before it climbs.
+    from_scratch = [0.0, 0.003, 0.002, 0.004, 0.001, 0.3, 0.7, 0.9, 0.95, 0.95, 0.95, 0.95]
+    assert _epochs_until_stopped(yolo.Map50Plateau(2, 0.005, 0.5), from_scratch) == 11
+    assert _epochs_until_stopped(yolo.Map50Plateau(2, 0.005), from_scratch) == 3
+    # one that never reaches it trains to its steps (and the step then fails loudly)
+    assert _epochs_until_stopped(yolo.Map50Plateau(2, 0.005, 0.5), [0.1] * 8) == 8
+
+
 def test_an_epoch_count_still_wins_where_it_is_set():
     assert yolo.schedule(DetectorTrainConfig(epochs=7, patience=2), 800) == (7, 2)
 

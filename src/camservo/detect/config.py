@@ -61,11 +61,13 @@ class DetectorTrainConfig(BaseModel):
     # Ultralytics' patience watches its fitness, mostly mAP50-95, which climbs for many
     # epochs after the robot is found. From the base detector the spins' validation mAP50
     # is 0.99 after one epoch; on ten real pictures it rose for 8 epochs (300 steps).
+    # From random weights it lies near 0 for epochs, so no plateau counts under
+    # min_val_map50.
     map50_patience_steps: int = Field(
         40,
         ge=0,
-        description="also stop when validation mAP50 has not risen by map50_min_delta for "
-        "this many steps (0: off)",
+        description="also stop when validation mAP50, once at min_val_map50 or more, has "
+        "not risen by map50_min_delta for this many steps (0: off)",
     )
     map50_min_delta: float = Field(0.005, ge=0, lt=1)
     # A detector that learned from crops around robots has seen little of the picture away

@@ -138,7 +138,8 @@ def train_yolo(
     if cfg.map50_patience_steps:
         per_epoch = steps_per_epoch(cfg, train_images)
         wait = max(1, math.ceil(cfg.map50_patience_steps / per_epoch))
-        model.add_callback("on_fit_epoch_end", Map50Plateau(wait, cfg.map50_min_delta))
+        plateau = Map50Plateau(wait, cfg.map50_min_delta, cfg.min_val_map50)
+        model.add_callback("on_fit_epoch_end", plateau)
     t0 = time.monotonic()
     model.train(
         data=str(data_yaml),
@@ -173,17 +174,21 @@ def train_yolo(
 
 
 class Map50Plateau:
-    """Stops Ultralytics' training once validation mAP50 has not risen by min_delta for
-    patience epochs (its own patience watches fitness, mostly mAP50-95)."""
+    """Stops Ultralytics' training once validation mAP50 has reached floor and not risen
+    by min_delta for patience epochs (its own patience watches fitness, mostly mAP50-95).
 
-    def __init__(self, patience: int, min_delta: float):
-        self.patience, self.min_delta = patience, min_delta
+    Below floor the detector has not yet found the robot: from random weights mAP50 stays
+    near 0 for epochs before it climbs, and a plateau there would stop a run that has
+    only begun (ten real pictures: 0.003 after 3 epochs)."""
+
+    def __init__(self, patience: int, min_delta: float, floor: float = 0.0):
+        self.patience, self.min_delta, self.floor = patience, min_delta, floor
         self.best, self.since = -1.0, 0
 
     def __call__(self, trainer: Any) -> None:
         map50 = float((trainer.metrics or {}).get("metrics/mAP50(B)", 0.0))
-        if map50 >= self.best + self.min_delta:
-            self.best, self.since = map50, 0
+        if map50 < self.floor or map50 >= self.best + self.min_delta:
+            self.best, self.since = max(self.best, map50), 0
             return
         self.since += 1
         if self.since >= self.patience:
