@@ -71,11 +71,12 @@ detector:
   crops_per_frame: 1
   background_crops: 0.15
   frame_stride: 2
+  max_frames_per_spin: 72
   val_spins: 1
   val_share: 0.2
   steps: 500
   patience_steps: 200
-  map50_patience_steps: 60
+  map50_patience_steps: 40
   map50_min_delta: 0.005
   hard_negative_steps: 200
   hard_negative_score: 0.05
