@@ -114,7 +114,10 @@ def test_a_corrupt_cache_is_computed_again_with_a_warning(crops, tmp_path, damag
 @pytest.mark.slow
 def test_training_on_cached_features_learns_and_touches_only_the_last_blocks(crops, tmp_path):
     images, phi = crops
-    settings = cfg(frozen_blocks=14, epochs=40, patience=0, lr=3e-3, feature_copies=1)
+    # 40 epochs were still improving at the last and left 8 held-out crops at 31 to 46
+    # degrees, by machine and thread count; 80 gave 3 to 22 over three seeds, 1 and 2
+    # threads.
+    settings = cfg(frozen_blocks=14, epochs=80, patience=0, lr=3e-3, feature_copies=1)
     result = train_orientation(images, phi, TRAIN, np.arange(24, 32), settings, tmp_path)
     trained = torch.load(result.checkpoint, weights_only=True)["state_dict"]
     start = OrientationNet(settings.net).state_dict()
