@@ -10,7 +10,7 @@ from camservo.config import load_json, write_json
 from camservo.events import Message
 from camservo.io.recording import Recording
 from camservo.paths import DeploymentPaths
-from camservo.spin.interpolate import interpolate_spins, linear_boxes
+from camservo.spin.interpolate import _changed_mask, interpolate_spins, linear_boxes
 from camservo.spin.schema import (
     SPINS_FILE,
     DrawnBox,
@@ -246,3 +246,18 @@ def test_a_passer_by_next_to_a_robot_turning_about_its_middle_is_left_out(tmp_pa
     with Recording(path) as rec:
         motion, _ = interpolate_spins(rec, annotations, "motion")
     assert min(motion[i][1].iou(truth[i]) for i in truth) > 0.7
+
+
+def test_a_thin_part_little_unlike_the_floor_is_kept_without_growing_the_rest():
+    """A dark body with a light arm 4 px thick and 15 px long beside it (a light part on a
+    light floor, under the per-pixel threshold): the changed mask reaches along the arm,
+    and no more than a pixel past the body's other edges."""
+    rng = np.random.default_rng(0)
+    background = np.full((80, 80, 3), 120.0, np.float32)
+    crop = background + rng.normal(0, 6, background.shape)
+    crop[30:45, 25:55] -= 80  # the body: far from the floor
+    crop[36:40, 55:70] += 14  # the arm
+    mask = _changed_mask(np.clip(crop, 0, 255).astype(np.uint8), background)
+    rows, cols = np.nonzero(mask)
+    assert cols.max() + 1 >= 66  # most of the arm is in
+    assert rows.min() in (29, 30) and rows.max() + 1 in (45, 46) and cols.min() in (24, 25)

@@ -92,11 +92,15 @@ def _changed_mask(crop: np.ndarray, background: np.ndarray) -> np.ndarray:
     mask = (diff > threshold).astype(np.uint8)
     # A part only a little unlike the floor (a light body on a light carpet) is lost in
     # each pixel's noise, not in the mean of a few: 5 x 5 means against their own spread.
-    smooth = cv2.blur(diff, (5, 5))
+    # The strong pixels and the ring their means would smear over the floor are left out
+    # of those means, so the erosion that undoes the smear need only be 1 px: a 5 x 5 one
+    # wiped out weak parts thinner than 5 px (the minibot's light skirt).
+    near_strong = cv2.dilate(mask, np.ones((5, 5), np.uint8)).astype(bool)
+    smooth = cv2.blur(np.where(near_strong, float(np.median(diff)), diff), (5, 5))
     level = float(np.median(smooth))
     spread = 1.4826 * float(np.median(np.abs(smooth - level)))
     weak = (smooth > level + 5.0 * max(spread, 1.0)) & (diff > level)
-    weak = cv2.erode(weak.astype(np.uint8), np.ones((5, 5), np.uint8))  # undo the spread
+    weak = cv2.erode(weak.astype(np.uint8), np.ones((3, 3), np.uint8))
     # Specks are left to the parts' size test (_box_touching): an opening here would also
     # cut a thin mast off the robot.
     return cv2.morphologyEx(mask | weak, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
