@@ -287,8 +287,10 @@ def test_hard_negatives_join_the_training_for_its_last_steps(tmp_path, picture_f
     # Validation crops cannot see false boxes: the round ends on its last weights.
     assert (first["keep"], last["keep"]) == ("best", "last")
     assert (deploy.detector_dir / "detector.pt").read_bytes() == last["name"].encode()
-    # The round-one weights searched the training pictures at the score asked for.
-    assert {m[0] for m in fake.mined} == {"train"} and {m[2] for m in fake.mined} == {0.05}
+    # The round-one weights mined the training pictures at the score asked for; both
+    # weights then searched the held-out pictures whole at the deployment's.
+    searched = {(m[0], m[2]) for m in fake.mined}
+    assert searched == {("train", 0.05), ("train", 0.25), ("train_hard_negatives", 0.25)}
     hard = json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"]
     train_pictures = hard["pictures"]
     assert train_pictures == 5 and hard["false_boxes"] == hard["boxes_used"] == train_pictures
@@ -372,3 +374,30 @@ def test_the_last_weights_carry_the_last_epochs_validation(tmp_path):
     metrics = yolo._last_epoch_metrics(results, {"metrics/mAP50(B)": 0.99})
     assert metrics == {"metrics/mAP50(B)": 0.91, "metrics/recall(B)": 0.97}
     assert yolo._last_epoch_metrics(tmp_path / "missing.csv", {"a": 1.0}) == {"a": 1.0}
+
+
+def test_a_hard_negative_round_that_unlearnt_the_robot_is_dropped(
+    tmp_path, picture_folder, monkeypatch
+):
+    # The first round's weights find the robot and a false box; the round trained on the
+    # false box's crops then finds nothing in a whole picture, whatever its validation
+    # on crops says: the first round's weights are kept, and the step says so.
+    robot, false = Detection(Box(42, 40, 82, 90), 0.9), Detection(Box(120, 0, 160, 30), 0.3)
+    fake = FakeTraining(monkeypatch, map50=0.99)
+
+    def detector(weights, imgsz, conf, iou):
+        found = [] if Path(weights).parent.parent.name == "train_hard_negatives" else [robot, false]
+        return type("Found", (), {"detect": lambda self, frame: found})()
+
+    monkeypatch.setattr(yolo, "YoloDetector", detector)
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    cfg = DetectorTrainConfig(min_epoch_crops=10, steps=300, hard_negative_steps=100)
+    lines = []
+    train_detector(
+        deploy, cfg, source=DetectorInput(images=str(picture_folder)), events=lines.append
+    )
+    assert [c["name"] for c in fake.calls] == ["train", "train_hard_negatives"]
+    assert (deploy.detector_dir / "detector.pt").read_bytes() == b"train"
+    hard = json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"]
+    assert hard["whole_frame_recall50"] == [1.0, 0.0] and hard["kept"] is False
+    assert "hard-negative round's weights were dropped" in lines[-1].message

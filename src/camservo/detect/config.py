@@ -82,6 +82,14 @@ class DetectorTrainConfig(BaseModel):
         "puts on its own training pictures away from any robot, when one of them scores conf "
         "or more; 0, steps no more than this, or epochs set: none",
     )
+    hard_negative_min_recall_share: float = Field(
+        0.8,
+        ge=0,
+        le=1,
+        description="the hard-negative round's weights are kept where, searching the "
+        "held-out pictures whole, they find at least this share of the robots the first "
+        "round's find",
+    )
     hard_negative_score: float = Field(
         0.05, gt=0, lt=1, description="a box scored this or more away from any robot is mined"
     )

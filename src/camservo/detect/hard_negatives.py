@@ -6,6 +6,12 @@ whole, as the deployment will. A box it puts away from every robot (IoU under
 NOT_A_ROBOT_IOU with each) is a hard negative. Crops around the highest scored of them
 join the training set for the rest of the steps, labelled with whatever robots they
 hold.
+
+Such a round can also teach the detector the wrong thing: crops around the workshop's
+walker next to its walls taught one to see no robot in a whole picture at all, while
+validation on crops around the robot still scored 0.995 (docs/results/detector.md). So
+the round's weights are kept only where they still find the robots in the held-out
+pictures, searched whole (`whole_frame_recall`).
 """
 
 from __future__ import annotations
@@ -78,3 +84,29 @@ def add_hard_negatives(
         "boxes_used": sum(len(boxes) for _, boxes in chosen.values()),
         "crops": added,
     }
+
+
+MAX_CHECKED = 40  # held-out pictures searched whole per weights
+
+
+def whole_frame_recall(
+    weights: Path,
+    images: list[LabelledImage],
+    data: DatasetSummary,
+    cfg: DetectorTrainConfig,
+    search_wh: tuple[int, int],
+) -> float:
+    """The share of the held-out pictures' robots that weights find, searched whole at
+    the deployment's scale and score (IoU 0.5 or more with a box)."""
+    from camservo.detect.yolo import YoloDetector  # imports torch
+
+    held_out = set(data.val_groups)
+    pictures = [im for im in images if im.group in held_out and im.boxes]
+    pictures = pictures[:: max(1, math.ceil(len(pictures) / MAX_CHECKED))]
+    detector = YoloDetector(weights, max(search_wh), cfg.conf, cfg.iou)
+    robots = found = 0
+    for n, im in enumerate(pictures):
+        boxes = [d.box for d in detector.detect(Frame(image_bgr=im.load(), t_s=float(n), index=n))]
+        robots += len(im.boxes)
+        found += sum(any(b.iou(robot) >= 0.5 for b in boxes) for robot in im.boxes)
+    return found / robots if robots else 1.0

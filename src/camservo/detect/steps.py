@@ -14,7 +14,7 @@ from camservo.config import load_json, write_config
 from camservo.detect.config import DetectorTrainConfig
 from camservo.detect.dataset import DatasetSummary, build_dataset, shuffled_split, split_groups
 from camservo.detect.detector import Detector, OnnxDetector, TwoScaleDetector
-from camservo.detect.hard_negatives import add_hard_negatives
+from camservo.detect.hard_negatives import add_hard_negatives, whole_frame_recall
 from camservo.detect.sources import LabelledImage, folder_images, spin_images, video_images
 from camservo.detect.window import WindowedDetector
 from camservo.errors import CamservoError
@@ -243,10 +243,21 @@ def train_detector(
             record,
             f"detector: val mAP50 {summary.map50:.3f}, recall {summary.recall:.3f} on "
             f"{summary.val_images} held-out crops; trained in {summary.train_s:.0f} s; "
-            f"{summary.weights}, {summary.onnx}",
+            f"{summary.weights}, {summary.onnx}{_dropped(hard)}",
         )
     )
     return summary
+
+
+def _dropped(hard: dict | None) -> str:
+    """The closing line's note of a hard-negative round whose weights were dropped."""
+    if not hard or hard.get("kept", True):
+        return ""
+    before, after = hard["whole_frame_recall50"]
+    return (
+        f"; the hard-negative round's weights were dropped: searching the held-out pictures "
+        f"whole they found {after:.0%} of the robots, the first round's {before:.0%}"
+    )
 
 
 def _train(
@@ -307,10 +318,19 @@ def _train(
     # and cannot see the false boxes this round trains away. At native resolution on ten
     # real pictures the best were those of its second epoch, precision 0.26 against the
     # last's 0.77 (docs/results/footage.md).
-    kept, metrics, more_s = train_yolo(*args, HARD_NEGATIVES_RUN, keep="last")
+    kept, more, more_s = train_yolo(*args, HARD_NEGATIVES_RUN, keep="last")
     more_epochs = epochs_run(kept)
-    hard |= {"epochs": more_epochs, "train_s": round(more_s, 1)}
-    return kept, metrics, train_s + more_s, epochs + more_epochs, hard
+    recall = [whole_frame_recall(w, images, data, cfg, search_wh) for w in (best, kept)]
+    useful = recall[1] >= cfg.hard_negative_min_recall_share * recall[0]
+    hard |= {
+        "epochs": more_epochs,
+        "train_s": round(more_s, 1),
+        "whole_frame_recall50": [round(r, 3) for r in recall],  # before, after
+        "kept": useful,
+    }
+    if not useful:  # it unlearnt the robot: the first round's weights stand
+        return best, metrics, train_s + more_s, epochs + more_epochs, hard
+    return kept, more, train_s + more_s, epochs + more_epochs, hard
 
 
 def export_window_model(deploy: Deployment) -> Path:
