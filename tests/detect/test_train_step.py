@@ -82,10 +82,19 @@ class FakeTraining:
         self.map50, self.found, self.mined, self.epochs = map50, found, [], epochs
 
     def train(
-        self, data_yaml, cfg, out_dir, imgsz, train_images, on_epoch=None, name="train", keep="best"
+        self,
+        data_yaml,
+        cfg,
+        out_dir,
+        imgsz,
+        train_images,
+        on_epoch=None,
+        name="train",
+        keep="best",
+        lr=None,
     ):
         call = {"imgsz": imgsz, "train_images": train_images, "cfg": cfg, "name": name}
-        self.calls.append(call | {"keep": keep})
+        self.calls.append(call | {"keep": keep, "lr": lr})
         kept = Path(out_dir) / name / "weights" / f"{keep}.pt"
         kept.parent.mkdir(parents=True, exist_ok=True)
         kept.write_bytes(name.encode())
@@ -376,28 +385,58 @@ def test_the_last_weights_carry_the_last_epochs_validation(tmp_path):
     assert yolo._last_epoch_metrics(tmp_path / "missing.csv", {"a": 1.0}) == {"a": 1.0}
 
 
-def test_a_hard_negative_round_that_unlearnt_the_robot_is_dropped(
-    tmp_path, picture_folder, monkeypatch
-):
-    # The first round's weights find the robot and a false box; the round trained on the
-    # false box's crops then finds nothing in a whole picture, whatever its validation
-    # on crops says: the first round's weights are kept, and the step says so.
+def _unlearning(monkeypatch, lost: set[str]) -> FakeTraining:
+    """A training whose first round finds the robot and a false box, and whose weights
+    trained in the Ultralytics folders named in lost find nothing in a whole picture."""
     robot, false = Detection(Box(42, 40, 82, 90), 0.9), Detection(Box(120, 0, 160, 30), 0.3)
     fake = FakeTraining(monkeypatch, map50=0.99)
 
     def detector(weights, imgsz, conf, iou):
-        found = [] if Path(weights).parent.parent.name == "train_hard_negatives" else [robot, false]
+        found = [] if Path(weights).parent.parent.name in lost else [robot, false]
         return type("Found", (), {"detect": lambda self, frame: found})()
 
     monkeypatch.setattr(yolo, "YoloDetector", detector)
+    return fake
+
+
+@pytest.mark.parametrize("gentle_lost", [True, False])
+def test_a_hard_negative_round_that_unlearnt_the_robot_is_tried_again_gentler_or_dropped(
+    tmp_path, picture_folder, monkeypatch, gentle_lost
+):
+    # The round's weights find nothing in a whole picture, whatever validation on crops
+    # says: it is tried again from the first round's weights at the lower rate, and
+    # where that too loses the robot the first round's weights stand, and the step says so.
+    lost = {"train_hard_negatives"} | ({"train_hard_negatives_gentle"} if gentle_lost else set())
+    fake = _unlearning(monkeypatch, lost)
     deploy = open_deployment(tmp_path / "deploy", create=True)
     cfg = DetectorTrainConfig(min_epoch_crops=10, steps=300, hard_negative_steps=100)
     lines = []
-    train_detector(
-        deploy, cfg, source=DetectorInput(images=str(picture_folder)), events=lines.append
+    source = DetectorInput(images=str(picture_folder))
+    train_detector(deploy, cfg, source=source, events=lines.append)
+    names = ["train", "train_hard_negatives", "train_hard_negatives_gentle"]
+    assert [c["name"] for c in fake.calls] == names
+    assert [c["lr"] for c in fake.calls] == [None, None, cfg.hard_negative_retry_lr]
+    assert fake.calls[2]["cfg"].model == fake.calls[1]["cfg"].model  # the first round's
+    kept = (deploy.detector_dir / "detector.pt").read_bytes()
+    hard = json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"]
+    if gentle_lost:
+        assert kept == b"train" and hard["kept"] is False
+        assert hard["whole_frame_recall50"] == [1.0, 0.0, 0.0]
+        assert "hard-negative round's weights were dropped" in lines[-1].message
+    else:
+        assert kept == b"train_hard_negatives_gentle" and hard["kept"] is True
+        assert hard["whole_frame_recall50"] == [1.0, 0.0, 1.0]
+        assert "dropped" not in lines[-1].message
+
+
+def test_without_a_retry_rate_an_unlearnt_round_is_dropped_at_once(
+    tmp_path, picture_folder, monkeypatch
+):
+    fake = _unlearning(monkeypatch, {"train_hard_negatives"})
+    deploy = open_deployment(tmp_path / "deploy", create=True)
+    cfg = DetectorTrainConfig(
+        min_epoch_crops=10, steps=300, hard_negative_steps=100, hard_negative_retry_lr=0
     )
+    train_detector(deploy, cfg, source=DetectorInput(images=str(picture_folder)))
     assert [c["name"] for c in fake.calls] == ["train", "train_hard_negatives"]
     assert (deploy.detector_dir / "detector.pt").read_bytes() == b"train"
-    hard = json.loads((deploy.detector_dir / "metrics.json").read_text())["hard_negatives"]
-    assert hard["whole_frame_recall50"] == [1.0, 0.0] and hard["kept"] is False
-    assert "hard-negative round's weights were dropped" in lines[-1].message

@@ -90,6 +90,16 @@ class DetectorTrainConfig(BaseModel):
         "held-out pictures whole, they find at least this share of the robots the first "
         "round's find",
     )
+    # In the workshop demo the round at Ultralytics' own rate found no robot in a whole
+    # picture; at a quarter of it (AdamW's 0.002 there) it kept the robot and took the
+    # false boxes on 81 spin pictures from 1094 to 1 (docs/results/detector.md).
+    hard_negative_retry_lr: float = Field(
+        0.0005,
+        ge=0,
+        lt=1,
+        description="a hard-negative round whose weights lost the robot is tried again "
+        "from the first round's weights with AdamW at this rate (0: not tried again)",
+    )
     hard_negative_score: float = Field(
         0.05, gt=0, lt=1, description="a box scored this or more away from any robot is mined"
     )

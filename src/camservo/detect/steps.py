@@ -30,6 +30,7 @@ HALF_ONNX_FILE = "detector_half.onnx"  # the whole frame at half the search's sc
 METRICS_FILE = "metrics.json"
 STEP = "train_detector"
 HARD_NEGATIVES_RUN = "train_hard_negatives"  # the last steps' Ultralytics folder
+GENTLE_RUN = "train_hard_negatives_gentle"  # those steps tried again at a lower rate
 
 
 @dataclass(frozen=True)
@@ -253,10 +254,11 @@ def _dropped(hard: dict | None) -> str:
     """The closing line's note of a hard-negative round whose weights were dropped."""
     if not hard or hard.get("kept", True):
         return ""
-    before, after = hard["whole_frame_recall50"]
+    before, *after = hard["whole_frame_recall50"]
+    found = " and ".join(f"{r:.0%}" for r in after)
     return (
         f"; the hard-negative round's weights were dropped: searching the held-out pictures "
-        f"whole they found {after:.0%} of the robots, the first round's {before:.0%}"
+        f"whole they found {found} of the robots, the first round's {before:.0%}"
     )
 
 
@@ -273,12 +275,11 @@ def _train(
     from camservo.detect.yolo import (  # imports torch
         epochs_run,
         schedule,
-        steps_per_epoch,
         train_yolo,
     )
 
     out = data.data_yaml.parent.parent
-    for folder in ("train", HARD_NEGATIVES_RUN):
+    for folder in ("train", HARD_NEGATIVES_RUN, GENTLE_RUN):
         if (out / folder).exists():
             shutil.rmtree(out / folder)
     first = cfg
@@ -302,7 +303,31 @@ def _train(
     hard = add_hard_negatives(best, images, data, cfg, search_wh)
     if not hard["crops"]:  # nothing to train away
         return best, metrics, train_s, epochs, hard | {"epochs": 0}
-    train_images = data.train_images + int(hard["crops"])
+    report = on_epoch(epochs)
+    kept, kept_metrics, more_s, more_epochs, hard = _hard_negative_round(
+        best, metrics, epochs, images, data, cfg, search_wh, hard, report
+    )
+    return kept, kept_metrics, train_s + more_s, epochs + more_epochs, hard
+
+
+def _hard_negative_round(
+    best: Path,
+    metrics: dict[str, float],
+    epochs: int,
+    images: list[LabelledImage],
+    data: DatasetSummary,
+    cfg: DetectorTrainConfig,
+    search_wh: tuple[int, int],
+    hard: dict,
+    report: Callable[[int, int, dict[str, float]], None],
+) -> tuple[Path, dict[str, float], float, int, dict]:
+    """The last steps from the first round's weights best, on the hard negatives added
+    to data; the weights kept, their metrics, the seconds and epochs, and hard with what
+    the round did. Its weights are kept where they still find the robots in the
+    held-out pictures searched whole; else it is tried again at hard_negative_retry_lr,
+    and else best and its metrics stand."""
+    from camservo.detect.yolo import epochs_run, steps_per_epoch, train_yolo
+
     # A first round that ended early on a plateau needs no longer a second.
     steps_run = epochs * steps_per_epoch(cfg, data.train_images)
     last = cfg.model_copy(
@@ -313,24 +338,35 @@ def _train(
             "map50_patience_steps": 0,  # validation cannot see the boxes trained away
         }
     )
-    args = (data.data_yaml, last, out, data.crop_px, train_images, on_epoch(epochs))
+    train_images = data.train_images + int(hard["crops"])
+    out = data.data_yaml.parent.parent
+
     # The last weights, not the best on validation: validation crops are around robots
     # and cannot see the false boxes this round trains away. At native resolution on ten
     # real pictures the best were those of its second epoch, precision 0.26 against the
     # last's 0.77 (docs/results/footage.md).
-    kept, more, more_s = train_yolo(*args, HARD_NEGATIVES_RUN, keep="last")
-    more_epochs = epochs_run(kept)
-    recall = [whole_frame_recall(w, images, data, cfg, search_wh) for w in (best, kept)]
-    useful = recall[1] >= cfg.hard_negative_min_recall_share * recall[0]
+    def round_(name: str, lr: float | None) -> tuple[Path, dict[str, float], float, float]:
+        args = (data.data_yaml, last, out, data.crop_px, train_images, report, name)
+        kept, more, more_s = train_yolo(*args, keep="last", lr=lr)
+        return kept, more, more_s, whole_frame_recall(kept, images, data, cfg, search_wh)
+
+    first = whole_frame_recall(best, images, data, cfg, search_wh)
+    floor = cfg.hard_negative_min_recall_share * first
+    kept, more, more_s, after = round_(HARD_NEGATIVES_RUN, None)
+    recall = [first, after]
+    if after < floor and cfg.hard_negative_retry_lr:  # it unlearnt the robot: gentler
+        kept, more, again_s, after = round_(GENTLE_RUN, cfg.hard_negative_retry_lr)
+        more_s, recall = more_s + again_s, [*recall, after]
     hard |= {
-        "epochs": more_epochs,
+        "epochs": epochs_run(kept),
         "train_s": round(more_s, 1),
-        "whole_frame_recall50": [round(r, 3) for r in recall],  # before, after
-        "kept": useful,
+        # the first round's, the round's, and the round's tried again at retry_lr
+        "whole_frame_recall50": [round(r, 3) for r in recall],
+        "kept": after >= floor,
     }
-    if not useful:  # it unlearnt the robot: the first round's weights stand
-        return best, metrics, train_s + more_s, epochs + more_epochs, hard
-    return kept, more, train_s + more_s, epochs + more_epochs, hard
+    if after < floor:
+        return best, metrics, more_s, hard["epochs"], hard
+    return kept, more, more_s, hard["epochs"], hard
 
 
 def export_window_model(deploy: Deployment) -> Path:

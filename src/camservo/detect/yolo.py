@@ -121,9 +121,11 @@ def train_yolo(
     on_epoch: Callable[[int, int, dict[str, float]], None] | None = None,
     name: str = "train",
     keep: Literal["best", "last"] = "best",
+    lr: float | None = None,
 ) -> tuple[Path, dict[str, float], float]:
-    """Train to a validation plateau or cfg's steps, in out_dir/name; the weights kept
-    ("best" on validation, or the "last"), their validation metrics and the seconds taken."""
+    """Train to a validation plateau or cfg's steps, in out_dir/name, with AdamW at lr
+    (None: Ultralytics' automatic optimiser); the weights kept ("best" on validation, or
+    the "last"), their validation metrics and the seconds taken."""
     # Ultralytics puts a relative project under its own runs/ folder: make it absolute.
     out_dir = Path(out_dir).resolve()
     model, pretrained = _initial_model(cfg)
@@ -140,8 +142,11 @@ def train_yolo(
         wait = max(1, math.ceil(cfg.map50_patience_steps / per_epoch))
         plateau = Map50Plateau(wait, cfg.map50_min_delta, cfg.min_val_map50)
         model.add_callback("on_fit_epoch_end", plateau)
+    # momentum is AdamW's beta1: 0.9, as in Ultralytics' automatic choice
+    optimiser = {} if lr is None else {"optimizer": "AdamW", "lr0": lr, "momentum": 0.9}
     t0 = time.monotonic()
     model.train(
+        **optimiser,
         data=str(data_yaml),
         epochs=epochs,
         warmup_epochs=min(cfg.warmup_epochs, epochs / 4),
