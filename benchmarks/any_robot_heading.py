@@ -27,6 +27,7 @@ from benchmarks.orientation import wander_step
 from benchmarks.trials import assemble_trial_deployment, load_runs, run_trials, stats
 from camservo.deployment import DeploymentConfig, open_deployment
 from camservo.detect.steps import WINDOW_ONNX_FILE, export_window_model
+from camservo.errors import CamservoError
 from camservo.io.recording import Recording
 from camservo.orient.config import OrientLabelConfig, OrientTrainConfig
 from camservo.orient.labels import N_SECTORS, LabelCoverage, label_coverage, sector_of
@@ -159,7 +160,14 @@ def robot_trials(root: Path, room: str, prof: dict) -> dict:
     target = root.with_name(root.name + "_trials")
     fps, runs = prof["trial_fps"], prof["trial_runs"]
     deploy = assemble_trial_deployment(root, root / "orient" / MODEL, target, fps)
-    run_trials(deploy, room, [TRIAL_MODE], runs, prof["trial_max_run_s"])
+    try:
+        run_trials(deploy, room, [TRIAL_MODE], runs, prof["trial_max_run_s"])
+    except CamservoError as err:
+        # The simulated operator reads the path off the detector's boxes at the taped
+        # corners: a detector that misses the robot there leaves no path to follow, and
+        # no run starts. That is the robot's result, not the benchmark's failure.
+        print(f"{root.name}: no trial ran: {err}", flush=True)
+        return {"trials_runs": runs, "trials_completed": 0, "trials_fault": str(err)}
     st = stats(load_runs(target.parent, target.name, TRIAL_MODE, runs))
     committed = RESULTS / "trials.json"
     rooms = json.loads(committed.read_text())["rooms"] if committed.exists() else {}
