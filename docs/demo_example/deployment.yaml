@@ -79,6 +79,8 @@ detector:
   map50_patience_steps: 40
   map50_min_delta: 0.005
   hard_negative_steps: 200
+  hard_negative_min_recall_share: 0.8
+  hard_negative_retry_lr: 0.0005
   hard_negative_score: 0.05
   epochs: null
   patience: null

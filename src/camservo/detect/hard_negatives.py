@@ -7,11 +7,12 @@ NOT_A_ROBOT_IOU with each) is a hard negative. Crops around the highest scored o
 join the training set for the rest of the steps, labelled with whatever robots they
 hold.
 
-Such a round can also teach the detector the wrong thing: crops around the workshop's
-walker next to its walls taught one to see no robot in a whole picture at all, while
-validation on crops around the robot still scored 0.995 (docs/results/detector.md). So
-the round's weights are kept only where they still find the robots in the held-out
-pictures, searched whole (`whole_frame_recall`).
+Such a round can also do harm: in the workshop demo, one on crops around the room's
+walker left weights that found no robot in a whole picture at all, while validation on
+crops around the robot still scored 0.995 (docs/results/detector.md). So the detector
+step keeps the round's weights only where they still find the robots of the held-out
+pictures searched whole (`whole_frame_recall`), and tries it again more gently where
+they do not.
 """
 
 from __future__ import annotations
